@@ -281,3 +281,66 @@ def test_new_config_validation():
         ApproachConfig(max_target_occluded=1.5)
     with pytest.raises(ConfigError, match="occlusion_check_frames"):
         ApproachConfig(occlusion_check_frames=0)
+
+
+def _single_object_scene(name: str, n_objects: int = 1, seed: int = 4):
+    from byogg.geometry.camera import Intrinsics
+    from byogg.sim.scene import SceneConfig, build_scene
+
+    K = Intrinsics(fx=150.0, fy=150.0, cx=79.5, cy=59.5, width_px=160, height_px=120)
+    cfg = SceneConfig(n_objects_min=n_objects, n_objects_max=n_objects, targets=(name,), target_upright=True,
+                      texture_px=16, structure_texture_px=32, shadow_px=256, settle_time_s=0.4)
+    return build_scene(cfg, np.random.default_rng([47, seed]), intrinsics=K, size_wh=K.size_wh)
+
+
+def _contact_along(scene, a: np.ndarray) -> np.ndarray:
+    aim = scene.target.aims_mj()[0]
+    dist, gid = scene.ray(aim - 0.5 * a, a)
+    assert scene.geom_label[gid] == scene.target.id
+    return aim - 0.5 * a + dist * a
+
+
+def test_closing_width_mustard_face_and_side():
+    """The mustard bottle's 95 mm face does not fit an 8.5 cm hand; its 58 mm side does."""
+    pytest.importorskip("mujoco")
+    from byogg.sim.approach import closing_width_m
+
+    scene = _single_object_scene("mustard_bottle")
+    R = scene.target.T_mj_obj[:3, :3]
+    cfg = ApproachConfig()
+    # object frame: x spans 95.6 mm (the wide face's normal is +-y), y spans 58.4 mm
+    face_on = R @ np.array([0.0, 1.0, 0.0])
+    side_on = R @ np.array([1.0, 0.0, 0.0])
+    w_face = closing_width_m(scene, _contact_along(scene, face_on), face_on, cfg)
+    w_side = closing_width_m(scene, _contact_along(scene, side_on), side_on, cfg)
+    assert w_face == pytest.approx(0.0956, abs=0.006)
+    assert w_side == pytest.approx(0.0584, abs=0.006)
+    assert w_face > cfg.max_closing_width_m > w_side
+
+
+def test_closing_width_blocked_by_a_neighbour():
+    """A ball with another object a few millimetres beside it cannot be closed across that way."""
+    pytest.importorskip("mujoco")
+    import mujoco
+
+    from byogg.sim.approach import closing_width_m
+
+    scene = _single_object_scene("baseball", n_objects=2)
+    cfg = ApproachConfig()
+    a = np.array([0.0, 1.0, -0.3]) / np.linalg.norm([0.0, 1.0, -0.3])
+    horizontal = ApproachConfig(closing_angles=1)  # angle 0: e1 = a x up, horizontal
+    e1 = np.cross(a, [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    # move the other object far away: the ball alone fits (73 mm)
+    other = scene.objects[1]
+    q = scene.model.jnt_qposadr[scene.model.body_jntadr[other.body_id]]
+    centre = scene.target.T_mj_obj[:3, 3]
+    scene.data.qpos[q:q + 3] = centre + np.array([0.0, 0.0, 1.0])
+    mujoco.mj_forward(scene.model, scene.data)
+    c = _contact_along(scene, a)
+    assert closing_width_m(scene, c, a, cfg) == pytest.approx(0.073, abs=0.006)
+    assert closing_width_m(scene, c, a, horizontal) == pytest.approx(0.073, abs=0.006)
+    # now put it right beside the ball, across the horizontal closing direction
+    scene.data.qpos[q:q + 3] = centre + (0.0365 + 0.005 + other.model.radius_xy_m) * e1
+    mujoco.mj_forward(scene.model, scene.data)
+    assert closing_width_m(scene, c, a, horizontal) == np.inf

@@ -32,6 +32,9 @@ draws and the reasons of the rejections):
   within ``final_approach_m`` (0.12 m) of the contact point. The pipeline ends the approach
   on the grasp whose centre is nearest to the camera; a path that grazes another object
   would end on that object, which a real user reaching for the target never does;
+* **the hand fits**: along some direction across the approach, the target's section just
+  behind the contact point is at most ``max_closing_width_m`` wide and no other surface
+  (object or table) is within a finger's reach of it (:func:`closing_width_m`);
 * the whole path (every frame, tremor included) stays ``min_height_m`` above the table
   and ray casts between its samples hit no surface;
 * **visibility**: the target is in line of sight at the start, and along the reach no more
@@ -43,7 +46,7 @@ Version note: :data:`PLANNER_VERSION` 2 added the clearance, table-margin and oc
 checks (and changed ``min_height_m`` 0.015 -> 0.03 m, ``max_tries`` 60 -> 80). Wherever a draw
 that version 1 kept is now rejected, the plan for the seed, and so every file of its synthetic
 sequence, differs from version 1's (8 of the 20 sequences of ``--seed 100``); meta.json
-differs always. The version is written into ``params["planner_version"]`` (meta.json ``approach``).
+differs always. Version 3 added the closing-width check (``max_closing_width_m``). The version is written into ``params["planner_version"]`` (meta.json ``approach``).
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ from byogg.errors import ConfigError, require_package
 from byogg.geometry.se3 import so3_exp
 from byogg.sim.analytic import minimum_jerk  # one definition of the profile
 
-__all__ = ["PLANNER_VERSION", "ApproachConfig", "ApproachPlan", "PlanStats", "minimum_jerk", "look_rotation", "sample_trajectory",
+__all__ = ["PLANNER_VERSION", "ApproachConfig", "ApproachPlan", "PlanStats", "closing_width_m", "minimum_jerk", "look_rotation", "sample_trajectory",
            "plan_approach", "box_distance_m", "object_boxes_mj", "path_clearance_m",
            "target_surface_samples", "target_occlusion"]
 
@@ -67,7 +70,7 @@ log = logging.getLogger(__name__)
 F64 = NDArray[np.float64]
 UP = np.array([0.0, 0.0, 1.0])
 
-PLANNER_VERSION = 2  # bump when plans for a given seed change
+PLANNER_VERSION = 3  # bump when plans for a given seed change
 
 
 @dataclass(frozen=True)
@@ -107,6 +110,14 @@ class ApproachConfig:
             (or the table) at any checked frame (1 = no check).
         occlusion_check_frames: frames checked for occlusion, evenly spaced over the sequence.
         occlusion_samples: target surface samples (area-uniform, quasi-random) ray-cast per checked frame.
+        max_closing_width_m: the hand must close across the target where it arrives: along some direction
+            across the approach, the target's section at the contact (``closing_depths_m`` behind it) is at
+            most this wide and nothing else (another object, the table) lies within ``closing_reach_m`` of
+            the approach line there (0 = no check). A trained user approaches a part the hand fits
+            around: not a 9.5 cm face of a mustard bottle with an 8 cm opening, not a ball pressed against a can.
+        closing_depths_m: depths behind the contact point (along the approach) where the section is measured.
+        closing_reach_m: half-length of the closing line checked on each side (an open finger's reach).
+        closing_angles: closing directions tried, evenly spaced over a half turn about the approach.
         max_tries: approach draws tried before giving up.
     """
 
@@ -139,6 +150,10 @@ class ApproachConfig:
     max_target_occluded: float = 0.4
     occlusion_check_frames: int = 12
     occlusion_samples: int = 64
+    max_closing_width_m: float = 0.085
+    closing_depths_m: tuple[float, ...] = (0.005, 0.015, 0.03)
+    closing_reach_m: float = 0.06
+    closing_angles: int = 12
     max_tries: int = 80
 
     def __post_init__(self) -> None:
@@ -155,6 +170,9 @@ class ApproachConfig:
         if not 2 <= self.n_frames[0] or self.hold_frames[0] < 0 or self.hold_frames[1] >= self.n_frames[0]:
             raise ConfigError(f"n_frames/hold_frames: expected 2 <= n_min and 0 <= hold < n_min, got {self.n_frames}, "
                               f"{self.hold_frames}")
+        if self.max_closing_width_m < 0 or self.closing_reach_m <= 0 or self.closing_angles < 1 or not self.closing_depths_m:
+            raise ConfigError("max_closing_width_m >= 0, closing_reach_m > 0, closing_angles >= 1 and closing_depths_m "
+                              "non-empty expected")
         if not 0 <= self.speed_warp < 1:
             raise ConfigError(f"speed_warp: expected in [0, 1), got {self.speed_warp}")
         if max(abs(self.start_elevation_deg[1]), abs(self.top_elevation_deg[1])) >= 85:
@@ -413,6 +431,49 @@ def path_clearance_m(positions_m: F64, boxes: list[tuple[int, F64, F64]], contac
     return best, best_id
 
 
+def closing_width_m(scene, contact_mj: F64, approach_mj: F64, cfg: ApproachConfig) -> float:
+    """Narrowest width the hand must open to close across the target at a contact point.
+
+    For each of ``cfg.closing_angles`` directions ``b`` across the approach ``a``, and each depth
+    ``d`` of ``cfg.closing_depths_m``, two rays cast from ``p +- closing_reach_m b`` towards the
+    approach line through ``p = contact + d a`` measure the target's section along ``b``; ``b``
+    is blocked if a ray meets anything but the target first, or a side lies less than 1 cm above
+    the table top. Returns the least over unblocked ``b`` of the widest section (inf when every
+    direction is blocked), metres.
+    """
+    a = _unit(np.asarray(approach_mj, dtype=np.float64))
+    e1 = _unit(np.cross(a, UP)) if abs(a[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
+    e2 = np.cross(a, e1)
+    R = cfg.closing_reach_m
+    top = scene.table_top_z_m
+    tid = scene.target.id
+    best = np.inf
+    for k in range(cfg.closing_angles):
+        th = np.pi * k / cfg.closing_angles
+        b = np.cos(th) * e1 + np.sin(th) * e2
+        widest, ok, seen = 0.0, True, False
+        for d in cfg.closing_depths_m:
+            p = contact_mj + d * a
+            d1, g1 = scene.ray(p + R * b, -b)
+            d2, g2 = scene.ray(p - R * b, b)
+            lab1 = scene.geom_label[g1] if g1 >= 0 else -1
+            lab2 = scene.geom_label[g2] if g2 >= 0 else -1
+            if (np.isfinite(d1) and d1 < R and lab1 != tid) or (np.isfinite(d2) and d2 < R and lab2 != tid):
+                ok = False
+                break
+            if not (np.isfinite(d1) and np.isfinite(d2) and d1 < R and d2 < R):
+                continue  # the section ends before this depth (or is off the line)
+            s1, s2 = p + (R - d1) * b, p - (R - d2) * b
+            if min(s1[2], s2[2]) < top + 0.01:
+                ok = False
+                break
+            widest = max(widest, 2 * R - d1 - d2)
+            seen = True
+        if ok and seen:
+            best = min(best, widest)
+    return float(best)
+
+
 def _radical_inverse_2(n: int) -> F64:
     """Van der Corput sequence in base 2: n well-spread numbers in [0, 1)."""
     out = np.zeros(n)
@@ -544,6 +605,10 @@ def plan_approach(scene, cfg: ApproachConfig, rng: np.random.Generator, *, table
                 break
         if blocked:
             reject("hand corridor blocked")
+            continue
+        # 2b. the hand closes around the target there
+        if cfg.max_closing_width_m > 0 and closing_width_m(scene, contact, a, cfg) > cfg.max_closing_width_m:
+            reject("no closing direction fits the hand")
             continue
         # 3. the start pose
         az0 = az + np.deg2rad(rng.uniform(-cfg.start_azimuth_jitter_deg, cfg.start_azimuth_jitter_deg))
