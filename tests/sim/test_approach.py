@@ -301,7 +301,7 @@ def _contact_along(scene, a: np.ndarray) -> np.ndarray:
 
 
 def test_closing_width_mustard_face_and_side():
-    """The mustard bottle's 95 mm face does not fit an 8.5 cm hand; its 58 mm side does."""
+    """The mustard bottle's 95 mm face does not fit the 8 cm opening; its 58 mm side does."""
     pytest.importorskip("mujoco")
     from byogg.sim.approach import closing_width_m
 

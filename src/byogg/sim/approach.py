@@ -114,7 +114,7 @@ class ApproachConfig:
             across the approach, the target's section at the contact (``closing_depths_m`` behind it) is at
             most this wide and nothing else (another object, the table) lies within ``closing_reach_m`` of
             the approach line there (0 = no check). A trained user approaches a part the hand fits
-            around: not a 9.5 cm face of a mustard bottle with an 8 cm opening, not a ball pressed against a can.
+            around: not a 9.5 cm face of a mustard bottle with the grasp generator's 8 cm opening, not a ball pressed against a can.
         closing_depths_m: depths behind the contact point (along the approach) where the section is measured.
         closing_reach_m: half-length of the closing line checked on each side (an open finger's reach).
         closing_angles: closing directions tried, evenly spaced over a half turn about the approach.
@@ -150,7 +150,7 @@ class ApproachConfig:
     max_target_occluded: float = 0.4
     occlusion_check_frames: int = 12
     occlusion_samples: int = 64
-    max_closing_width_m: float = 0.085
+    max_closing_width_m: float = 0.08
     closing_depths_m: tuple[float, ...] = (0.005, 0.015, 0.03)
     closing_reach_m: float = 0.06
     closing_angles: int = 12
