@@ -25,7 +25,7 @@ from byogg.grasp.base import GraspGenerator
 from byogg.hand.base import HandModel
 from byogg.odometry.base import Odometry
 from byogg.pointcloud import CloudConfig, depth_to_cloud
-from byogg.selection import Selection, SelectionConfig, select_nearest
+from byogg.selection import Selection, SelectionConfig, select_nearest, select_on_arrival
 from byogg.types import DepthMap, GraspSet, HandCommand, OdometryResult, PointCloud, RgbFrame
 
 __all__ = ["StageSpec", "PipelineConfig", "Reference", "TrackStep", "Pipeline"]
@@ -151,7 +151,13 @@ class Pipeline:
         t0 = time.perf_counter()
         odo = self.odometry.update(frame)
         if odo.tracking_ok:
-            sel = select_nearest(self.reference.centres_m, odo.position_m, self.selection_cfg)
+            ref = self.reference
+            sel = select_nearest(ref.centres_m, odo.position_m, self.selection_cfg)
+            if not sel.triggered and self.selection_cfg.arrival_distance_m > 0:
+                arrived = select_on_arrival(
+                    ref.centres_m, ref.grasps.contacts_m, ref.cloud.points_cam_m, odo.T_world_cam, self.selection_cfg
+                )
+                sel = arrived if arrived.triggered else sel
         else:
             sel = Selection(None, float("inf"), False)
         return TrackStep(odometry=odo, selection=sel, elapsed_ms=1e3 * (time.perf_counter() - t0))

@@ -63,6 +63,7 @@ class RunResult:
     hand_log: list[dict[str, Any]] = field(default_factory=list)
     transitions: list[dict[str, Any]] = field(default_factory=list)
     n_frames: int = 0
+    selection_rule: str | None = None
 
     @property
     def last_candidate(self) -> int | None:
@@ -124,6 +125,7 @@ def replay_sequence(
     trig_idx: int | None = None
     grasp_idx: int | None = None
     selected: int | None = None
+    selection_rule: str | None = None
     command: HandCommand | None = None
     first: RgbFrame | None = None
     emg = seq.emg if trigger == "emg" else None
@@ -174,7 +176,7 @@ def replay_sequence(
                 break
             if sel.triggered and sel.index is not None:
                 command, mapping_ms = pipeline.map_grasp(sel.index, st.odometry.T_world_cam)
-                selected, grasp_idx = sel.index, frame.index
+                selected, grasp_idx, selection_rule = sel.index, frame.index, sel.rule
                 ctl.distance_reached(t, command)
                 break
 
@@ -210,6 +212,7 @@ def replay_sequence(
         reference=reference,
         poses=poses,
         selected=selected,
+        selection_rule=selection_rule,
         command=command,
         timings_ms=timings,
         components=dict(pipeline.names),

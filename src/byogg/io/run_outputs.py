@@ -61,6 +61,7 @@ def result_to_json(res: "RunResult", *, sequence: str = "") -> dict[str, Any]:
             "width_m": gi.width_m,
             "score": gi.score,
             "distance_m": next((p.distance_m for p in res.poses if p.index == res.grasp_frame), None),
+            "rule": res.selection_rule,
         }
     hand = None
     if res.command is not None:

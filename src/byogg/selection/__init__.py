@@ -1,5 +1,11 @@
-"""Selection stage: the grasp nearest to the camera and the distance trigger."""
+"""Selection stage: the grasp nearest to the camera, the distance trigger and the arrival rule."""
 
-from byogg.selection.nearest import Selection, SelectionConfig, select_nearest
+from byogg.selection.nearest import (
+    Selection,
+    SelectionConfig,
+    select_nearest,
+    select_on_arrival,
+    surface_ahead,
+)
 
-__all__ = ["Selection", "SelectionConfig", "select_nearest"]
+__all__ = ["Selection", "SelectionConfig", "select_nearest", "select_on_arrival", "surface_ahead"]

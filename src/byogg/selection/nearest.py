@@ -4,6 +4,14 @@ Each frame, the candidate is the grasp whose centre (DESIGN.md §2) is nearest t
 camera position, among grasps within ``pool_radius_m``; the approach ends when that distance
 falls below ``trigger_distance_m`` (5 cm in the paper's text, 8 cm in the authors' code).
 The grasp score is not used, as in the paper.
+
+Beyond the paper, an *arrival* rule (``arrival_distance_m > 0``) ends the approach when the hand
+has reached a surface but no grasp centre came within the trigger distance (a grasp planned for
+an approach from another side has its centre a few centimetres off the camera's path): when the
+first point of the reference cloud along the optical axis is nearer than ``arrival_distance_m``,
+the grasp is the nearest one within ``arrival_pool_m`` (the authors' 8 cm) whose contact lies
+within ``arrival_object_m`` of that point, i.e. on the surface the hand arrived at, never on a
+neighbour beside it.
 """
 
 from __future__ import annotations
@@ -15,7 +23,7 @@ from numpy.typing import NDArray
 
 from byogg.errors import ConfigError
 
-__all__ = ["SelectionConfig", "Selection", "select_nearest"]
+__all__ = ["SelectionConfig", "Selection", "select_nearest", "surface_ahead", "select_on_arrival"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -26,10 +34,20 @@ class SelectionConfig:
         pool_radius_m: grasps farther than this from the camera are not candidates (authors: 0.30 m).
         trigger_distance_m: the approach ends when the candidate is nearer than this (paper: 0.05 m;
             the authors' code used 0.08 m).
+        arrival_distance_m: the arrival rule fires when the surface ahead is nearer than this
+            (0 = off, the paper's rule alone).
+        arrival_pool_m: on arrival, grasps whose centre is farther than this are not candidates.
+        arrival_object_m: on arrival, the candidate's contact must be this near the surface ahead.
+        arrival_ray_radius_m: cloud points within this distance of the optical axis make the
+            surface ahead.
     """
 
     pool_radius_m: float = 0.30
     trigger_distance_m: float = 0.05
+    arrival_distance_m: float = 0.04
+    arrival_pool_m: float = 0.08
+    arrival_object_m: float = 0.05
+    arrival_ray_radius_m: float = 0.01
 
     def __post_init__(self) -> None:
         if not (0 < self.pool_radius_m < 10):
@@ -38,6 +56,11 @@ class SelectionConfig:
             raise ConfigError(
                 f"selection.trigger_distance_m: expected in (0, pool_radius_m={self.pool_radius_m}] m, got {self.trigger_distance_m}"
             )
+        if not (0 <= self.arrival_distance_m < 1):
+            raise ConfigError(f"selection.arrival_distance_m: expected in [0, 1) m, got {self.arrival_distance_m}")
+        for name in ("arrival_pool_m", "arrival_object_m", "arrival_ray_radius_m"):
+            if not (0 < getattr(self, name) < 1):
+                raise ConfigError(f"selection.{name}: expected in (0, 1) m, got {getattr(self, name)}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,12 +70,14 @@ class Selection:
     Attributes:
         index: index of the candidate grasp, or None when no grasp is within the pool radius.
         distance_m: distance from the camera to the candidate's centre (inf when none).
-        triggered: True when ``distance_m < trigger_distance_m``.
+        triggered: True when ``distance_m < trigger_distance_m`` (or the arrival rule fired).
+        rule: which rule chose it: ``"distance"`` (the paper's) or ``"arrival"``.
     """
 
     index: int | None
     distance_m: float
     triggered: bool
+    rule: str = "distance"
 
 
 def select_nearest(centres_m: NDArray[np.float64], position_m: NDArray[np.float64], cfg: SelectionConfig) -> Selection:
@@ -79,3 +104,62 @@ def select_nearest(centres_m: NDArray[np.float64], position_m: NDArray[np.float6
     if d >= cfg.pool_radius_m:
         return Selection(None, float("inf"), False)
     return Selection(i, d, d < cfg.trigger_distance_m)
+
+
+def surface_ahead(
+    points_m: NDArray[np.floating], position_m: NDArray[np.float64], axis: NDArray[np.float64], radius_m: float
+) -> tuple[float, NDArray[np.float64] | None]:
+    """First cloud point along a ray: the surface the camera looks at.
+
+    Args:
+        points_m: (M, 3) reference cloud, world (= F0 camera) frame.
+        position_m: (3,) camera centre.
+        axis: (3,) unit optical axis (world frame).
+        radius_m: points within this distance of the ray count.
+
+    Returns:
+        ``(distance along the axis in metres, the point (3,))``, or ``(inf, None)`` when no point
+        lies ahead within ``radius_m`` of the axis.
+    """
+    P = np.asarray(points_m, dtype=np.float64) - position_m
+    t = P @ axis
+    perp2 = np.einsum("ij,ij->i", P, P) - t * t
+    near = (t > 0) & (perp2 <= radius_m * radius_m)
+    if not near.any():
+        return float("inf"), None
+    i = np.flatnonzero(near)[int(np.argmin(t[near]))]
+    return float(t[i]), np.asarray(points_m[i], dtype=np.float64)
+
+
+def select_on_arrival(
+    centres_m: NDArray[np.float64],
+    contacts_m: NDArray[np.float64],
+    points_m: NDArray[np.floating],
+    T_world_cam: NDArray[np.float64],
+    cfg: SelectionConfig,
+) -> Selection:
+    """The arrival rule (module docstring): a triggered selection, or an untriggered empty one.
+
+    Args:
+        centres_m: (N, 3) grasp centres, world frame.
+        contacts_m: (N, 3) grasp contact points, world frame.
+        points_m: (M, 3) the reference cloud, world frame.
+        T_world_cam: (4, 4) current camera pose.
+        cfg: selection parameters.
+    """
+    none = Selection(None, float("inf"), False)
+    if cfg.arrival_distance_m <= 0 or len(centres_m) == 0 or not np.all(np.isfinite(T_world_cam)):
+        return none
+    p, z = T_world_cam[:3, 3], T_world_cam[:3, 2]
+    d_c = np.linalg.norm(centres_m - p, axis=1)
+    pool = d_c < cfg.arrival_pool_m
+    if not pool.any():
+        return none
+    dist, hit = surface_ahead(points_m, p, z, cfg.arrival_ray_radius_m)
+    if hit is None or dist >= cfg.arrival_distance_m:
+        return none
+    ok = pool & (np.linalg.norm(contacts_m - hit, axis=1) < cfg.arrival_object_m)
+    if not ok.any():
+        return none
+    i = int(np.flatnonzero(ok)[int(np.argmin(d_c[ok]))])
+    return Selection(i, float(d_c[i]), True, "arrival")
