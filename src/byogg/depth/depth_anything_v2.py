@@ -30,11 +30,11 @@ from numpy.typing import NDArray
 
 from byogg.depth.base import DEPTH
 from byogg.depth.learned_common import (
+    banded_depth_map,
+    build_network,
     check_device_name,
     check_image_rgb_u8,
-    random_init,
     resize_back,
-    resolve_device,
 )
 from byogg.depth.vit_archs import ENCODERS
 from byogg.errors import ConfigError, require_package
@@ -156,7 +156,6 @@ class DepthAnythingV2Depth:
         from byogg.depth.checkpoints import (
             DEPTH_ANYTHING_V2_LAYOUT,
             DEPTH_ANYTHING_V2_SOURCE,
-            check_weights_file,
             load_depth_anything_v2_weights,
         )
         from byogg.depth.nets import DepthAnythingV2Net
@@ -164,15 +163,17 @@ class DepthAnythingV2Depth:
         def build() -> Any:
             return DepthAnythingV2Net(cfg.encoder, variant=cfg.variant, max_depth=cfg.max_depth_m)
 
-        if not cfg.random_weights:  # fail before building a large network
-            check_weights_file(cfg.weights, layout=DEPTH_ANYTHING_V2_LAYOUT, source=DEPTH_ANYTHING_V2_SOURCE)
-        if cfg.random_weights:
-            self.net = random_init(build, cfg.seed)
-        else:
-            self.net = build()
-            load_depth_anything_v2_weights(self.net, cfg.weights)
-        self.device = resolve_device(cfg.device, component="depth_anything_v2")
-        self.net.to(self.device).eval()
+        self.net, self.device = build_network(
+            build,
+            weights=cfg.weights,
+            random_weights=cfg.random_weights,
+            seed=cfg.seed,
+            layout=DEPTH_ANYTHING_V2_LAYOUT,
+            source=DEPTH_ANYTHING_V2_SOURCE,
+            load=load_depth_anything_v2_weights,
+            device=cfg.device,
+            component="depth_anything_v2",
+        )
 
     def predict_raw(self, image_rgb_u8: NDArray[np.uint8]) -> NDArray[np.float32]:
         """(H, W, 3) uint8 RGB -> (H, W) float32 network output: metres (metric) or disparity (relative).
@@ -205,12 +206,7 @@ class DepthAnythingV2Depth:
             den = np.float32(cfg.disparity_scale) * out + np.float32(cfg.disparity_shift)
             with np.errstate(divide="ignore", invalid="ignore"):
                 out = np.where(den > 0, 1.0 / den, 0.0).astype(np.float32)
-        valid = np.isfinite(out) & (out > cfg.min_depth_m) & (out < cfg.max_depth_m)
-        return DepthMap(
-            depth_m=np.where(valid, out, 0.0).astype(np.float32),
-            valid_mask=valid,
-            intrinsics=frame.intrinsics,
-        )
+        return banded_depth_map(out, frame.intrinsics, cfg.min_depth_m, cfg.max_depth_m)
 
 
 @DEPTH.register(

@@ -26,11 +26,11 @@ from numpy.typing import NDArray
 
 from byogg.depth.base import DEPTH
 from byogg.depth.learned_common import (
+    banded_depth_map,
+    build_network,
     check_device_name,
     check_image_rgb_u8,
-    random_init,
     resize_back,
-    resolve_device,
 )
 from byogg.depth.vit_archs import ENCODERS
 from byogg.errors import ConfigError, InputError, require_package
@@ -154,12 +154,7 @@ class Dinov2DptDepth:
     def __init__(self, cfg: Dinov2DptConfig | None = None) -> None:
         self.cfg = cfg = cfg or Dinov2DptConfig()
         require_package("torch", "torch")
-        from byogg.depth.checkpoints import (
-            DINOV2_DPT_LAYOUT,
-            DINOV2_DPT_SOURCE,
-            check_weights_file,
-            load_dinov2_dpt_weights,
-        )
+        from byogg.depth.checkpoints import DINOV2_DPT_LAYOUT, DINOV2_DPT_SOURCE, load_dinov2_dpt_weights
         from byogg.depth.nets import Dinov2DPTNet
 
         def build() -> Any:
@@ -172,15 +167,17 @@ class Dinov2DptDepth:
                 final_norm=cfg.final_norm,
             )
 
-        if not cfg.random_weights:  # fail before building a large network
-            check_weights_file(cfg.weights, layout=DINOV2_DPT_LAYOUT, source=DINOV2_DPT_SOURCE)
-        if cfg.random_weights:
-            self.net = random_init(build, cfg.seed)
-        else:
-            self.net = build()
-            load_dinov2_dpt_weights(self.net, cfg.weights)
-        self.device = resolve_device(cfg.device, component="dinov2_dpt")
-        self.net.to(self.device).eval()
+        self.net, self.device = build_network(
+            build,
+            weights=cfg.weights,
+            random_weights=cfg.random_weights,
+            seed=cfg.seed,
+            layout=DINOV2_DPT_LAYOUT,
+            source=DINOV2_DPT_SOURCE,
+            load=load_dinov2_dpt_weights,
+            device=cfg.device,
+            component="dinov2_dpt",
+        )
 
     def predict_image(self, image_rgb_u8: NDArray[np.uint8]) -> NDArray[np.float32]:
         """(H, W, 3) uint8 RGB -> (H, W) float32 metres, clamped to [min_depth_m, max_depth_m].
@@ -200,10 +197,7 @@ class Dinov2DptDepth:
     def predict(self, frame: RgbFrame) -> DepthMap:
         """Metric depth of ``frame`` (same size and intrinsics); valid where min < depth < max."""
         d = self.predict_image(frame.image_rgb_u8)
-        valid = np.isfinite(d) & (d > self.cfg.min_depth_m) & (d < self.cfg.max_depth_m)
-        return DepthMap(
-            depth_m=np.where(valid, d, 0.0).astype(np.float32), valid_mask=valid, intrinsics=frame.intrinsics
-        )
+        return banded_depth_map(d, frame.intrinsics, self.cfg.min_depth_m, self.cfg.max_depth_m)
 
 
 @DEPTH.register(

@@ -70,3 +70,42 @@ def resize_back(t: Any, hw: tuple[int, int], *, align_corners: bool) -> np.ndarr
     if tuple(t.shape[-2:]) != tuple(hw):
         t = torch.nn.functional.interpolate(t, size=tuple(hw), mode="bilinear", align_corners=align_corners)
     return t[0, 0].float().cpu().numpy().astype(np.float32)
+
+
+def build_network(
+    build: Any,
+    *,
+    weights: Any,
+    random_weights: bool,
+    seed: int,
+    layout: str,
+    source: str,
+    load: Any,
+    device: str,
+    component: str,
+) -> tuple[Any, Any]:
+    """Build a torch depth network, fill it (strict checkpoint load or seeded random init), move it.
+
+    The weights file is checked before the network is built, so a wrong path fails at once.
+
+    Returns:
+        ``(net in eval mode, torch device)``.
+    """
+    from byogg.depth.checkpoints import check_weights_file
+
+    if random_weights:
+        net = random_init(build, seed)
+    else:
+        check_weights_file(weights, layout=layout, source=source)
+        net = build()
+        load(net, weights)
+    dev = resolve_device(device, component=component)
+    return net.to(dev).eval(), dev
+
+
+def banded_depth_map(depth_m: np.ndarray, intrinsics: Any, min_m: float, max_m: float) -> Any:
+    """A :class:`~byogg.types.DepthMap` valid where ``min_m < depth < max_m`` (0 elsewhere)."""
+    from byogg.types import DepthMap
+
+    valid = np.isfinite(depth_m) & (depth_m > min_m) & (depth_m < max_m)
+    return DepthMap(depth_m=np.where(valid, depth_m, 0.0).astype(np.float32), valid_mask=valid, intrinsics=intrinsics)
