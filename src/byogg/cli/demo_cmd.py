@@ -38,10 +38,11 @@ def demo_cmd(out: Path, scene_seed: int, sequence_dir: Path | None, fresh: bool,
     from byogg.eval.pipeline import evaluate_run
     from byogg.io.run_outputs import summary_lines
     from byogg.replay import run_to_dir
+    from byogg.sim.approach import PLANNER_VERSION
     from byogg.sim.sequences import SequenceConfig, generate_sequence
 
     cfg = build_run_config(config_path, depth, grasps, odometry, seed)
-    seq = sequence_dir or _cache_root() / "demo" / f"seq-seed{scene_seed}-v{__version__}"
+    seq = sequence_dir or _cache_root() / "demo" / f"seq-seed{scene_seed}-v{__version__}-planner{PLANNER_VERSION}"
     t0 = time.perf_counter()
     if fresh or not (seq / "meta.json").is_file():
         click.echo(f"rendering a synthetic approach sequence (seed {scene_seed}) into {seq} ...")
