@@ -238,3 +238,22 @@ def analyze_pupil_cmd(trial_tables: tuple[Path, ...], baseline: str, out: Path, 
         click.echo(f"{k}: {p}")
     if not a.trials:
         raise InputError(f"no trial could be analysed ({n_sk} skipped); see {r.files['report']}")
+
+
+@analyze.command("trials")
+@click.argument("csvs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="Output folder.")
+@click.option("--method", default=None, help="Method of trial-logger CSVs (they have no Method column).")
+@click.option("--plot/--no-plot", default=True, show_default=True, help="Write trials_gsr_agt.png.")
+def analyze_trials_cmd(csvs: tuple[Path, ...], out: Path, method: str | None, plot: bool) -> None:
+    """GSR and AGT per object, per subject and per method (the paper's Fig. 3/4 and Table II) from byogg's
+    trials.csv files or the authors' trial-logger CSVs (Trial,Subject,Object,Outcome,Total Time,Start,Stop,Folder).
+
+    Writes OUT/summary.md, summary.csv, per_object.csv, per_subject.csv and trials_gsr_agt.png.
+    """
+    from byogg.eval.trials import analyze_trials
+
+    res = analyze_trials(csvs, out, method=method, plot=plot)
+    click.echo(Path(res.files["summary_md"]).read_text().rstrip())
+    for k, p in res.files.items():
+        click.echo(f"{k}: {p}")

@@ -46,6 +46,9 @@ def _register_commands() -> None:
     from byogg.cli.analyze_cmd import analyze
 
     cli.add_command(analyze)
+    from byogg.cli.sim_cmd import sim_group
+
+    cli.add_command(sim_group)
 
 
 _register_commands()

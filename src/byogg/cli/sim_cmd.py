@@ -1,0 +1,114 @@
+"""``byogg sim ...``: closed-loop simulated user trials (needs the ``sim`` extra).
+
+Examples::
+
+    byogg sim trials --method byogg --depth sensor --subjects 5 --trials-per-object 6 --seed 0 --out runs/byogg
+    byogg sim trials --method cc-ssc --subjects 5 --trials-per-object 6 --seed 0 --out runs/cc_ssc --workers 2
+    byogg sim trials --method b-ssc --subjects 2 --trials-per-object 1 --seed 0 --out runs/b --video 1 --video 3
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+
+def _names(value: tuple[str, ...]) -> tuple[str, ...]:
+    out: list[str] = []
+    for v in value:
+        out += [x.strip() for x in v.split(",") if x.strip()]
+    return tuple(out)
+
+
+@click.group("sim")
+def sim_group() -> None:
+    """Closed-loop simulations with the Hannes hand in MuJoCo."""
+
+
+@sim_group.command("trials")
+@click.option(
+    "--method",
+    type=click.Choice(["byogg", "cc-ssc", "b-ssc"]),
+    required=True,
+    help="byogg (shared autonomy) or an EMG sequential-switching baseline.",
+)
+@click.option(
+    "--depth", default="sensor", show_default=True, help="byogg: depth estimator (`byogg list depth`)."
+)
+@click.option("--grasps", default="antipodal", show_default=True, help="byogg: grasp generator.")
+@click.option("--odometry", default="anchored", show_default=True, help="byogg: odometry.")
+@click.option("--subjects", type=click.IntRange(min=1), required=True, help="Simulated subjects.")
+@click.option(
+    "--trials-per-object",
+    type=click.IntRange(min=1),
+    required=True,
+    help="Trials of each object per subject.",
+)
+@click.option("--objects", multiple=True, help="Target objects (comma-separated; default: the paper's five).")
+@click.option(
+    "--clutter",
+    type=click.IntRange(1, 8),
+    default=1,
+    show_default=True,
+    help="Objects on the table, target included (1: the paper's single-object trials).",
+)
+@click.option(
+    "--seed", type=int, default=0, show_default=True, help="Study seed (scenes, subjects, reaches)."
+)
+@click.option(
+    "--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True, help="Output folder."
+)
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Processes.")
+@click.option(
+    "--video", "videos", multiple=True, type=int, help="Trial number to record (mp4 + PNG strip); repeatable."
+)
+@click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
+def trials_cmd(
+    method: str,
+    depth: str,
+    grasps: str,
+    odometry: str,
+    subjects: int,
+    trials_per_object: int,
+    objects: tuple[str, ...],
+    clutter: int,
+    seed: int,
+    out: Path,
+    workers: int,
+    videos: tuple[int, ...],
+    no_progress: bool,
+) -> None:
+    """Run simulated user trials and write OUT/trials.csv (trial,subject,object,method,outcome,total_time_s,
+    start_s,stop_s, then components and failure reasons), OUT/config.json and OUT/parts/ (per trial)."""
+    from byogg.eval.trials import read_trials, summary_table
+    from byogg.sim.objects import PAPER_OBJECTS
+    from byogg.sim.trials import TrialConfig, run_trials
+
+    names = _names(objects) or PAPER_OBJECTS
+    cfg = TrialConfig(
+        method=method, objects=names, n_objects=clutter, depth=depth, grasps=grasps, odometry=odometry
+    )
+    if method == "byogg":
+        from byogg.components import registries
+
+        regs = registries()
+        for stage, name in (("depth", depth), ("grasps", grasps), ("odometry", odometry)):
+            regs[stage].create(name)  # unknown or unavailable names fail here, before any trial
+    path, _ = run_trials(
+        cfg,
+        n_subjects=subjects,
+        trials_per_object=trials_per_object,
+        seed=seed,
+        out=out,
+        workers=workers,
+        progress=not no_progress and sys.stderr.isatty(),
+        video_trials=tuple(videos),
+    )
+    for r in summary_table(read_trials(path)):
+        click.echo(
+            f"{r['method']}: {r['n_success']}/{r['n_trials']} successes, GSR {r['gsr_overall']:.2f}, "
+            f"AGT {r['agt_mean_s']:.2f} +- {r['agt_std_s']:.2f} s"
+        )
+    click.echo(f"trials: {path}")

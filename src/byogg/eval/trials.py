@@ -1,0 +1,301 @@
+"""Analysis of user trials: GSR and AGT per object, per subject and per method (the paper's Fig. 3/4, Table II).
+
+Two input formats are read into the same :class:`Trial` records:
+
+* byogg's ``trials.csv`` (``byogg sim trials``): ``trial,subject,object,method,outcome,total_time_s,start_s,stop_s``
+  first, extra columns after; rows with a ``depth`` component are labelled ``"<method> (<depth>)"`` so that
+  runs with different depth models are compared side by side;
+* the authors' trial logger (``chrono``): ``Trial, Subject, Object, Outcome, Total Time, Start, Stop, Folder``
+  (no method column: the method is given by the caller, default ``"unknown"``). ``Total Time`` is used
+  when it is a number, else ``Stop - Start`` when both are numbers.
+
+Definitions (stated in the outputs):
+
+* GSR of a group = successes / trials of the group;
+* AGT of a group = mean +- std (ddof 0) of ``total_time_s`` over its *successful* trials (a failed
+  trial has no grasp time);
+* summary table (Table II): per method, GSR = mean +- std over the (subject, object) cells of the
+  method, AGT = mean +- std over all successful trials of the method.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from byogg.errors import InputError
+
+__all__ = ["Trial", "read_trials", "group_stats", "summary_table", "analyze_trials", "TrialsAnalysis"]
+
+_BYOGG = ("trial", "subject", "object", "method", "outcome", "total_time_s", "start_s", "stop_s")
+_AUTHORS = ("trial", "subject", "object", "outcome", "total time", "start", "stop")
+_SUCCESS = {"success", "succeeded", "ok", "true", "1", "yes", "s"}
+_FAIL = {"fail", "failure", "failed", "false", "0", "no", "f"}
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One trial of either format."""
+
+    trial: str
+    subject: str
+    object: str
+    method: str
+    success: bool
+    total_time_s: float
+    source: str
+
+
+def _num(v: str | None) -> float:
+    if v is None:
+        return math.nan
+    try:
+        return float(str(v).strip())
+    except ValueError:
+        return math.nan
+
+
+def _outcome(v: str, where: str) -> bool:
+    s = str(v).strip().lower()
+    if s in _SUCCESS:
+        return True
+    if s in _FAIL:
+        return False
+    raise InputError(f"{where}: outcome: expected success or fail, got {v!r}")
+
+
+def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
+    """Read a ``trials.csv`` or an authors' trial log.
+
+    Args:
+        path: the CSV.
+        method: method name for the authors' log (it has no method column); overrides nothing in byogg CSVs.
+
+    Raises:
+        InputError: unreadable file, unknown header or bad outcome.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise InputError(f"{path}: empty file")
+    header = [h.strip().lower() for h in rows[0]]
+    out: list[Trial] = []
+    if all(c in header for c in _BYOGG):
+        ix = {c: header.index(c) for c in _BYOGG}
+        i_depth = header.index("depth") if "depth" in header else None
+        for k, r in enumerate(rows[1:], start=2):
+            if not any(x.strip() for x in r):
+                continue
+            label = r[ix["method"]] or (method or "unknown")
+            if i_depth is not None and i_depth < len(r) and r[i_depth].strip():
+                label = f"{label} ({r[i_depth].strip()})"  # byogg runs with different depth models stay apart
+            out.append(
+                Trial(
+                    trial=r[ix["trial"]],
+                    subject=r[ix["subject"]],
+                    object=r[ix["object"]],
+                    method=label,
+                    success=_outcome(r[ix["outcome"]], f"{path}:{k}"),
+                    total_time_s=_num(r[ix["total_time_s"]]),
+                    source=str(path),
+                )
+            )
+        return out
+    if all(c in header for c in _AUTHORS):
+        ix = {c: header.index(c) for c in _AUTHORS}
+        for k, r in enumerate(rows[1:], start=2):
+            if not any(x.strip() for x in r):
+                continue
+            tt = _num(r[ix["total time"]])
+            if not math.isfinite(tt):
+                tt = _num(r[ix["stop"]]) - _num(r[ix["start"]])
+            out.append(
+                Trial(
+                    trial=r[ix["trial"]],
+                    subject=r[ix["subject"]],
+                    object=r[ix["object"]],
+                    method=method or "unknown",
+                    success=_outcome(r[ix["outcome"]], f"{path}:{k}"),
+                    total_time_s=tt,
+                    source=str(path),
+                )
+            )
+        return out
+    raise InputError(
+        f"{path}: header: expected byogg's {','.join(_BYOGG)} or the trial logger's "
+        f"Trial,Subject,Object,Outcome,Total Time,Start,Stop,Folder; got {','.join(rows[0])}"
+    )
+
+
+def _stats(ts: Sequence[Trial]) -> dict:
+    times = np.array(
+        [t.total_time_s for t in ts if t.success and math.isfinite(t.total_time_s)], dtype=np.float64
+    )
+    n = len(ts)
+    return {
+        "n": n,
+        "successes": int(sum(t.success for t in ts)),
+        "gsr": (sum(t.success for t in ts) / n) if n else math.nan,
+        "agt_mean": float(times.mean()) if times.size else math.nan,
+        "agt_std": float(times.std()) if times.size else math.nan,
+    }
+
+
+def group_stats(trials: Iterable[Trial], key: str) -> dict[tuple[str, str], dict]:
+    """``(group, method) -> {"n", "successes", "gsr", "agt_mean", "agt_std"}`` for key ``object`` or ``subject``."""
+    groups: dict[tuple[str, str], list[Trial]] = {}
+    for t in trials:
+        groups.setdefault((getattr(t, key), t.method), []).append(t)
+    return {k: _stats(v) for k, v in groups.items()}
+
+
+def summary_table(trials: Sequence[Trial]) -> list[dict]:
+    """Per method: GSR mean +- std over (subject, object) cells, AGT mean +- std over successful trials."""
+    out = []
+    for m in dict.fromkeys(t.method for t in trials):
+        tm = [t for t in trials if t.method == m]
+        cells = group_stats(
+            [
+                Trial(
+                    t.trial,
+                    f"{t.subject}|{t.object}",
+                    t.object,
+                    t.method,
+                    t.success,
+                    t.total_time_s,
+                    t.source,
+                )
+                for t in tm
+            ],
+            "subject",
+        )
+        g = np.array([c["gsr"] for c in cells.values()])
+        s = _stats(tm)
+        out.append(
+            {
+                "method": m,
+                "n_trials": len(tm),
+                "n_success": s["successes"],
+                "gsr_overall": s["gsr"],
+                "gsr_mean": float(g.mean()),
+                "gsr_std": float(g.std()),
+                "agt_mean_s": s["agt_mean"],
+                "agt_std_s": s["agt_std"],
+            }
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class TrialsAnalysis:
+    """What :func:`analyze_trials` wrote."""
+
+    trials: list[Trial]
+    summary: list[dict]
+    files: dict[str, Path]
+
+
+def _natural(s: str) -> tuple:
+    import re
+
+    return tuple(int(p) if p.isdigit() else p for p in re.split(r"(\d+)", s))
+
+
+def analyze_trials(
+    paths: Sequence[str | Path], out: str | Path, *, method: str | None = None, plot: bool = True
+) -> TrialsAnalysis:
+    """Read trial CSVs, write ``summary.csv``, ``summary.md``, ``per_object.csv``, ``per_subject.csv`` and
+    ``trials_gsr_agt.png`` into ``out``.
+
+    Raises:
+        InputError: no trials, or a file cannot be read.
+    """
+    trials: list[Trial] = []
+    for p in paths:
+        trials += read_trials(p, method=method)
+    if not trials:
+        raise InputError("analyze trials: no trials in " + ", ".join(str(p) for p in paths))
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    summ = summary_table(trials)
+    po = group_stats(trials, "object")
+    ps = group_stats(trials, "subject")
+    files: dict[str, Path] = {}
+
+    def write_csv(name: str, header: list[str], rows: list[list]) -> Path:
+        p = out / name
+        tmp = p.with_name(p.name + ".tmp")
+        with tmp.open("w", newline="") as f:
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow(header)
+            for r in rows:
+                w.writerow(
+                    [
+                        (
+                            f"{v:.4f}"
+                            if isinstance(v, float) and math.isfinite(v)
+                            else ("" if isinstance(v, float) else v)
+                        )
+                        for v in r
+                    ]
+                )
+        tmp.replace(p)
+        return p
+
+    keys = [
+        "method",
+        "n_trials",
+        "n_success",
+        "gsr_overall",
+        "gsr_mean",
+        "gsr_std",
+        "agt_mean_s",
+        "agt_std_s",
+    ]
+    files["summary_csv"] = write_csv("summary.csv", keys, [[r[k] for k in keys] for r in summ])
+    for name, st, col in (("per_object.csv", po, "object"), ("per_subject.csv", ps, "subject")):
+        rows = [
+            [g, m, v["n"], v["successes"], v["gsr"], v["agt_mean"], v["agt_std"]]
+            for (g, m), v in sorted(st.items(), key=lambda kv: (_natural(kv[0][0]), kv[0][1]))
+        ]
+        files[name.replace(".csv", "")] = write_csv(
+            name, [col, "method", "n", "successes", "gsr", "agt_mean_s", "agt_std_s"], rows
+        )
+    fmt = lambda v: "-" if not math.isfinite(v) else f"{v:.2f}"  # noqa: E731
+    md = [
+        "| Method | Trials | GSR (mean +- std over subject x object) | AGT [s] (mean +- std, successes) |",
+        "|---|---|---|---|",
+    ]
+    for r in summ:
+        md.append(
+            f"| {r['method']} | {r['n_trials']} | {fmt(r['gsr_mean'])} +- {fmt(r['gsr_std'])} "
+            f"(overall {fmt(r['gsr_overall'])}) | {fmt(r['agt_mean_s'])} +- {fmt(r['agt_std_s'])} |"
+        )
+    p = out / "summary.md"
+    p.write_text("\n".join(md) + "\n")
+    files["summary_md"] = p
+    if plot:
+        from byogg.viz.trials import write_trials_figure
+
+        methods = list(dict.fromkeys(t.method for t in trials))
+        objects = sorted(dict.fromkeys(t.object for t in trials), key=_natural)
+        subjects = sorted(dict.fromkeys(t.subject for t in trials), key=_natural)
+        files["figure"] = write_trials_figure(
+            out / "trials_gsr_agt.png",
+            po,
+            ps,
+            objects,
+            subjects,
+            methods,
+            title="GSR and AGT per object and per subject",
+        )
+    return TrialsAnalysis(trials=trials, summary=summ, files=files)

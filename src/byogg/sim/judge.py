@@ -1,0 +1,218 @@
+"""The physical success judge of a trial, the same for every method.
+
+After the fingers have closed, the simulated user lifts the forearm by ``lift_m`` along the
+world vertical (a minimum-jerk move of ``lift_s``) and holds it still for ``hold_s``. The trial
+succeeds only when, sampled every ``sample_s`` over the whole hold,
+
+* the object's centre of mass is at least ``min_lift_m`` above where it rested before the grasp
+  (it was lifted by the hand, not pushed or dropped), and
+* the object touches the hand's finger or thumb geoms (and, at the end of the hold, the
+  object is still in contact with the hand, not lying on the table).
+
+Nothing here is geometric: the object is held by contact forces of the physics engine, or it is
+not held at all. :func:`lift_and_hold` returns the reason of a failure (``not_lifted``,
+``slipped``, ``no_contact``) and the time the hold began, which ends the trial's grasp time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from byogg.errors import ConfigError
+from byogg.sim.hannes_mjcf import SimHannes
+
+__all__ = ["JudgeConfig", "JudgeResult", "lift_and_hold", "move_forearm", "minimum_jerk_pose"]
+
+
+@dataclass(frozen=True)
+class JudgeConfig:
+    """How success is judged.
+
+    Attributes:
+        lift_m: how far the forearm is lifted, metres.
+        lift_s: duration of the lift (minimum jerk), seconds.
+        min_lift_m: least height gain of the object during the whole hold (the paper's protocol: lifted).
+        hold_s: how long the object must stay in the hand, seconds (issue: 2 s).
+        sample_s: sampling period of the checks during the hold, seconds.
+    """
+
+    lift_m: float = 0.10
+    lift_s: float = 0.8
+    min_lift_m: float = 0.05
+    hold_s: float = 2.0
+    sample_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("lift_m", "lift_s", "min_lift_m", "hold_s", "sample_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigError(f"judge.{name}: expected a finite number > 0, got {v!r}")
+        if self.min_lift_m > self.lift_m:
+            raise ConfigError(f"judge.min_lift_m: expected <= lift_m ({self.lift_m}), got {self.min_lift_m}")
+
+
+@dataclass
+class JudgeResult:
+    """Outcome of the lift-and-hold test.
+
+    Attributes:
+        success: the object stayed in the hand, lifted, for the whole hold.
+        reason: ``""`` on success, else ``not_lifted`` | ``slipped`` | ``no_contact``.
+        lift_m: object height gain at the end of the hold (metres, relative to its rest height).
+        min_lift_m: smallest height gain seen during the hold.
+        t_lifted_s: when the forearm finished lifting (the hold began), trial clock.
+        t_end_s: when the hold ended.
+        contacts: names of the hand geoms touching the object at the end.
+    """
+
+    success: bool
+    reason: str
+    lift_m: float
+    min_lift_m: float
+    t_lifted_s: float
+    t_end_s: float
+    contacts: list[str] = field(default_factory=list)
+
+
+def minimum_jerk_pose(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
+    """Pose at phase ``s`` in [0, 1] between ``T0`` and ``T1`` (position linear in s, rotation along the geodesic)."""
+    from byogg.geometry.se3 import so3_exp, so3_log
+
+    T = np.eye(4)
+    T[:3, 3] = (1 - s) * T0[:3, 3] + s * T1[:3, 3]
+    w = so3_log(T0[:3, :3].T @ T1[:3, :3])
+    T[:3, :3] = T0[:3, :3] @ so3_exp(s * w)
+    return T
+
+
+def move_forearm(
+    sim: SimHannes,
+    T_to: np.ndarray,
+    duration_s: float,
+    *,
+    tremor=None,
+    stop_force_n: float | None = None,
+    target_body: int | None = None,
+    target_stop_force_n: float | None = None,
+    on_step=None,
+) -> tuple[bool, float]:
+    """Move the forearm from its current pose to ``T_to`` along a minimum-jerk profile, stepping physics.
+
+    Args:
+        sim: the hand.
+        T_to: (4, 4) final forearm pose, MuJoCo world.
+        duration_s: move duration, seconds (> 0).
+        tremor: optional callable ``t_s -> (3,) offset`` added to the position (metres).
+        stop_force_n: stop early when the hand pushes on anything with more than this normal force
+            (the user feels the resistance and stops).
+        target_body: the object the hand closes in on; with ``target_stop_force_n`` its contacts count
+            against that (higher) limit and only the others against ``stop_force_n``.
+        target_stop_force_n: resistance from ``target_body`` that stops the move.
+        on_step: optional callable ``(physics step index)`` called after each step.
+
+    Returns:
+        ``(stopped_early, elapsed_s)``.
+    """
+    from byogg.sim.analytic import minimum_jerk
+
+    T0 = sim.forearm()
+    dt = float(sim.model.opt.timestep)
+    n = max(1, int(round(duration_s / dt)))
+    for k in range(1, n + 1):
+        s = float(minimum_jerk(np.array([k / n]))[0])
+        T = minimum_jerk_pose(T0, T_to, s)
+        if tremor is not None:
+            T[:3, 3] += tremor(float(sim.data.time))
+        sim.set_forearm(T)
+        sim.step(1)
+        if on_step is not None:
+            on_step(k)
+        if stop_force_n is not None and k % 5 == 0:
+            if target_body is not None and target_stop_force_n is not None:
+                if (
+                    sim.contact_force_other(exclude_body=target_body) > stop_force_n
+                    or sim.contacts_with(target_body).normal_force_n > target_stop_force_n
+                ):
+                    return True, k * dt
+            elif sim.contact_force_other() > stop_force_n:
+                return True, k * dt
+    return False, n * dt
+
+
+def _com_z(sim: SimHannes, body_id: int) -> float:
+    return float(sim.data.xipos[body_id][2])
+
+
+def lift_and_hold(
+    sim: SimHannes,
+    body_id: int,
+    rest_com_z_m: float,
+    cfg: JudgeConfig,
+    *,
+    t0_s: float,
+    tremor=None,
+    on_step=None,
+) -> JudgeResult:
+    """Lift the forearm by ``cfg.lift_m``, hold ``cfg.hold_s`` and judge whether the object stayed in the hand.
+
+    Args:
+        sim: the hand (fingers already closed on the object).
+        body_id: MuJoCo body id of the target object.
+        rest_com_z_m: the object's centre-of-mass height at rest, before the grasp.
+        cfg: the judge.
+        t0_s: trial clock at the call (the physics clock may differ by an offset).
+        tremor: optional ``t_s -> (3,)`` position offset (the user's tremor while holding).
+        on_step: optional callable per physics step (videos).
+
+    Returns:
+        The :class:`JudgeResult`.
+    """
+    data = sim.data
+    base_t = float(data.time)
+    T0 = sim.forearm()
+    T1 = T0.copy()
+    T1[2, 3] += cfg.lift_m
+    move_forearm(sim, T1, cfg.lift_s, tremor=tremor, on_step=on_step)
+    t_lifted = t0_s + float(data.time) - base_t
+    dt = float(sim.model.opt.timestep)
+    per = max(1, int(round(cfg.sample_s / dt)))
+    n = max(1, int(round(cfg.hold_s / dt)))
+    worst = math.inf
+    lost_contact = False
+    for k in range(1, n + 1):
+        if tremor is not None:
+            T = T1.copy()
+            T[:3, 3] += tremor(float(data.time))
+            sim.set_forearm(T)
+        sim.step(1)
+        if on_step is not None:
+            on_step(k)
+        if k % per == 0 or k == n:
+            gain = _com_z(sim, body_id) - rest_com_z_m
+            worst = min(worst, gain)
+            c = sim.contacts_with(body_id)
+            if not c.finger_or_thumb:
+                lost_contact = True
+    gain = _com_z(sim, body_id) - rest_com_z_m
+    c = sim.contacts_with(body_id)
+    t_end = t0_s + float(data.time) - base_t
+    if gain < cfg.min_lift_m and worst < cfg.min_lift_m and gain < 0.5 * cfg.min_lift_m:
+        reason = "not_lifted"
+    elif worst < cfg.min_lift_m:
+        reason = "slipped"
+    elif lost_contact or not c.finger_or_thumb:
+        reason = "no_contact"
+    else:
+        reason = ""
+    return JudgeResult(
+        success=reason == "",
+        reason=reason,
+        lift_m=gain,
+        min_lift_m=worst,
+        t_lifted_s=t_lifted,
+        t_end_s=t_end,
+        contacts=sorted(c.geoms),
+    )

@@ -1,0 +1,193 @@
+"""Tabletop scenes with the simulated Hannes hand in them (the closed-loop trials' world).
+
+The scene is drawn exactly like :func:`byogg.sim.scene.build_scene` (room, table, lights, the
+target in its upright pose, settled objects, the same building blocks and checks), with the hand
+of :mod:`byogg.sim.hannes_mjcf` added before compiling: its forearm waits high above the table
+while the objects settle. The scene's camera is the hand's palm camera (``Scene.camera_id``), so
+:class:`byogg.sim.render.SceneRenderer` renders what the hand sees; a fixed ``observer`` camera
+looks at the table for videos.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from dataclasses import replace
+
+import numpy as np
+
+from byogg.errors import ConfigError, require_package
+from byogg.geometry.camera import Intrinsics
+from byogg.hand.hannes import HannesHand
+from byogg.sim.hannes_mjcf import HannesMjcfConfig, SimHannes, add_hannes
+from byogg.sim.objects import make_object
+from byogg.sim.render import camera_intrinsic_attributes
+from byogg.sim.scene import (
+    CLASS_OBJECT,
+    Scene,
+    SceneConfig,
+    SceneObject,
+    _add_lights,
+    _add_objects,
+    _add_structure,
+    _choose_objects,
+    _lights_info,
+    _new_spec,
+    _place,
+)
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+__all__ = ["OBSERVER_K", "build_trial_scene", "observer_scene"]
+
+log = logging.getLogger(__name__)
+
+#: intrinsics of the fixed observer camera (videos)
+OBSERVER_K = Intrinsics(fx=390.0, fy=390.0, cx=239.5, cy=179.5, width_px=480, height_px=360)
+
+
+def _settle_objects(model, data, cfg: SceneConfig) -> int:
+    """Step until the objects' free joints are still (the hand's joints are ignored)."""
+    mj = require_package("mujoco", "sim")
+    free = [
+        int(model.jnt_dofadr[j])
+        for j in range(model.njnt)
+        if model.jnt_type[j] == mj.mjtJoint.mjJNT_FREE and not model.joint(j).name.startswith("hannes_")
+    ]
+    idx = np.array([[a + k for k in range(6)] for a in free], dtype=np.int64).reshape(-1, 6)
+    mj.mj_forward(model, data)
+    steps = int(cfg.settle_time_s / model.opt.timestep)
+    i = 0
+    for i in range(steps):
+        mj.mj_step(model, data)
+        if i >= 150 and i % 25 == 0:
+            v = data.qvel[idx]
+            speed = np.linalg.norm(v[:, :3], axis=1) + 0.05 * np.linalg.norm(v[:, 3:], axis=1)
+            if speed.size == 0 or float(speed.max()) < cfg.settle_speed_mps:
+                break
+    data.qvel[:] = 0.0
+    mj.mj_forward(model, data)
+    return i + 1
+
+
+def build_trial_scene(
+    cfg: SceneConfig,
+    rng: np.random.Generator,
+    *,
+    intrinsics: Intrinsics,
+    target: str,
+    n_objects: int,
+    hand: HannesHand,
+    hand_cfg: HannesMjcfConfig,
+) -> tuple[Scene, SimHannes]:
+    """Draw, compile and settle a tabletop with the hand in it.
+
+    Args:
+        cfg: what to draw (``target_upright`` is forced on, as in the user trials).
+        rng: the only source of randomness.
+        intrinsics: the palm camera's K (the pipeline's resolution).
+        target: catalogue name of the target.
+        n_objects: objects on the table, target included.
+        hand: the Hannes model (limits, camera mount).
+        hand_cfg: the simulated hand.
+
+    Returns:
+        ``(scene, sim_hand)``; ``scene.camera_id`` is the palm camera.
+
+    Raises:
+        ConfigError: no valid scene in ``cfg.max_tries`` draws.
+    """
+    mj = require_package("mujoco", "sim")
+    cfg = replace(cfg, target_upright=True)
+    K = intrinsics
+    size = (max(K.width_px, OBSERVER_K.width_px), max(K.height_px, OBSERVER_K.height_px))
+    reason = ""
+    for _attempt in range(cfg.max_tries):
+        models = [make_object(nm) for nm in _choose_objects(cfg, rng, n_objects, target)]
+        sx, sy = rng.uniform(*cfg.table_size_x_m), rng.uniform(*cfg.table_size_y_m)
+        top_z = rng.uniform(*cfg.table_height_m)
+        placements = _place(models, cfg, rng, (sx, sy), top_z)
+        spec, info = _new_spec(cfg, rng, size)
+        # grasping: elliptic friction cones with a high impedance ratio (no creep of held objects)
+        spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
+        spec.option.impratio = 10.0
+        structure, room, kinds = _add_structure(spec, cfg, rng, sx, sy, top_z)
+        centre = np.array([0.0, placements[0][3][1], top_z])
+        _add_lights(spec, rng, centre)
+        obs = spec.worldbody.add_camera(name="observer", pos=[0.75, placements[0][3][1] - 0.75, top_z + 0.55])
+        obs.mode = mj.mjtCamLight.mjCAMLIGHT_TARGETBODY
+        obj_tex = _add_objects(spec, cfg, rng, placements)
+        obs.targetbody = "obj0"
+        for key, val in camera_intrinsic_attributes(OBSERVER_K).items():
+            setattr(obs, key, val)
+        add_hannes(spec, hand.config, hand_cfg, K)
+        model = spec.compile()
+        data = mj.MjData(model)
+        sim = SimHannes(model, data, hand, hand_cfg)
+        steps = _settle_objects(model, data, cfg)
+        geom_label = np.zeros(model.ngeom, np.int32)
+        geom_class = np.zeros(model.ngeom, np.int32)
+        for name, cls in structure:
+            geom_class[model.geom(name).id] = cls
+        objs: list[SceneObject] = []
+        ok = True
+        for k, (m, rest_name, _, _) in enumerate(placements):
+            bid = model.body(f"obj{k}").id
+            gids = [int(g) for g in np.nonzero(model.geom_bodyid == bid)[0]]
+            geom_label[gids] = k + 1
+            geom_class[gids] = CLASS_OBJECT
+            T = np.eye(4)
+            T[:3, :3] = data.xmat[bid].reshape(3, 3)
+            T[:3, 3] = data.xpos[bid]
+            so = SceneObject(id=k + 1, model=m, body_id=bid, geom_ids=gids, rest_pose=rest_name, T_mj_obj=T)
+            v = so.vertices_mj()
+            if (
+                v[:, 2].min() < top_z - 0.01
+                or np.abs(v[:, 0]).max() > sx / 2 + 0.02
+                or np.abs(v[:, 1]).max() > sy / 2 + 0.02
+            ):
+                ok = False
+                reason = f"{m.name} fell off the table"
+            objs.append(so)
+        scene = Scene(
+            model=model,
+            data=data,
+            objects=objs,
+            table_top_z_m=float(top_z),
+            table_size_m=(float(sx), float(sy)),
+            camera_id=sim.cam_id,
+            geom_label=geom_label,
+            geom_class=geom_class,
+            info={
+                "room": room,
+                "textures": kinds,
+                "object_textures": obj_tex,
+                "lights": _lights_info(model),
+                "settle_steps": steps,
+                **info,
+            },
+        )
+        if ok:
+            pen = _max_object_penetration(model, data, sim)
+            if pen > cfg.max_penetration_m:
+                ok = False
+                reason = f"contact penetration {pen * 1000:.1f} mm"
+        if ok:
+            return scene, sim
+        log.debug("trial scene rejected: %s", reason)
+    raise ConfigError(f"trial scene: no valid scene in {cfg.max_tries} draws (last: {reason})")
+
+
+def _max_object_penetration(model, data, sim: SimHannes) -> float:
+    worst = 0.0
+    for i in range(data.ncon):
+        c = data.contact[i]
+        if sim._geom_is_hand[int(c.geom1)] or sim._geom_is_hand[int(c.geom2)]:
+            continue
+        worst = max(worst, -float(c.dist))
+    return worst
+
+
+def observer_scene(scene: Scene) -> Scene:
+    """The same scene seen by the fixed ``observer`` camera (for videos)."""
+    return replace(scene, camera_id=int(scene.model.camera("observer").id))

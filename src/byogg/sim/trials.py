@@ -1,0 +1,958 @@
+"""Closed-loop simulated user trials: byogg (shared autonomy) against CC-SSC and B-SSC.
+
+One trial (:func:`run_trial`):
+
+1. the world: a tabletop with the target (one of the paper's five objects, upright) and the Hannes
+   hand (:mod:`byogg.sim.trial_scene`); the subject (:func:`byogg.sim.users.make_subject`) and the
+   reach (:func:`byogg.sim.approach.plan_approach`: a minimum-jerk path with tremor at the subject's
+   speed, the palm camera looking at the intended part of the target, wrist at home) are the same
+   for every method: the seeds are ``(seed, subject, trial)``;
+2. **byogg**: the user co-contracts (EMG envelopes into the controller's co-contraction trigger);
+   on the trigger the pipeline (any registered depth / grasps / odometry) takes the palm camera's
+   frame, then tracks every rendered frame of the approach; when the distance trigger fires the
+   selected grasp is mapped to the hand (:meth:`byogg.pipeline.Pipeline.map_grasp`) and the real
+   :class:`byogg.control.Controller` executes it on the simulated hand: wrist pre-shape, t_grasp,
+   close. Meanwhile the user wraps the hand around the target (below);
+3. **CC-SSC / B-SSC** (:mod:`byogg.sim.ssc`): the user makes the same reach but stops short of the
+   target, orients the wrist to the object's grasp axis DoF by DoF with proportional EMG (switching
+   by co-contraction or button), wraps the hand around the target and closes it by EMG;
+4. the wrap (both): the user moves the hand's grasp centre to a point in front of the target's
+   intended part, then onto it along the hand's own approach axis (forearm orientation kept), at the
+   subject's wrap speed; they stop pushing when the hand meets resistance;
+5. the judge (:mod:`byogg.sim.judge`, the same for all): lift 10 cm, hold 2 s, the object must stay
+   in the hand.
+
+Times are in the trial's simulated clock. ``start_s`` is the trigger (byogg) or the first EMG
+activity (SSC); ``stop_s`` is the moment the lifted object's hold began (success) or the moment the
+trial was given up; ``total_time_s = stop_s - start_s`` (the AGT of successful trials).
+
+:func:`run_trials` runs many trials in worker processes (the result depends only on the seed),
+with a progress bar, per-trial result files (resumable) and an atomic ``trials.csv``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from byogg.errors import ConfigError, InputError
+from byogg.geometry.camera import HANNES_640x480, Intrinsics
+from byogg.geometry.se3 import inverse
+from byogg.sim.approach import ApproachConfig, plan_approach
+from byogg.sim.hannes_mjcf import HannesMjcfConfig
+from byogg.sim.judge import JudgeConfig, JudgeResult, lift_and_hold, move_forearm
+from byogg.sim.objects import PAPER_OBJECTS
+from byogg.sim.scene import GROUP_OBJECT, GROUP_STRUCTURE, GROUP_TARGET, SceneConfig
+from byogg.sim.ssc import SSC_METHODS, SscConfig, SscUser
+from byogg.sim.users import EMG_RATE_HZ, EmgSynth, SubjectModel, Tremor, make_subject, session_order
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+__all__ = [
+    "METHODS",
+    "CSV_COLUMNS",
+    "TrialConfig",
+    "TrialSpec",
+    "TrialResult",
+    "plan_trials",
+    "run_trial",
+    "run_trials",
+    "write_trials_csv",
+]
+
+log = logging.getLogger(__name__)
+
+METHODS = ("byogg", "cc-ssc", "b-ssc")
+CSV_COLUMNS = ("trial", "subject", "object", "method", "outcome", "total_time_s", "start_s", "stop_s")
+EXTRA_COLUMNS = (
+    "failure_reason",
+    "depth",
+    "grasps",
+    "odometry",
+    "seed",
+    "session_index",
+    "t_first_emg_s",
+    "t_trigger_s",
+    "approach_s",
+    "n_frames",
+    "n_grasps",
+    "wps_deg",
+    "wfe_deg",
+    "fingers_cmd",
+    "switches",
+    "missed_switches",
+    "false_switches",
+    "lift_m",
+    "contacts",
+    "wall_s",
+)
+_RENDER_GROUPS = (GROUP_STRUCTURE, GROUP_OBJECT, GROUP_TARGET)
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Everything a study run shares.
+
+    Attributes:
+        method: ``byogg``, ``cc-ssc`` or ``b-ssc``.
+        objects: target objects (catalogue names).
+        n_objects: objects on the table (1: the paper's single-object trials).
+        depth, grasps, odometry: byogg's components (registry names).
+        camera: palm camera intrinsics (the pipeline's resolution).
+        t_grasp_s: wrist command -> fingers close (paper: 2 s).
+        trigger_distance_m: the end-of-approach distance (paper text: 5 cm; the authors' code: 8 cm, used here
+            because the simulated hand's fingers reach past the palm camera and a 5 cm trigger needs the camera
+            so close that the open fingers touch the target on the way).
+        standoff_m: range of the reach's final camera-to-surface distance.
+        max_wait_s: how long the byogg user holds still at the end of the reach for the trigger before giving up.
+        max_trial_s: a trial is given up after this long (the authors' logger: 600 s).
+        wrap_depth_m: how far in front of the target's intended part the wrap's first waypoint lies.
+        wrap_push_m: how far past the intended part the user pushes the grasp centre.
+        stop_force_n: the user stops pushing when the hand meets this much resistance (the table, other objects;
+            three times this before the final move in).
+        target_stop_force_n: in the final move the target itself may push back this much (it enters the hand).
+        max_forearm_turn_deg: most the user turns the forearm about the hand's closing axis in the wrap.
+        wrap_backoff_m: the wrap starts by backing the hand off this far along the user's approach.
+        ssc_reach_fraction: SSC users stop the reach at this fraction of the path (wrist adjustments
+            happen clear of the object).
+        scene: tabletop drawing (textures small: the pipeline sees 640x480).
+        hand: the simulated hand.
+        judge: the success judge.
+        ssc: the SSC firmware and switch.
+    """
+
+    method: str = "byogg"
+    objects: tuple[str, ...] = PAPER_OBJECTS
+    n_objects: int = 1
+    depth: str = "sensor"
+    grasps: str = "antipodal"
+    odometry: str = "anchored"
+    camera: Intrinsics = HANNES_640x480
+    t_grasp_s: float = 2.0
+    trigger_distance_m: float = 0.08
+    standoff_m: tuple[float, float] = (0.05, 0.08)
+    max_wait_s: float = 1.5
+    max_trial_s: float = 90.0
+    wrap_depth_m: float = 0.09
+    wrap_push_m: float = 0.0
+    stop_force_n: float = 2.0
+    target_stop_force_n: float = 6.0
+    max_forearm_turn_deg: float = 75.0
+    wrap_backoff_m: float = 0.05
+    ssc_reach_fraction: float = 0.7
+    scene: SceneConfig = field(
+        default_factory=lambda: SceneConfig(texture_px=128, structure_texture_px=256, shadow_px=512)
+    )
+    hand: HannesMjcfConfig = field(default_factory=HannesMjcfConfig)
+    judge: JudgeConfig = field(default_factory=JudgeConfig)
+    ssc: SscConfig = field(default_factory=SscConfig)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ConfigError(f"--method: expected one of {list(METHODS)}, got {self.method!r}")
+        from byogg.sim.objects import CATALOGUE
+
+        if not self.objects:
+            raise ConfigError("--objects: expected at least one object")
+        for o in self.objects:
+            if o not in CATALOGUE:
+                raise ConfigError(f"--objects: expected names from {sorted(CATALOGUE)}, got {o!r}")
+        if not 1 <= self.n_objects <= 8:
+            raise ConfigError(f"n_objects: expected 1..8, got {self.n_objects}")
+        for name in (
+            "t_grasp_s",
+            "trigger_distance_m",
+            "max_wait_s",
+            "max_trial_s",
+            "wrap_depth_m",
+            "stop_force_n",
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigError(f"{name}: expected a finite number > 0, got {v!r}")
+        if not 0.2 <= self.ssc_reach_fraction <= 1.0:
+            raise ConfigError(f"ssc_reach_fraction: expected in [0.2, 1], got {self.ssc_reach_fraction}")
+
+    def components(self) -> dict[str, str]:
+        if self.method != "byogg":
+            return {"depth": "", "grasps": "", "odometry": ""}
+        return {"depth": self.depth, "grasps": self.grasps, "odometry": self.odometry}
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial of a study: the global trial number (1-based), the subject, its place in the session."""
+
+    trial: int
+    subject: int
+    session_index: int
+    object: str
+    seed: int
+
+
+@dataclass
+class TrialResult:
+    """One row of ``trials.csv``."""
+
+    trial: int
+    subject: str
+    object: str
+    method: str
+    outcome: str
+    total_time_s: float
+    start_s: float
+    stop_s: float
+    failure_reason: str = ""
+    depth: str = ""
+    grasps: str = ""
+    odometry: str = ""
+    seed: int = 0
+    session_index: int = 0
+    t_first_emg_s: float = float("nan")
+    t_trigger_s: float = float("nan")
+    approach_s: float = float("nan")
+    n_frames: int = 0
+    n_grasps: int = 0
+    wps_deg: float = float("nan")
+    wfe_deg: float = float("nan")
+    fingers_cmd: int = 0
+    switches: int = 0
+    missed_switches: int = 0
+    false_switches: int = 0
+    lift_m: float = float("nan")
+    contacts: str = ""
+    wall_s: float = 0.0
+
+    def row(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def subject_name(index: int) -> str:
+    return f"S{index + 1}"
+
+
+def plan_trials(
+    n_subjects: int, trials_per_object: int, objects: tuple[str, ...], seed: int
+) -> list[TrialSpec]:
+    """Every trial of the study, in the subjects' session orders (random order, no object twice in a row)."""
+    if n_subjects < 1 or trials_per_object < 1:
+        raise ConfigError(
+            f"--subjects/--trials-per-object: expected >= 1, got {n_subjects}, {trials_per_object}"
+        )
+    specs = []
+    n = 0
+    for s in range(n_subjects):
+        order = session_order(
+            tuple(objects), trials_per_object, np.random.default_rng([int(seed), s, 104729])
+        )
+        for i, o in enumerate(order):
+            n += 1
+            specs.append(TrialSpec(trial=n, subject=s, session_index=i, object=o, seed=int(seed)))
+    return specs
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the world of one trial
+# ----------------------------------------------------------------------------------------------------------
+
+
+class _World:
+    """Scene, hand, clock, renderer and the optional video recorder of one trial."""
+
+    def __init__(self, spec: TrialSpec, cfg: TrialConfig, *, record: bool) -> None:
+        from byogg.hand.hannes import HannesHand
+        from byogg.sim.render import SceneRenderer
+        from byogg.sim.trial_scene import build_trial_scene
+
+        self.cfg = cfg
+        self.hand = HannesHand()
+        ss = np.random.SeedSequence([spec.seed, spec.subject, spec.trial, 11])
+        self.rng_world, self.rng_user, self.rng_method = (np.random.default_rng(s) for s in ss.spawn(3))
+        self.scene, self.sim = build_trial_scene(
+            cfg.scene,
+            self.rng_world,
+            intrinsics=cfg.camera,
+            target=spec.object,
+            n_objects=cfg.n_objects,
+            hand=self.hand,
+            hand_cfg=cfg.hand,
+        )
+        self.subject: SubjectModel = make_subject(spec.seed, spec.subject)
+        acfg = ApproachConfig(
+            mean_speed_mps=(0.9 * self.subject.reach_speed_mps, 1.1 * self.subject.reach_speed_mps),
+            standoff_m=cfg.standoff_m,
+            tremor_pos_m=(0.5 * self.subject.tremor_m, self.subject.tremor_m),
+        )
+        self.q_home = self.hand.q_home_rad.copy()
+        # the user's reach keeps the hand itself clear of everything (people see their hand): a reach whose
+        # hand (wrist at home) would touch the table or an object is drawn again
+        for _ in range(12):
+            self.plan = plan_approach(self.scene, acfg, self.rng_world, table_margin_m=0.04)
+            self.forearm_path = np.array(
+                [self.sim.forearm_for_camera(T, self.q_home) for T in self.plan.T_mj_cam]
+            )
+            if self._path_clear(self.forearm_path):
+                break
+        else:
+            raise ConfigError("trial: no reach keeps the hand clear of the scene")
+        self.tremor = Tremor(self.subject.tremor_m, self.rng_user)
+        self.target = self.scene.target
+        self.t0_phys = float(self.scene.data.time)
+        self.sim.place_forearm(self.forearm_path[0])
+        self.sim.reset_joints()
+        import mujoco
+
+        mujoco.mj_forward(self.scene.model, self.scene.data)
+        self.rest_com_z = float(self.scene.data.xipos[self.target.body_id][2])
+        self.renderer = SceneRenderer(self.scene, cfg.camera)
+        self.recorder = _Recorder(self.scene) if record else None
+
+    def _path_clear(self, path: np.ndarray) -> bool:
+        import mujoco
+
+        m, d = self.scene.model, self.scene.data
+        qpos = d.qpos.copy()
+        ok = True
+        for T in path[:: max(1, len(path) // 30)].tolist() + [path[-1]]:
+            self.sim.place_forearm(np.asarray(T))
+            self.sim.reset_joints()
+            mujoco.mj_forward(m, d)
+            if any(
+                self.sim._geom_is_hand[int(d.contact[i].geom1)]
+                or self.sim._geom_is_hand[int(d.contact[i].geom2)]
+                for i in range(d.ncon)
+            ):
+                ok = False
+                break
+        d.qpos[:] = qpos
+        mujoco.mj_forward(m, d)
+        return ok
+
+    @property
+    def t(self) -> float:
+        return float(self.scene.data.time) - self.t0_phys
+
+    def step_time(self, seconds: float) -> None:
+        n = max(0, int(round(seconds / float(self.scene.model.opt.timestep))))
+        for _ in range(n):
+            self.sim.step(1)
+            self._record()
+
+    def _record(self, *_: Any) -> None:
+        if self.recorder is not None:
+            self.recorder.maybe(self.t)
+
+    def render_frame(self, index: int):
+        from byogg.types import RgbFrame
+
+        out = self.renderer.render(None, rgb=True, depth=True, labels=False, groups=_RENDER_GROUPS)
+        if self.recorder is not None:
+            self.recorder.palm(out.rgb)
+        return RgbFrame(
+            image_rgb_u8=out.rgb,
+            intrinsics=self.cfg.camera,
+            timestamp_s=self.t,
+            index=index,
+            depth_sensor_m=out.depth_m,
+        )
+
+    def close(self) -> None:
+        self.renderer.close()
+        if self.recorder is not None:
+            self.recorder.close()
+
+    # ---- the user's hand motions
+    def follow_path(self, poses: np.ndarray, fps: float, on_frame=None) -> int | None:
+        """Move the forearm through ``poses`` at ``fps`` (linear between samples, physics stepping);
+        ``on_frame(k)`` after each sample; stops when it returns True (returns that k)."""
+        dt = float(self.scene.model.opt.timestep)
+        n_sub = max(1, int(round(1.0 / fps / dt)))
+        for k in range(1, len(poses)):
+            from byogg.sim.judge import minimum_jerk_pose
+
+            for j in range(1, n_sub + 1):
+                self.sim.set_forearm(minimum_jerk_pose(poses[k - 1], poses[k], j / n_sub))
+                self.sim.step(1)
+                self._record()
+            if on_frame is not None and on_frame(k):
+                return k
+        return None
+
+    def wrap(
+        self,
+        q_final_rad: np.ndarray,
+        aim_mj: np.ndarray,
+        approach_mj: np.ndarray,
+        speed_mps: float,
+        *,
+        tick=None,
+    ) -> dict:
+        """Wrap the hand around the target: the grasp centre onto ``aim_mj`` along the hand's approach axis.
+
+        The path is planned for the wrist at ``q_final_rad`` (the user sees where the wrist goes). The user
+        keeps the closing axis the wrist set and turns the forearm about it only, so that the hand's approach
+        points along the user's own approach direction ``approach_mj`` (the 2R wrist cannot turn about the
+        closing axis; the paper's user wraps the hand around the object during t_grasp). Returns what happened.
+        """
+        from byogg.geometry.se3 import so3_exp
+        from byogg.sim.hannes_mjcf import grasp_frame_in_ee
+
+        T_F = self.sim.forearm()
+        T_bH = self.hand.kinematics.fk(q_final_rad) @ grasp_frame_in_ee(self.hand.config, self.cfg.hand)
+        R_H = T_F[:3, :3] @ T_bH[:3, :3]
+        x, z = R_H[:, 0], R_H[:, 2]
+        u = np.asarray(approach_mj, dtype=np.float64)
+        u_perp = u - float(u @ x) * x
+        turn = 0.0
+        R_c = np.eye(3)
+        if np.linalg.norm(u_perp) > 0.3:
+            u_perp /= np.linalg.norm(u_perp)
+            turn = math.atan2(float(np.cross(z, u_perp) @ x), float(z @ u_perp))
+            turn = float(
+                np.clip(
+                    turn,
+                    -math.radians(self.cfg.max_forearm_turn_deg),
+                    math.radians(self.cfg.max_forearm_turn_deg),
+                )
+            )
+            R_c = so3_exp(turn * x)
+        G_now = T_F[:3, 3] + T_F[:3, :3] @ T_bH[:3, 3]
+        T_F2 = np.eye(4)
+        T_F2[:3, :3] = R_c @ T_F[:3, :3]
+        p_FH = T_F2[:3, :3] @ T_bH[:3, 3]
+        a = R_c @ z
+        pre = aim_mj - self.cfg.wrap_depth_m * a
+        end = aim_mj + self.cfg.wrap_push_m * a
+        # back off along the own approach (hand clear of the object), turn and go to the waypoint, then in
+        back = G_now - self.cfg.wrap_backoff_m * u / max(np.linalg.norm(u), 1e-9)
+        waypoints = [G_now, back, pre, end]
+        frames = [T_F[:3, :3], T_F[:3, :3], T_F2[:3, :3], T_F2[:3, :3]]
+        p_of = [T_F[:3, :3] @ T_bH[:3, 3], T_F[:3, :3] @ T_bH[:3, 3], p_FH, p_FH]
+        stopped = False
+        t_start = self.t
+        for i in range(1, len(waypoints)):
+            L = float(np.linalg.norm(waypoints[i] - waypoints[i - 1]))
+            dur = max(0.25, L / speed_mps)
+            T_to = np.eye(4)
+            T_to[:3, :3] = frames[i]
+            T_to[:3, 3] = waypoints[i] - p_of[i]
+            last = i == len(waypoints) - 1
+            stop, _ = move_forearm(
+                self.sim,
+                T_to,
+                dur,
+                tremor=self.tremor,
+                stop_force_n=self.cfg.stop_force_n if last else 3 * self.cfg.stop_force_n,
+                target_body=self.target.body_id if last else None,
+                target_stop_force_n=self.cfg.target_stop_force_n,
+                on_step=lambda k: (self._record(), tick(self.t) if tick and k % 5 == 0 else None),
+            )
+            if stop:
+                stopped = True
+                break
+        out = {
+            "stopped": stopped,
+            "wrap_s": round(self.t - t_start, 3),
+            "forearm_turn_deg": round(math.degrees(turn), 1),
+        }
+        TH = self.sim.T_mj_grasp()
+        log.debug(
+            "wrap %s: G - aim %s, hand closing %s approach %s, user approach %s",
+            out,
+            np.round(TH[:3, 3] - aim_mj, 3),
+            np.round(TH[:3, 0], 2),
+            np.round(TH[:3, 2], 2),
+            np.round(u, 2),
+        )
+        return out
+
+    def wait_fingers(self, max_s: float = 1.5, tick=None) -> None:
+        """Step until the fingers stop moving (they stall on the object or reach the command)."""
+        still = 0.0
+        t0 = self.t
+        while self.t - t0 < max_s:
+            self.step_time(0.01)
+            if tick is not None:
+                tick(self.t)
+            still = still + 0.01 if abs(self.sim.finger_speed()) < 0.05 and self.sim.settled() else 0.0
+            if still >= 0.15:
+                break
+
+    def judge(self, tick=None) -> JudgeResult:
+        t_now = self.t
+        cnt = [0]
+
+        def on_step(k: int) -> None:
+            self._record()
+            cnt[0] += 1
+            if tick is not None and cnt[0] % 5 == 0:
+                tick(t_now + cnt[0] * float(self.scene.model.opt.timestep))
+
+        return lift_and_hold(
+            self.sim,
+            self.target.body_id,
+            self.rest_com_z,
+            self.cfg.judge,
+            t0_s=t_now,
+            tremor=self.tremor,
+            on_step=on_step,
+        )
+
+
+class _Recorder:
+    """Observer frames at 15 fps and palm frames, for ``--video``."""
+
+    def __init__(self, scene) -> None:
+        from byogg.sim.render import SceneRenderer
+        from byogg.sim.trial_scene import OBSERVER_K, observer_scene
+
+        self.r = SceneRenderer(observer_scene(scene), OBSERVER_K)
+        self.frames: list[np.ndarray] = []
+        self.palm_frames: list[np.ndarray] = []
+        self.next_t = 0.0
+
+    def maybe(self, t: float) -> None:
+        if t + 1e-9 >= self.next_t:
+            self.frames.append(self.r.render(None, rgb=True, depth=False, labels=False).rgb)
+            self.next_t = t + 1.0 / 15.0
+
+    def palm(self, rgb: np.ndarray) -> None:
+        self.palm_frames.append(rgb)
+
+    def close(self) -> None:
+        self.r.close()
+
+
+# ----------------------------------------------------------------------------------------------------------
+# methods
+# ----------------------------------------------------------------------------------------------------------
+
+_PIPELINES: dict[tuple, Any] = {}
+
+
+def _pipeline(cfg: TrialConfig):
+    from byogg.pipeline import Pipeline, PipelineConfig, StageSpec
+    from byogg.selection import SelectionConfig
+
+    key = (cfg.depth, cfg.grasps, cfg.odometry, cfg.trigger_distance_m)
+    if key not in _PIPELINES:
+        pc = PipelineConfig(
+            depth=StageSpec(cfg.depth),
+            grasps=StageSpec(cfg.grasps),
+            odometry=StageSpec(cfg.odometry),
+            selection=SelectionConfig(trigger_distance_m=cfg.trigger_distance_m),
+        )
+        _PIPELINES[key] = Pipeline.from_config(pc)
+    return _PIPELINES[key]
+
+
+def _fail(res: TrialResult, reason: str, t: float) -> TrialResult:
+    res.outcome = "fail"
+    res.failure_reason = reason
+    res.stop_s = float(t)
+    res.total_time_s = float(t - res.start_s) if math.isfinite(res.start_s) else float("nan")
+    return res
+
+
+def _finish(res: TrialResult, w: _World, j: JudgeResult) -> TrialResult:
+    res.lift_m = float(j.lift_m)
+    res.contacts = ";".join(c.replace("hannes_", "") for c in j.contacts)
+    if j.success:
+        res.outcome = "success"
+        res.stop_s = float(j.t_lifted_s)
+        res.total_time_s = float(j.t_lifted_s - res.start_s)
+        return res
+    return _fail(res, "judge: " + j.reason, j.t_lifted_s)
+
+
+def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
+    from byogg.control import Controller, ControllerConfig, RequestGrasps
+    from byogg.control.emg import CoContractionDetector
+    from byogg.types import ControllerState
+
+    cfg = w.cfg
+    pipe = _pipeline(cfg)
+    pipe.reset()
+    requested: list[Any] = []
+    ccfg = ControllerConfig(
+        t_grasp_s=cfg.t_grasp_s,
+        hold_s=max(5.0, cfg.judge.lift_s + cfg.judge.hold_s + 2.5),
+        approach_timeout_s=15.0,
+        thumb_preshape="pinch",
+    )
+    ctl = Controller(
+        w.sim,
+        ccfg,
+        trigger=CoContractionDetector(),
+        on_action=lambda a: requested.append(a) if isinstance(a, RequestGrasps) else None,
+    )
+    emg = EmgSynth(w.subject, w.rng_user, spec.session_index)
+    dt_emg = 1.0 / EMG_RATE_HZ
+    # 1. co-contraction until the trigger fires (misses are repeated after a pause)
+    w.step_time(w.subject.reaction_s(w.rng_user))
+    t_first = None
+    for _attempt in range(6):
+        acts, _leak = emg.cocontraction()
+        for a in acts:
+            if t_first is None:
+                t_first = w.t
+            e_o, e_c = emg.sample(float(a[0]), float(a[1]))
+            ctl.update_emg(w.t, e_o, e_c)
+            w.step_time(dt_emg)
+            if requested:
+                break
+        if requested:
+            break
+        for _ in range(int(round(rng_pause(w) / dt_emg))):  # the user notices nothing happened and retries
+            e_o, e_c = emg.sample(0.0, 0.0)
+            ctl.update_emg(w.t, e_o, e_c)
+            w.step_time(dt_emg)
+    res.t_first_emg_s = float(t_first) if t_first is not None else float("nan")
+    if not requested:
+        res.start_s = res.t_first_emg_s
+        return _fail(res, "no_trigger", w.t)
+    t_trig = w.t
+    res.t_trigger_s = res.start_s = float(t_trig)
+    # 2. the reference frame and the grasps
+    frame0 = w.render_frame(0)
+    try:
+        ref = pipe.on_trigger(frame0)
+    except Exception as exc:  # a component failing on this frame is a failed trial, not a crash
+        log.warning("trial %d: pipeline failed at the trigger: %s", spec.trial, exc)
+        ctl.abort(w.t)
+        return _fail(res, f"pipeline: {type(exc).__name__}", w.t)
+    res.n_grasps = len(ref.grasps)
+    ctl.grasps_ready(w.t, len(ref.grasps))
+    if ctl.state is not ControllerState.APPROACH:
+        return _fail(res, "no_grasps", w.t)
+    # 3. the approach: render, track, select, until the distance trigger
+    w.step_time(0.15)  # the user starts moving
+    state = {"frames": 1, "cmd": None}
+
+    def on_frame(k: int) -> bool:
+        frame = w.render_frame(k)
+        st = pipe.track(frame)
+        state["frames"] += 1
+        ctl.tracking(w.t, st.odometry.tracking_ok)
+        if ctl.state is not ControllerState.APPROACH:
+            return True
+        sel = st.selection
+        state["min_d"] = min(state.get("min_d", 9.0), sel.distance_m)
+        if sel.triggered and sel.index is not None:
+            cmd, _ = pipe.map_grasp(sel.index, st.odometry.T_world_cam)
+            state["cmd"] = cmd
+            if log.isEnabledFor(logging.DEBUG):
+                g = ref.grasps[sel.index]
+                mp = pipe.hand.solve(g, st.odometry.T_world_cam)
+                T_w = w.sim.T_mj_cam() @ inverse(
+                    np.asarray(st.odometry.T_world_cam)
+                )  # mj <- F0 world (estimated)
+                b_mj = T_w[:3, :3] @ g.baseline
+                a_mj = T_w[:3, :3] @ g.approach
+                log.debug(
+                    "trial %d: grasp w=%.3f baseline_mj %s approach_mj %s; IK q %s deg ok=%s res=%.3f; cmd %s",
+                    spec.trial,
+                    g.width_m,
+                    np.round(b_mj, 2),
+                    np.round(a_mj, 2),
+                    np.round(np.degrees(mp.ik.q_rad), 1) if mp.ik else None,
+                    mp.ik.success if mp.ik else None,
+                    mp.ik.residual if mp.ik else float("nan"),
+                    (cmd.wps_deg, cmd.wfe_deg, cmd.fingers_cmd),
+                )
+            ctl.distance_reached(w.t, cmd)
+            return True
+        return False
+
+    hit = w.follow_path(w.forearm_path, 30.0, on_frame)
+    if hit is None and ctl.state is ControllerState.APPROACH:
+        last = w.forearm_path[-1]
+        hold = np.array([last] * int(round(cfg.max_wait_s * 30.0)))
+        w.follow_path(hold, 30.0, on_frame)
+    res.n_frames = int(state["frames"])
+    log.debug(
+        "trial %d: closest grasp during the approach %.3f m", spec.trial, state.get("min_d", float("nan"))
+    )
+    res.approach_s = float(w.t - t_trig)
+    cmd = state["cmd"]
+    if cmd is None or ctl.state is not ControllerState.GRASPING:
+        if ctl.state is ControllerState.APPROACH:
+            ctl.abort(w.t)
+        status = str(ctl.status) if ctl.status is not None else "not_reached"
+        return _fail(res, "approach: " + (status if status != "aborted" else "no distance trigger"), w.t)
+    res.wps_deg, res.wfe_deg, res.fingers_cmd = float(cmd.wps_deg), float(cmd.wfe_deg), int(cmd.fingers_cmd)
+    # 4. the user wraps the hand around the target while the controller runs its timers
+    tick = ctl.tick
+    w.step_time(w.subject.reaction_s(w.rng_user))
+    tick(w.t)
+    q_final = w.sim.wrist_targets_rad(cmd)
+    info = w.wrap(q_final, w.plan.aim_mj, w.plan.approach_mj, w.subject.wrap_speed_mps, tick=tick)
+    TH = w.sim.T_mj_grasp()
+    log.debug(
+        "trial %d: wrap %s, G - aim %s, wrist %s deg, hand closing %s approach %s",
+        spec.trial,
+        info,
+        np.round(TH[:3, 3] - w.plan.aim_mj, 3),
+        np.round(np.degrees(w.sim.wrist_q()), 1),
+        np.round(TH[:3, 0], 2),
+        np.round(TH[:3, 2], 2),
+    )
+    # wait for the controller's close (t_grasp after the wrist command) and the fingers
+    while not w.sim.log or w.sim.log[-1][0] != "close_fingers":
+        w.step_time(0.01)
+        tick(w.t)
+        if w.t > cfg.max_trial_s:
+            return _fail(res, "timeout", w.t)
+    w.wait_fingers(tick=tick)
+    log.debug("trial %d: closed, contacts %s", spec.trial, w.sim.contacts_with(w.target.body_id))
+    w.step_time(w.subject.reaction_s(w.rng_user))  # the user sees the hand closed
+    tick(w.t)
+    j = w.judge(tick=tick)
+    return _finish(res, w, j)
+
+
+def rng_pause(w: _World) -> float:
+    return float(w.rng_user.uniform(0.6, 1.2))
+
+
+def _ssc_target_q(w: _World) -> np.ndarray:
+    """The wrist configuration the SSC user aims for: the Hannes mapping of the ideal grasp of the target
+    (approach = the reach's approach, closing axis horizontal) from where the reach ended (IK, unfolded)."""
+    from byogg.types import Grasp
+
+    a = np.asarray(w.plan.approach_mj, dtype=np.float64)
+    b = np.cross(a, np.array([0.0, 0.0, 1.0]))
+    b = b / np.linalg.norm(b) if np.linalg.norm(b) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    T_cam = w.sim.T_mj_cam()
+    R = T_cam[:3, :3].T
+    g = Grasp(
+        contact_m=R @ (w.plan.contact_mj - T_cam[:3, 3]),
+        approach=R @ a,
+        baseline=R @ b,
+        width_m=0.06,
+        score=1.0,
+    )
+    m = w.hand.solve(g, np.eye(4), w.sim.wrist_q())
+    return np.asarray(m.ik.q_rad if m.ik is not None else w.sim.wrist_q(), dtype=np.float64)
+
+
+def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
+    cfg = w.cfg
+    scfg = replace(cfg.ssc, switch=SSC_METHODS[cfg.method])
+    sim = w.sim
+
+    def advance(dt: float, q_deg: np.ndarray, fingers_cmd: float) -> tuple[np.ndarray, float]:
+        sim.set_wrist_rad(np.radians(q_deg))
+        sim.set_fingers_cmd(fingers_cmd)
+        w.step_time(dt)
+        return np.degrees(sim.wrist_q()), sim.finger_speed()
+
+    lims = np.array([w.hand.config.wps_limits_deg, w.hand.config.wfe_limits_deg], dtype=np.float64)
+    user = SscUser(
+        w.subject,
+        scfg,
+        w.rng_method,
+        spec.session_index,
+        advance,
+        lambda: w.t,
+        np.degrees(sim.wrist_q()),
+        float(sim.fingers_cmd),
+        w.hand.config.fingers_cmd_limits,
+        lims,
+    )
+    # 1. the reach (wrist at home), stopping short of the target
+    user.react()
+    n = max(2, int(round(cfg.ssc_reach_fraction * len(w.forearm_path))))
+    w.follow_path(w.forearm_path[:n], 30.0)
+    q_goal = np.degrees(_ssc_target_q(w))
+    # 2. the wrist, DoF by DoF (only those that need it), then back to the hand
+    for k, dof in enumerate(("wps", "wfe")):
+        if abs(q_goal[k] - user.q_meas[k]) > w.subject.wrist_tol_deg:
+            if user.log.first_emg_s is None:
+                user.log.first_emg_s = w.t
+            user.switch_to(dof)
+            user.adjust(dof, float(q_goal[k]))
+        if w.t > cfg.max_trial_s:
+            break
+    user.switch_to("hand")
+    res.start_s = res.t_first_emg_s = float(user.log.first_emg_s if user.log.first_emg_s is not None else w.t)
+    res.switches, res.missed_switches, res.false_switches = (
+        user.log.switches,
+        user.log.missed_switches,
+        user.log.false_switches,
+    )
+    q = sim.wrist_q()
+    res.wps_deg, res.wfe_deg = float(np.degrees(q[0])), float(np.degrees(q[1]))
+    if w.t > cfg.max_trial_s:
+        return _fail(res, "timeout", w.t)
+    # 3. wrap, close by EMG, judge
+    user.react()
+    w.wrap(q, w.plan.aim_mj, w.plan.approach_mj, w.subject.wrap_speed_mps)
+    user.react()
+    user.close_hand()
+    log.debug("trial %d: closed, contacts %s", spec.trial, w.sim.contacts_with(w.target.body_id))
+    res.fingers_cmd = int(round(user.fingers))
+    w.step_time(w.subject.reaction_s(w.rng_user))
+    if w.t > cfg.max_trial_s:
+        return _fail(res, "timeout", w.t)
+    return _finish(res, w, w.judge())
+
+
+def run_trial(spec: TrialSpec, cfg: TrialConfig, *, video_dir: str | Path | None = None) -> TrialResult:
+    """Run one trial (deterministic for ``spec``).
+
+    Args:
+        spec: which trial.
+        cfg: the study's configuration.
+        video_dir: when given, write ``trial_NNNN.mp4`` and ``trial_NNNN_strip.png`` there.
+    """
+    t_wall = time.perf_counter()
+    comps = cfg.components()
+    res = TrialResult(
+        trial=spec.trial,
+        subject=subject_name(spec.subject),
+        object=spec.object,
+        method=cfg.method,
+        outcome="fail",
+        total_time_s=float("nan"),
+        start_s=float("nan"),
+        stop_s=float("nan"),
+        seed=spec.seed,
+        session_index=spec.session_index,
+        **comps,
+    )
+    try:
+        w = _World(spec, cfg, record=video_dir is not None)
+    except ConfigError as exc:
+        res.failure_reason = f"world: {exc}"
+        res.wall_s = time.perf_counter() - t_wall
+        return res
+    try:
+        res = _run_byogg(w, spec, res) if cfg.method == "byogg" else _run_ssc(w, spec, res)
+        if video_dir is not None and w.recorder is not None:
+            from byogg.viz.trials import write_trial_video
+
+            write_trial_video(
+                Path(video_dir),
+                spec.trial,
+                w.recorder.frames,
+                w.recorder.palm_frames,
+                title=f"trial {spec.trial} {res.subject} {spec.object} {cfg.method}: {res.outcome}",
+            )
+    finally:
+        w.close()
+    res.wall_s = time.perf_counter() - t_wall
+    return res
+
+
+# ----------------------------------------------------------------------------------------------------------
+# many trials
+# ----------------------------------------------------------------------------------------------------------
+
+
+def _fmt(v: Any) -> Any:
+    if isinstance(v, float):
+        return "" if not math.isfinite(v) else f"{v:.4f}"
+    return v
+
+
+def write_trials_csv(path: str | Path, results: list[TrialResult]) -> Path:
+    """Write ``trials.csv`` atomically: the eight required columns first, then the extras."""
+    buf = io.StringIO()
+    cols = list(CSV_COLUMNS) + list(EXTRA_COLUMNS)
+    wr = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    wr.writeheader()
+    for r in sorted(results, key=lambda r: r.trial):
+        row = r.row()
+        wr.writerow({c: _fmt(row[c]) for c in cols})
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(buf.getvalue())
+    os.replace(tmp, path)
+    return path
+
+
+def _task(args: tuple) -> int:
+    spec, cfg, parts, video_dir = args
+    res = run_trial(spec, cfg, video_dir=video_dir)
+    p = Path(parts) / f"trial_{spec.trial:05d}.json"
+    tmp = p.with_suffix(".tmp")
+    tmp.write_text(json.dumps(res.row()))
+    os.replace(tmp, p)
+    return 1
+
+
+def run_trials(
+    cfg: TrialConfig,
+    *,
+    n_subjects: int,
+    trials_per_object: int,
+    seed: int,
+    out: str | Path,
+    workers: int = 2,
+    progress: bool = True,
+    video_trials: tuple[int, ...] = (),
+) -> tuple[Path, list[TrialResult]]:
+    """Run a study and write ``out/trials.csv`` (+ ``out/config.json``); per-trial results in ``out/parts/``.
+
+    Trials already in ``out/parts`` (same configuration) are not run again. The results depend only on the
+    seed, not on ``workers``.
+    """
+    from byogg.io.outputs import write_json
+    from byogg.sim.sequences import run_parallel
+
+    if workers < 1:
+        raise ConfigError(f"--workers: expected >= 1, got {workers}")
+    out = Path(out)
+    specs = plan_trials(n_subjects, trials_per_object, tuple(cfg.objects), seed)
+    bad = [t for t in video_trials if not 1 <= t <= len(specs)]
+    if bad:
+        raise InputError(f"--video: expected trial numbers in 1..{len(specs)}, got {bad}")
+    parts = out / "parts"
+    parts.mkdir(parents=True, exist_ok=True)
+    desc = {
+        "method": cfg.method,
+        "components": cfg.components(),
+        "objects": list(cfg.objects),
+        "seed": int(seed),
+        "subjects": int(n_subjects),
+        "trials_per_object": int(trials_per_object),
+        "n_objects": cfg.n_objects,
+        "t_grasp_s": cfg.t_grasp_s,
+        "trigger_distance_m": cfg.trigger_distance_m,
+    }
+    cfg_file = out / "config.json"
+    if cfg_file.exists() and json.loads(cfg_file.read_text()).get("run") != desc:
+        for p in parts.glob("trial_*.json"):
+            p.unlink()
+    if not cfg_file.exists() or json.loads(cfg_file.read_text()).get("run") != desc:
+        write_json(cfg_file, {"run": desc, "config": json.loads(json.dumps(asdict(cfg), default=str))})
+    todo = [s for s in specs if not (parts / f"trial_{s.trial:05d}.json").exists() or s.trial in video_trials]
+    vdir = str(out / "videos")
+    tasks = [(s, cfg, str(parts), vdir if s.trial in video_trials else None) for s in todo]
+    run_parallel(
+        _task,
+        tasks,
+        workers=min(workers, max(1, len(tasks))),
+        progress=progress,
+        desc=f"trials {cfg.method}",
+        total=len(specs),
+        done=len(specs) - len(todo),
+        unit="trial",
+    )
+    results = []
+    for s in specs:
+        d = json.loads((parts / f"trial_{s.trial:05d}.json").read_text())
+        results.append(TrialResult(**d))
+    return write_trials_csv(out / "trials.csv", results), results

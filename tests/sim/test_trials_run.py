@@ -1,0 +1,78 @@
+"""Closed-loop trials: a byogg trial and an SSC trial end with an outcome; trials.csv columns; determinism."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import pytest
+
+pytest.importorskip("mujoco")
+
+from byogg.geometry.camera import HANNES_640x480  # noqa: E402
+from byogg.sim.trials import CSV_COLUMNS, TrialConfig, plan_trials, run_trial, run_trials  # noqa: E402
+
+K_SMALL = HANNES_640x480.scaled(320, 240)
+
+
+def _strip(row: dict) -> dict:
+    row = dict(row)
+    row.pop("wall_s")
+    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()}
+
+
+def test_plan_trials_orders_sessions():
+    specs = plan_trials(2, 2, ("mug", "baseball", "small_box"), seed=4)
+    assert [s.trial for s in specs] == list(range(1, 13))
+    for subj in (0, 1):
+        objs = [s.object for s in specs if s.subject == subj]
+        assert sorted(objs) == sorted(["mug", "baseball", "small_box"] * 2)
+        assert all(a != b for a, b in zip(objs, objs[1:], strict=False))
+
+
+@pytest.mark.slow
+def test_byogg_trial_ends_with_an_outcome():
+    spec = plan_trials(1, 1, ("small_box",), seed=0)[0]
+    r = run_trial(spec, TrialConfig(method="byogg", objects=("small_box",), camera=K_SMALL))
+    assert r.outcome in ("success", "fail")
+    assert r.method == "byogg" and r.depth == "sensor" and r.grasps == "antipodal"
+    assert math.isfinite(r.start_s) and r.t_trigger_s == r.start_s
+    assert r.n_frames > 1 and r.n_grasps > 0
+    if r.outcome == "success":
+        assert (
+            r.total_time_s == pytest.approx(r.stop_s - r.start_s) and r.total_time_s > 2.0
+        )  # t_grasp alone is 2 s
+    else:
+        assert r.failure_reason
+
+
+@pytest.mark.slow
+def test_ssc_trial_ends_with_an_outcome_and_is_deterministic():
+    spec = plan_trials(1, 1, ("baseball",), seed=1)[0]
+    cfg = TrialConfig(method="cc-ssc", objects=("baseball",), camera=K_SMALL)
+    a, b = run_trial(spec, cfg), run_trial(spec, cfg)
+    assert a.outcome in ("success", "fail")
+    assert a.switches >= 1 and math.isfinite(a.t_first_emg_s) and a.start_s == a.t_first_emg_s
+    assert _strip(a.row()) == _strip(b.row())
+
+
+@pytest.mark.slow
+def test_trials_csv_columns_exact(tmp_path):
+    cfg = TrialConfig(method="b-ssc", objects=("small_box",), camera=K_SMALL)
+    path, results = run_trials(
+        cfg, n_subjects=1, trials_per_object=2, seed=2, out=tmp_path / "run", workers=1, progress=False
+    )
+    with path.open() as f:
+        rows = list(csv.reader(f))
+    assert tuple(rows[0][:8]) == CSV_COLUMNS
+    assert "failure_reason" in rows[0] and "depth" in rows[0]
+    assert len(rows) == 3
+    assert {r[4] for r in rows[1:]} <= {"success", "fail"}
+    assert [r[3] for r in rows[1:]] == ["b-ssc", "b-ssc"]
+    assert not list((tmp_path / "run").glob("*.tmp"))
+    # a second call finds every trial done and rewrites the same table
+    path2, _ = run_trials(
+        cfg, n_subjects=1, trials_per_object=2, seed=2, out=tmp_path / "run", workers=1, progress=False
+    )
+    with path2.open() as f:
+        assert [r[:8] for r in csv.reader(f)] == [r[:8] for r in rows]
