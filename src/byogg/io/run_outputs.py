@@ -102,7 +102,9 @@ def summary_lines(res: "RunResult") -> list[str]:
     if res.grasp_frame is not None and res.selected is not None and g is not None:
         dt = res.poses[-1].timestamp_s - res.poses[0].timestamp_s
         gi = g[res.selected]
-        lines.append(f"approach ended at frame {res.grasp_frame} after {dt:.2f} s; selected grasp #{res.selected} "
+        rule = {"distance": "distance trigger", "arrival": "arrival at the surface"}.get(res.selection_rule or "", "")
+        lines.append(f"approach ended at frame {res.grasp_frame} after {dt:.2f} s"
+                     f"{f' ({rule})' if rule else ''}; selected grasp #{res.selected} "
                      f"(width {100 * gi.width_m:.1f} cm, score {gi.score:.2f})")
     if res.command is not None:
         c = res.command
