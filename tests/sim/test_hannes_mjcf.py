@@ -81,3 +81,82 @@ def _pose(p):
     T = np.eye(4)
     T[:3, 3] = p
     return T
+
+
+def _finger_contact_angle_deg(width_m: float) -> float:
+    """MCP angle (deg) at which the fingers first touch a ``width_m`` cylinder centred on the grasp centre G
+    (axis along y_H, the thumb at ``pinch``), swept in 1 deg steps with the kinematics only."""
+    import math
+
+    from byogg.sim.hannes_mjcf import SimHannes, _quat_wxyz, add_hannes
+
+    hand, hc = HannesHand(), HannesMjcfConfig()
+    spec = mujoco.MjSpec()
+    add_hannes(spec, hand.config, hc, HANNES_640x480)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    G = SimHannes(m, d, hand, hc).T_mj_grasp()
+    spec = mujoco.MjSpec()
+    add_hannes(spec, hand.config, hc, HANNES_640x480)
+    R = G[:3, :3] @ np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])  # cylinder axis (z) along y_H
+    spec.worldbody.add_geom(
+        name="probe",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[width_m / 2, 0.1, 0],
+        pos=G[:3, 3].tolist(),
+        quat=_quat_wxyz(R),
+    )
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    sim = SimHannes(m, d, hand, hc)
+    sim.set_thumb("pinch")
+    probe = m.geom("probe").id
+    for a in np.arange(hc.finger_open_deg, hc.finger_closed_deg, 1.0):
+        sim._ramps["fingers"].target = math.radians(a)
+        sim.reset_joints()
+        mujoco.mj_forward(m, d)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            other = c.geom2 if c.geom1 == probe else c.geom1 if c.geom2 == probe else None
+            if other is not None and c.dist < 0 and "finger" in m.geom(other).name:
+                return float(a)
+    return float("nan")
+
+
+@pytest.mark.parametrize("width_m", [0.04, 0.058, 0.073])
+def test_closing_command_goes_past_the_object(width_m):
+    """The authors' width map is a closing target: cmd(w) must drive the fingers well past the angle at which
+    they touch a w-wide object on G (that squeeze is the grip); before the fix cmd(73 mm) stopped on the
+    surface of a baseball and held nothing."""
+    import math
+
+    hand = HannesHand()
+    touch = _finger_contact_angle_deg(width_m)
+    sim_cfg = HannesMjcfConfig()
+    lo, hi = hand.config.fingers_cmd_limits
+    xs = [lo] + [k for k, _ in sim_cfg.finger_knots] + [hi]
+    ys = [sim_cfg.finger_open_deg] + [a for _, a in sim_cfg.finger_knots] + [sim_cfg.finger_closed_deg]
+    target = float(np.interp(hand.fingers_cmd_from_width(width_m), xs, ys))
+    assert math.isfinite(touch) and touch > sim_cfg.finger_open_deg + 20  # the open hand clears the object
+    assert target - touch >= 15.0, (width_m, touch, target)
+
+
+def test_open_fingers_do_not_stick_out_past_the_grasp_centre(world):
+    """Open (command 0), the fingertips stay within 1 cm in front of G along the approach, like an open hand's
+    extended fingers: the grasp centre can reach a baseball's centre 36 mm above the table."""
+    hand, scene, sim = world
+    m, d = scene.model, scene.data
+    sim.set_fingers_cmd(0)
+    sim.reset_joints()
+    mujoco.mj_forward(m, d)
+    T_H_mj = inverse(sim.T_mj_grasp())
+    tips = []
+    for i in range(4):
+        g = m.geom(f"hannes_finger{i}_dist").id
+        R = d.geom_xmat[g].reshape(3, 3)
+        for s in (-1.0, 1.0):
+            p = d.geom_xpos[g] + s * m.geom_size[g][1] * R[:, 2]
+            tips.append(T_H_mj[:3, :3] @ p + T_H_mj[:3, 3])
+    z = np.array(tips)[:, 2] + m.geom_size[m.geom("hannes_finger0_dist").id][0]
+    assert z.max() < 0.01, z.max()

@@ -25,9 +25,13 @@ that keeps the mapping and the hand consistent.
 * fingers: four fingers (two phalanges each) on the +x_H side driven by ONE actuator on a fixed
   tendon whose length is the mean MCP angle (a differential, as the Hannes' single motor: a finger
   stopped by the object lets the others close on), each distal joint coupled to its MCP by a joint
-  equality (``pip = distal_coupling * mcp``); they close towards the thumb (-x_H). The finger command (0 open .. 70 closed, authors' units) maps linearly
-  onto the MCP angle; a position servo with a torque limit gives a bounded grip force (an adaptive
-  grip: the fingers stop on the object and squeeze it);
+  equality (``pip = distal_coupling * (mcp - open)``: straight when open); they close towards the thumb
+  (-x_H). Open, the fingers lie back towards the palm plane (MCP -70 deg, tips level with G, as an open
+  hand's extended fingers). The finger command (0 open .. 70 closed, authors' units) maps piecewise
+  linearly onto the MCP angle (``finger_knots``), calibrated so that the authors' width map, a closing
+  target past the object, drives the fingers 15-45 deg past first contact; a stiff position servo with
+  a torque limit gives a bounded grip force (an adaptive grip: the fingers stop on the object and
+  squeeze it);
 * thumb: one hinge on the -x_H side with discrete positions (``lateral``, ``pinch``, ``power``), as
   the Hannes API (thumb pre-shapes are discrete, reference §1.1);
 * collision: capsules and boxes (group 3, hidden from the pipeline's renders) with rubber-like
@@ -86,9 +90,17 @@ class HannesMjcfConfig:
         finger_spacing_m: distance between neighbouring fingers along y_H.
         finger_radius_m: finger capsule radius.
         finger_lengths_m: (proximal, distal) phalanx lengths.
-        distal_coupling: distal joint angle = this times the MCP angle (joint equality).
-        finger_open_deg: MCP angle at the open command (negative = splayed away from the thumb).
+        distal_coupling: distal joint angle = this times the MCP angle past open (joint equality; the open
+            finger is straight).
+        finger_open_deg: MCP angle at the open command (negative = away from the thumb: at -70 deg the open,
+            straight fingers lie back towards the palm plane with their tips level with G, as an open hand's
+            extended fingers; they do not stick out in front of the palm like gripper jaws).
         finger_closed_deg: MCP angle at the closed end of the command range (``fingers_cmd_limits[1]``).
+        finger_knots: interior ``(command, MCP angle deg)`` knots of the piecewise-linear command map. The
+            authors' width map (``95 - 875 w``, offset 25) is a *closing target* past the object; the knots
+            put ``cmd(w)`` 23-58 deg past the MCP angle at which the fingers touch a w-wide object centred on
+            G (measured on this hand: 8 deg for 73 mm, 13 deg for 58 mm, 20 deg for 40 mm), so the grip
+            squeezes (``tests/sim/test_hannes_mjcf.py``).
         thumb_hinge_x_m: x_H of the thumb hinge.
         thumb_y_m: y_H of the thumb (between the index and middle fingers).
         thumb_length_m: thumb capsule length.
@@ -104,7 +116,7 @@ class HannesMjcfConfig:
         wrist_kp: wrist servo stiffness, N m / rad.
         wrist_torque_nm: wrist servo torque limit.
         wrist_speed_dps: largest wrist joint speed (targets are rate-limited), deg/s.
-        finger_speed_dps: largest finger MCP speed, deg/s (about 1 s from open to closed).
+        finger_speed_dps: largest finger MCP speed, deg/s (about 1.1 s from open to closed).
         friction: (sliding, torsional, rolling) friction of the hand's contact geoms.
         condim: contact dimensionality of the hand's geoms.
         solref: contact solref of the hand's geoms.
@@ -119,9 +131,10 @@ class HannesMjcfConfig:
     finger_spacing_m: float = 0.019
     finger_radius_m: float = 0.009
     finger_lengths_m: tuple[float, float] = (0.046, 0.034)
-    distal_coupling: float = 0.6
-    finger_open_deg: float = -15.0
-    finger_closed_deg: float = 70.0
+    distal_coupling: float = 0.5
+    finger_open_deg: float = -70.0
+    finger_closed_deg: float = 100.0
+    finger_knots: tuple[tuple[float, float], ...] = ((25.0, 28.0), (45.0, 45.0))
     thumb_hinge_x_m: float = -0.058
     thumb_y_m: float = 0.0
     thumb_length_m: float = 0.075
@@ -129,14 +142,14 @@ class HannesMjcfConfig:
     thumb_positions_deg: tuple[tuple[str, float], ...] = (("lateral", -55.0), ("pinch", 12.0), ("power", 5.0))
     thumb_flex_deg: float = 30.0
     home_thumb: str = "lateral"
-    finger_kp: float = 12.0
+    finger_kp: float = 30.0
     finger_torque_nm: float = 1.6
     thumb_kp: float = 12.0
     thumb_torque_nm: float = 1.2
     wrist_kp: float = 80.0
     wrist_torque_nm: float = 8.0
     wrist_speed_dps: float = 90.0
-    finger_speed_dps: float = 90.0
+    finger_speed_dps: float = 150.0
     friction: tuple[float, float, float] = (1.1, 0.02, 0.001)
     condim: int = 4
     solref: tuple[float, float] = (0.004, 1.0)
@@ -179,6 +192,12 @@ class HannesMjcfConfig:
             raise ConfigError(f"sim.hannes.home_thumb: expected one of {names}, got {self.home_thumb!r}")
         if self.condim not in (1, 3, 4, 6):
             raise ConfigError(f"sim.hannes.condim: expected 1, 3, 4 or 6, got {self.condim}")
+        xs = [k for k, _ in self.finger_knots]
+        ys = [self.finger_open_deg] + [a for _, a in self.finger_knots] + [self.finger_closed_deg]
+        if xs != sorted(xs) or ys != sorted(ys):
+            raise ConfigError(
+                f"sim.hannes.finger_knots: expected increasing commands and angles, got {self.finger_knots}"
+            )
         if not 0 <= self.distal_coupling <= 2:
             raise ConfigError(f"sim.hannes.distal_coupling: expected in [0, 2], got {self.distal_coupling}")
 
@@ -338,10 +357,7 @@ def add_hannes(spec, hand: HannesConfig, cfg: HannesMjcfConfig, K: Intrinsics) -
             name=P + f"pip{i}",
             type=mj.mjtJoint.mjJNT_HINGE,
             axis=[0, -1, 0],
-            range=[
-                cfg.distal_coupling * (cfg.finger_open_deg - 5),
-                cfg.distal_coupling * (cfg.finger_closed_deg + 25) + 1,
-            ],
+            range=[-5.0, cfg.distal_coupling * (cfg.finger_closed_deg + 25 - cfg.finger_open_deg) + 1],
             limited=mj.mjtLimited.mjLIMITED_TRUE,
             damping=0.02,
             armature=0.001,
@@ -358,7 +374,14 @@ def add_hannes(spec, hand: HannesConfig, cfg: HannesMjcfConfig, K: Intrinsics) -
         eq = spec.add_equality(
             name=P + f"coupling{i}", type=mj.mjtEq.mjEQ_JOINT, name1=P + f"pip{i}", name2=P + f"mcp{i}"
         )
-        eq.data[:5] = [0.0, cfg.distal_coupling, 0.0, 0.0, 0.0]
+        # pip = coupling * (mcp - open): the open finger is straight
+        eq.data[:5] = [
+            -cfg.distal_coupling * math.radians(cfg.finger_open_deg),
+            cfg.distal_coupling,
+            0.0,
+            0.0,
+            0.0,
+        ]
         eq.solref = [0.005, 1.0]
         tendon.wrap_joint(P + f"mcp{i}", 0.25)  # tendon length = mean MCP angle (a differential)
     th = hb.add_body(name=P + "thumb", pos=[cfg.thumb_hinge_x_m, cfg.thumb_y_m, z_palm + cfg.thumb_radius_m])
@@ -487,13 +510,13 @@ class SimHannes:
 
     # ------------------------------------------------------------------ mapping
     def finger_angle_rad(self, fingers_cmd: float) -> float:
-        """MCP angle (rad) of a finger command (clamped into ``fingers_cmd_limits`` first)."""
+        """MCP angle (rad) of a finger command (clamped into ``fingers_cmd_limits`` first; piecewise linear
+        through ``finger_knots``)."""
         lo, hi = self._fing_lim
         c = min(max(float(fingers_cmd), lo), hi)
-        u = (c - lo) / (hi - lo)
-        return math.radians(
-            self.cfg.finger_open_deg + u * (self.cfg.finger_closed_deg - self.cfg.finger_open_deg)
-        )
+        xs = [lo] + [k for k, _ in self.cfg.finger_knots] + [hi]
+        ys = [self.cfg.finger_open_deg] + [a for _, a in self.cfg.finger_knots] + [self.cfg.finger_closed_deg]
+        return math.radians(float(np.interp(c, xs, ys)))
 
     def thumb_angle_rad(self, name: str) -> float:
         ang = self.cfg.thumb_angles_deg
@@ -560,7 +583,9 @@ class SimHannes:
                 d.qpos[self.qadr[jn]] = q
                 d.qvel[self.dadr[jn]] = 0.0
         for i in range(4):
-            d.qpos[self.qadr[f"pip{i}"]] = self.cfg.distal_coupling * self._ramps["fingers"].target
+            d.qpos[self.qadr[f"pip{i}"]] = self.cfg.distal_coupling * (
+                self._ramps["fingers"].target - math.radians(self.cfg.finger_open_deg)
+            )
             d.qvel[self.dadr[f"pip{i}"]] = 0.0
 
     # ----------------------------------------------------------------- forearm

@@ -16,9 +16,12 @@ One trial (:func:`run_trial`):
 3. **CC-SSC / B-SSC** (:mod:`byogg.sim.ssc`): the user makes the same reach but stops short of the
    target, orients the wrist to the object's grasp axis DoF by DoF with proportional EMG (switching
    by co-contraction or button), wraps the hand around the target and closes it by EMG;
-4. the wrap (both): the user moves the hand's grasp centre to a point in front of the target's
-   intended part, then onto it along the hand's own approach axis (forearm orientation kept), at the
-   subject's wrap speed; they stop pushing when the hand meets resistance;
+4. the wrap (both): the user backs off, waits for the wrist, turns the forearm (swing across its axis,
+   little roll) so that the hand's approach and closing axis match the grasp (byogg: the selected grasp,
+   located where it really is from the camera pose at the trigger; SSC: their ideal grasp), brings the
+   grasp centre in front of the grasp point and onto it along the hand's approach, at the subject's wrap
+   speed; they stop pushing when the hand meets resistance, and keep the hand off the table while it
+   closes;
 5. the judge (:mod:`byogg.sim.judge`, the same for all): lift 10 cm, hold 2 s, the object must stay
    in the hand.
 
@@ -33,6 +36,7 @@ with a progress bar, per-trial result files (resumable) and an atomic ``trials.c
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import logging
@@ -94,6 +98,10 @@ EXTRA_COLUMNS = (
     "false_switches",
     "lift_m",
     "contacts",
+    "wrap_stop",
+    "grasp_error_m",
+    "closing_axis_error_deg",
+    "approach_error_deg",
     "wall_s",
 )
 _RENDER_GROUPS = (GROUP_STRUCTURE, GROUP_OBJECT, GROUP_TARGET)
@@ -121,8 +129,12 @@ class TrialConfig:
         stop_force_n: the user stops pushing when the hand meets this much resistance (the table, other objects;
             three times this before the final move in).
         target_stop_force_n: in the final move the target itself may push back this much (it enters the hand).
-        max_forearm_turn_deg: most the user turns the forearm about the hand's closing axis in the wrap.
+        max_forearm_turn_deg: most the user swings the forearm (about axes across it) in the wrap.
+        max_forearm_twist_deg: most the user rolls the forearm about its own axis in the wrap (no
+            pronation-supination in a socket; shoulder rotation and trunk lean give a little).
         wrap_backoff_m: the wrap starts by backing the hand off this far along the user's approach.
+        close_raise_step_m, close_raise_max_m: while the fingers close, the user raises the hand by a step
+            whenever it presses on the table (or anything but the target), at most the max in all.
         ssc_reach_fraction: SSC users stop the reach at this fraction of the path (wrist adjustments
             happen clear of the object).
         scene: tabletop drawing (textures small: the pipeline sees 640x480).
@@ -148,6 +160,9 @@ class TrialConfig:
     stop_force_n: float = 2.0
     target_stop_force_n: float = 6.0
     max_forearm_turn_deg: float = 75.0
+    max_forearm_twist_deg: float = 30.0
+    close_raise_step_m: float = 0.0015
+    close_raise_max_m: float = 0.04
     wrap_backoff_m: float = 0.05
     ssc_reach_fraction: float = 0.7
     scene: SceneConfig = field(
@@ -231,6 +246,10 @@ class TrialResult:
     false_switches: int = 0
     lift_m: float = float("nan")
     contacts: str = ""
+    wrap_stop: str = ""
+    grasp_error_m: float = float("nan")
+    closing_axis_error_deg: float = float("nan")
+    approach_error_deg: float = float("nan")
     wall_s: float = 0.0
 
     def row(self) -> dict[str, Any]:
@@ -316,6 +335,9 @@ class _World:
         self.rest_com_z = float(self.scene.data.xipos[self.target.body_id][2])
         self.renderer = SceneRenderer(self.scene, cfg.camera)
         self.recorder = _Recorder(self.scene) if record else None
+        self.table_guard = False
+        self._raised_m = 0.0
+        self._steps = 0
 
     def _path_clear(self, path: np.ndarray) -> bool:
         import mujoco
@@ -347,6 +369,22 @@ class _World:
         for _ in range(n):
             self.sim.step(1)
             self._record()
+            self._steps += 1
+            if self.table_guard and self._steps % 5 == 0:
+                self._keep_off_surfaces()
+
+    def _keep_off_surfaces(self) -> None:
+        """While the hand closes the user keeps it off the table (and other things): when the hand presses on
+        anything but the target with more than ``stop_force_n`` they raise the forearm a little (at most
+        ``close_raise_max_m`` in all), as people do when their fingertips scrape the table."""
+        if self._raised_m >= self.cfg.close_raise_max_m:
+            return
+        if self.sim.contact_force_other(exclude_body=self.target.body_id) > self.cfg.stop_force_n:
+            T = self.sim.forearm()
+            dz = min(self.cfg.close_raise_step_m, self.cfg.close_raise_max_m - self._raised_m)
+            T[2, 3] += dz
+            self._raised_m += dz
+            self.sim.set_forearm(T)
 
     def _record(self, *_: Any) -> None:
         if self.recorder is not None:
@@ -391,89 +429,135 @@ class _World:
     def wrap(
         self,
         q_final_rad: np.ndarray,
-        aim_mj: np.ndarray,
+        G_mj: np.ndarray,
+        R_H_des: np.ndarray,
         approach_mj: np.ndarray,
         speed_mps: float,
         *,
         tick=None,
     ) -> dict:
-        """Wrap the hand around the target: the grasp centre onto ``aim_mj`` along the hand's approach axis.
+        """Wrap the hand around the target: the grasp centre G onto ``G_mj`` along the hand's approach axis.
 
-        The path is planned for the wrist at ``q_final_rad`` (the user sees where the wrist goes). The user
-        keeps the closing axis the wrist set and turns the forearm about it only, so that the hand's approach
-        points along the user's own approach direction ``approach_mj`` (the 2R wrist cannot turn about the
-        closing axis; the paper's user wraps the hand around the object during t_grasp). Returns what happened.
+        The path is planned for the wrist at ``q_final_rad`` (the user sees where the wrist goes). The hand's
+        orientation is the wrist's times the forearm's; the user can point the forearm anywhere (elbow and
+        shoulder) but cannot roll it about its own long axis (pronation-supination is the prosthesis' PS joint):
+        of the forearm rotation that would put the hand frame onto ``R_H_des`` (closing axis x, approach z;
+        the closing axis may be reversed, a grasp is symmetric) the user makes only the *swing* part, the
+        rotation about axes perpendicular to the forearm, at most ``max_forearm_turn_deg``; the *twist* about
+        the forearm axis is left (it is the wrist's job). With the authors' mapping the camera axis is 45 deg
+        from the grasp approach about the closing axis, which only the arm can turn ("wrapping the hand
+        around the object").
+
+        The user backs the hand off along their own approach ``approach_mj`` (wrap_backoff_m), waits for the
+        wrist to reach its target (they see the hand), turns the forearm about G and goes to ``wrap_depth_m``
+        in front of ``G_mj``, and moves in along the hand's approach; they stop when the hand meets
+        resistance (``stop_force_n`` from anything else, ``target_stop_force_n`` from the target).
+        Returns what happened.
         """
-        from byogg.geometry.se3 import so3_exp
         from byogg.sim.hannes_mjcf import grasp_frame_in_ee
 
         T_F = self.sim.forearm()
         T_bH = self.hand.kinematics.fk(q_final_rad) @ grasp_frame_in_ee(self.hand.config, self.cfg.hand)
         R_H = T_F[:3, :3] @ T_bH[:3, :3]
-        x, z = R_H[:, 0], R_H[:, 2]
-        u = np.asarray(approach_mj, dtype=np.float64)
-        u_perp = u - float(u @ x) * x
-        turn = 0.0
-        R_c = np.eye(3)
-        if np.linalg.norm(u_perp) > 0.3:
-            u_perp /= np.linalg.norm(u_perp)
-            turn = math.atan2(float(np.cross(z, u_perp) @ x), float(z @ u_perp))
-            turn = float(
-                np.clip(
-                    turn,
-                    -math.radians(self.cfg.max_forearm_turn_deg),
-                    math.radians(self.cfg.max_forearm_turn_deg),
-                )
-            )
-            R_c = so3_exp(turn * x)
+        R_des = np.asarray(R_H_des, dtype=np.float64)
+        if float(R_des[:, 0] @ R_H[:, 0]) < 0:  # the symmetric grasp: closing axis reversed
+            R_des = R_des @ np.diag([-1.0, -1.0, 1.0])
+        R_turn, turn, twist = _forearm_turn(
+            T_F[:3, :3],
+            T_bH[:3, :3],
+            R_des,
+            math.radians(self.cfg.max_forearm_turn_deg),
+            math.radians(self.cfg.max_forearm_twist_deg),
+        )
+        R_F2 = R_turn @ T_F[:3, :3]
+        R_H2 = R_F2 @ T_bH[:3, :3]
         G_now = T_F[:3, 3] + T_F[:3, :3] @ T_bH[:3, 3]
-        T_F2 = np.eye(4)
-        T_F2[:3, :3] = R_c @ T_F[:3, :3]
-        p_FH = T_F2[:3, :3] @ T_bH[:3, 3]
-        a = R_c @ z
-        pre = aim_mj - self.cfg.wrap_depth_m * a
-        end = aim_mj + self.cfg.wrap_push_m * a
-        # back off along the own approach (hand clear of the object), turn and go to the waypoint, then in
+        a = R_H2[:, 2]
+        G_goal = np.asarray(G_mj, dtype=np.float64)
+        pre = G_goal - self.cfg.wrap_depth_m * a
+        end = G_goal + self.cfg.wrap_push_m * a
+        u = np.asarray(approach_mj, dtype=np.float64)
         back = G_now - self.cfg.wrap_backoff_m * u / max(np.linalg.norm(u), 1e-9)
-        waypoints = [G_now, back, pre, end]
-        frames = [T_F[:3, :3], T_F[:3, :3], T_F2[:3, :3], T_F2[:3, :3]]
-        p_of = [T_F[:3, :3] @ T_bH[:3, 3], T_F[:3, :3] @ T_bH[:3, 3], p_FH, p_FH]
-        stopped = False
+
+        def forearm_for(G: np.ndarray, R_F: np.ndarray) -> np.ndarray:
+            T = np.eye(4)
+            T[:3, :3] = R_F
+            T[:3, 3] = G - R_F @ T_bH[:3, 3]
+            return T
+
+        stopped = ""
         t_start = self.t
-        for i in range(1, len(waypoints)):
-            L = float(np.linalg.norm(waypoints[i] - waypoints[i - 1]))
-            dur = max(0.25, L / speed_mps)
-            T_to = np.eye(4)
-            T_to[:3, :3] = frames[i]
-            T_to[:3, 3] = waypoints[i] - p_of[i]
-            last = i == len(waypoints) - 1
-            stop, _ = move_forearm(
-                self.sim,
-                T_to,
-                dur,
-                tremor=self.tremor,
-                stop_force_n=self.cfg.stop_force_n if last else 3 * self.cfg.stop_force_n,
-                target_body=self.target.body_id if last else None,
-                target_stop_force_n=self.cfg.target_stop_force_n,
-                on_step=lambda k: (self._record(), tick(self.t) if tick and k % 5 == 0 else None),
-            )
-            if stop:
-                stopped = True
-                break
+        on_step = lambda k: (self._record(), tick(self.t) if tick and k % 5 == 0 else None)  # noqa: E731
+        # 1. back off (the open hand may touch the target at the end of the reach: no stop here)
+        move_forearm(
+            self.sim,
+            forearm_for(back, T_F[:3, :3]),
+            max(0.25, self.cfg.wrap_backoff_m / speed_mps),
+            tremor=self.tremor,
+            on_step=on_step,
+        )
+        # 2. the user waits (hand clear of the object) until the wrist has (nearly) reached its target
+        t_wait = 0.0
+        while t_wait < 1.5 and float(np.max(np.abs(self.sim.wrist_q() - q_final_rad))) > math.radians(3.0):
+            self.step_time(0.02)
+            t_wait += 0.02
+            if tick:
+                tick(self.t)
+        G_back = self.sim.T_mj_grasp()[:3, 3]
+        # 3. turn about G and go in front of the grasp (G moves on a straight line, the hand turns about it)
+        dur = max(0.4, float(np.linalg.norm(pre - G_back)) / speed_mps, abs(turn) / math.radians(120.0))
+        stop, _ = _move_grasp_centre(
+            self,
+            G_back,
+            pre,
+            T_F[:3, :3],
+            R_F2,
+            T_bH,
+            dur,
+            stop_force_n=3 * self.cfg.stop_force_n,
+            on_step=on_step,
+        )
+        if stop:
+            stopped = "turn"
+        # 4. in along the hand's approach, onto the grasp
+        G_from = self.sim.T_mj_grasp()[:3, 3]
+        log.debug(
+            "wrap: pre %s reached %s (back %s)", np.round(pre, 3), np.round(G_from, 3), np.round(G_back, 3)
+        )
+        R_from = self.sim.forearm()[:3, :3]
+        L = float(np.linalg.norm(end - G_from))
+        stop, _ = _move_grasp_centre(
+            self,
+            G_from,
+            end,
+            R_from,
+            R_F2,
+            T_bH,
+            max(0.3, L / speed_mps),
+            stop_force_n=self.cfg.stop_force_n,
+            target_body=self.target.body_id,
+            target_stop_force_n=self.cfg.target_stop_force_n,
+            on_step=on_step,
+        )
+        if stop:
+            stopped = stopped or "in"
+        TH = self.sim.T_mj_grasp()
         out = {
             "stopped": stopped,
             "wrap_s": round(self.t - t_start, 3),
             "forearm_turn_deg": round(math.degrees(turn), 1),
+            "forearm_twist_deg": round(math.degrees(twist), 1),
+            "G_error_m": round(float(np.linalg.norm(TH[:3, 3] - G_goal)), 4),
+            "closing_axis_error_deg": round(
+                math.degrees(math.acos(min(1.0, abs(float(TH[:3, 0] @ R_des[:, 0]))))), 1
+            ),
+            "approach_error_deg": round(
+                math.degrees(math.acos(np.clip(float(TH[:3, 2] @ R_des[:, 2]), -1, 1))), 1
+            ),
         }
-        TH = self.sim.T_mj_grasp()
-        log.debug(
-            "wrap %s: G - aim %s, hand closing %s approach %s, user approach %s",
-            out,
-            np.round(TH[:3, 3] - aim_mj, 3),
-            np.round(TH[:3, 0], 2),
-            np.round(TH[:3, 2], 2),
-            np.round(u, 2),
-        )
+        log.debug("wrap %s: G - goal %s", out, np.round(TH[:3, 3] - G_goal, 3))
+        self.last_wrap = out
+        self.table_guard = True  # from here on the hand closes
         return out
 
     def wait_fingers(self, max_s: float = 1.5, tick=None) -> None:
@@ -489,6 +573,7 @@ class _World:
                 break
 
     def judge(self, tick=None) -> JudgeResult:
+        self.table_guard = False
         t_now = self.t
         cnt = [0]
 
@@ -507,6 +592,110 @@ class _World:
             tremor=self.tremor,
             on_step=on_step,
         )
+
+
+def _forearm_turn(
+    R_F: np.ndarray,
+    R_H_F: np.ndarray,
+    R_H_des: np.ndarray,
+    max_swing_rad: float,
+    max_twist_rad: float,
+    approach_weight: float = 4.0,
+) -> tuple[np.ndarray, float, float]:
+    """The forearm rotation a user makes to put the hand onto a desired orientation.
+
+    The forearm can *swing* about any axis perpendicular to its long axis (base y; elbow and shoulder point
+    it anywhere) but barely *twist* about that axis (a socket or a bypass stops forearm pronation-supination;
+    shoulder rotation and trunk lean roll it a little). The turn ``R = exp(swing) exp(twist)`` (forearm frame,
+    each part clamped to its limit) is chosen to put the hand's approach (z) on the desired one first and its
+    closing axis (x) on the desired one (either sign) second: cost ``w (1 - z.z_des) + (1 - |x.x_des|)``.
+
+    Args:
+        R_F: (3, 3) forearm orientation now, world.
+        R_H_F: (3, 3) hand (grasp frame) orientation in the forearm frame (the wrist's target).
+        R_H_des: (3, 3) desired hand orientation, world (columns: closing axis, -, approach).
+        max_swing_rad, max_twist_rad: the limits.
+        approach_weight: weight of the approach error against the closing-axis error.
+
+    Returns:
+        ``(R_turn, swing_rad, twist_rad)``: ``R_turn @ R_F`` is the forearm orientation reached (world).
+    """
+    from scipy.optimize import minimize
+
+    from byogg.geometry.se3 import so3_exp
+
+    z_des, x_des = R_H_des[:, 2], R_H_des[:, 0]
+
+    def turn(p: np.ndarray) -> np.ndarray:
+        sw = np.array([p[0], 0.0, p[1]])
+        n = float(np.linalg.norm(sw))
+        if n > max_swing_rad:
+            sw *= max_swing_rad / n
+        tw = float(np.clip(p[2], -max_twist_rad, max_twist_rad))
+        return so3_exp(sw) @ so3_exp(np.array([0.0, tw, 0.0]))
+
+    def cost(p: np.ndarray) -> float:
+        R_H = R_F @ turn(p) @ R_H_F
+        return approach_weight * (1.0 - float(R_H[:, 2] @ z_des)) + (1.0 - abs(float(R_H[:, 0] @ x_des)))
+
+    best = None
+    for p0 in (np.zeros(3), np.array([0.5, 0.0, 0.0]), np.array([0.0, 0.5, 0.0]), np.array([-0.5, 0.0, 0.0])):
+        r = minimize(cost, p0, method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-7, "maxiter": 600})
+        if best is None or r.fun < best.fun:
+            best = r
+    assert best is not None
+    p = best.x
+    D = turn(p)
+    sw = min(float(np.hypot(p[0], p[1])), max_swing_rad)
+    tw = float(np.clip(p[2], -max_twist_rad, max_twist_rad))
+    return R_F @ D @ R_F.T, sw, tw
+
+
+def _move_grasp_centre(
+    w: _World,
+    G0: np.ndarray,
+    G1: np.ndarray,
+    R0: np.ndarray,
+    R1: np.ndarray,
+    T_bH: np.ndarray,
+    duration_s: float,
+    *,
+    stop_force_n: float | None = None,
+    target_body: int | None = None,
+    target_stop_force_n: float | None = None,
+    on_step=None,
+) -> tuple[str, float]:
+    """Move the forearm so that the grasp centre goes along the segment ``G0 -> G1`` (minimum jerk) while the
+    forearm turns from ``R0`` to ``R1`` (geodesic), the hand at ``T_bH`` in the forearm; physics stepping, the
+    user's tremor added; stops early on resistance like :func:`byogg.sim.judge.move_forearm` and returns
+    why (``"other"``: the table or another object, ``"target"``, ``""``: not stopped) and the time taken."""
+    from byogg.geometry.se3 import so3_exp, so3_log
+    from byogg.sim.analytic import minimum_jerk
+
+    sim = w.sim
+    dt = float(sim.model.opt.timestep)
+    n = max(1, int(round(duration_s / dt)))
+    rv = so3_log(R0.T @ R1)
+    p = T_bH[:3, 3]
+    for k in range(1, n + 1):
+        s = float(minimum_jerk(np.array([k / n]))[0])
+        R = R0 @ so3_exp(s * rv)
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = (1 - s) * G0 + s * G1 - R @ p + w.tremor(float(sim.data.time))
+        sim.set_forearm(T)
+        sim.step(1)
+        if on_step is not None:
+            on_step(k)
+        if stop_force_n is not None and k % 2 == 0:
+            if target_body is not None and target_stop_force_n is not None:
+                if sim.contact_force_other(exclude_body=target_body) > stop_force_n:
+                    return "other", k * dt
+                if sim.contacts_with(target_body).normal_force_n > target_stop_force_n:
+                    return "target", k * dt
+            elif sim.contact_force_other() > stop_force_n:
+                return "other", k * dt
+    return "", n * dt
 
 
 class _Recorder:
@@ -625,6 +814,7 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     res.t_trigger_s = res.start_s = float(t_trig)
     # 2. the reference frame and the grasps
     frame0 = w.render_frame(0)
+    T_mj_F0 = w.sim.T_mj_cam()  # where the reference frame really is (the user sees the object, not F0)
     try:
         ref = pipe.on_trigger(frame0)
     except Exception as exc:  # a component failing on this frame is a failed trial, not a crash
@@ -651,6 +841,7 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         if sel.triggered and sel.index is not None:
             cmd, _ = pipe.map_grasp(sel.index, st.odometry.T_world_cam)
             state["cmd"] = cmd
+            state["grasp"] = ref.grasps[sel.index]
             if log.isEnabledFor(logging.DEBUG):
                 g = ref.grasps[sel.index]
                 mp = pipe.hand.solve(g, st.odometry.T_world_cam)
@@ -696,7 +887,9 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     w.step_time(w.subject.reaction_s(w.rng_user))
     tick(w.t)
     q_final = w.sim.wrist_targets_rad(cmd)
-    info = w.wrap(q_final, w.plan.aim_mj, w.plan.approach_mj, w.subject.wrap_speed_mps, tick=tick)
+    G_mj, R_H_des = _grasp_in_mj(state["grasp"], T_mj_F0)
+    info = w.wrap(q_final, G_mj, R_H_des, w.plan.approach_mj, w.subject.wrap_speed_mps, tick=tick)
+    _note_wrap(res, info)
     TH = w.sim.T_mj_grasp()
     log.debug(
         "trial %d: wrap %s, G - aim %s, wrist %s deg, hand closing %s approach %s",
@@ -723,6 +916,32 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
 
 def rng_pause(w: _World) -> float:
     return float(w.rng_user.uniform(0.6, 1.2))
+
+
+def _note_wrap(res: TrialResult, info: dict) -> None:
+    res.wrap_stop = str(info["stopped"])
+    res.grasp_error_m = float(info["G_error_m"])
+    res.closing_axis_error_deg = float(info["closing_axis_error_deg"])
+    res.approach_error_deg = float(info["approach_error_deg"])
+
+
+def _grasp_in_mj(g, T_mj_F0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The selected grasp in the MuJoCo world: the point between its finger contacts (where the hand should
+    close) and the hand rotation it asks for (columns: closing axis = baseline, approach x baseline, approach)."""
+    R = T_mj_F0[:3, :3]
+    b = R @ np.asarray(g.baseline, dtype=np.float64)
+    a = R @ np.asarray(g.approach, dtype=np.float64)
+    c = np.asarray(g.contact_m, dtype=np.float64) + 0.5 * float(g.width_m) * np.asarray(g.baseline)
+    G = T_mj_F0[:3, :3] @ c + T_mj_F0[:3, 3]
+    return G, np.stack([b, np.cross(a, b), a], 1)
+
+
+def _ssc_target_rotation(w: _World) -> np.ndarray:
+    """The hand rotation of the SSC user's ideal grasp: approach = the reach's, closing axis horizontal."""
+    a = np.asarray(w.plan.approach_mj, dtype=np.float64)
+    b = np.cross(a, np.array([0.0, 0.0, 1.0]))
+    b = b / np.linalg.norm(b) if np.linalg.norm(b) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    return np.stack([b, np.cross(a, b), a], 1)
 
 
 def _ssc_target_q(w: _World) -> np.ndarray:
@@ -797,7 +1016,8 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         return _fail(res, "timeout", w.t)
     # 3. wrap, close by EMG, judge
     user.react()
-    w.wrap(q, w.plan.aim_mj, w.plan.approach_mj, w.subject.wrap_speed_mps)
+    info = w.wrap(q, w.plan.aim_mj, _ssc_target_rotation(w), w.plan.approach_mj, w.subject.wrap_speed_mps)
+    _note_wrap(res, info)
     user.react()
     user.close_hand()
     log.debug("trial %d: closed, contacts %s", spec.trial, w.sim.contacts_with(w.target.body_id))
@@ -931,6 +1151,10 @@ def run_trials(
         "n_objects": cfg.n_objects,
         "t_grasp_s": cfg.t_grasp_s,
         "trigger_distance_m": cfg.trigger_distance_m,
+        # every parameter (hand, user, judge): parts of a run with another hand model are not reused
+        "config_sha1": hashlib.sha1(
+            json.dumps(asdict(cfg), default=str, sort_keys=True).encode()
+        ).hexdigest()[:16],
     }
     cfg_file = out / "config.json"
     if cfg_file.exists() and json.loads(cfg_file.read_text()).get("run") != desc:
