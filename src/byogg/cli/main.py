@@ -49,6 +49,11 @@ def _register_commands() -> None:
     from byogg.cli.sim_cmd import sim_group
 
     cli.add_command(sim_group)
+    from byogg.cli.depth_cmd import depth_cmd
+    from byogg.cli.train_cmd import train_group
+
+    cli.add_command(train_group)
+    cli.add_command(depth_cmd)
 
 
 _register_commands()

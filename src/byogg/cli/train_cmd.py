@@ -1,0 +1,198 @@
+"""``byogg train ...``: train the learned depth models (needs the ``torch`` extra)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+@click.group("train")
+def train_group() -> None:
+    """Train learned components (torch extra)."""
+
+
+@train_group.command("depth")
+@click.option(
+    "--data",
+    "data",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Training folder (byogg synth depth-dataset layout: rgb/, depth/, intrinsics.txt).",
+)
+@click.option(
+    "--config", "config_path", required=True, type=click.Path(path_type=Path), help="Training recipe (TOML)."
+)
+@click.option(
+    "--out",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Run folder: last.pt, best.pt, metrics.csv, config.json, model.onnx; an existing run is resumed.",
+)
+@click.option(
+    "--val",
+    "val",
+    default=None,
+    type=click.Path(path_type=Path),
+    help="Validation folder (overrides data.val).",
+)
+@click.option("--epochs", default=None, type=click.IntRange(min=1), help="Override train.epochs.")
+@click.option(
+    "--device", default=None, type=click.Choice(["auto", "cpu", "cuda"]), help="Override train.device."
+)
+@click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
+def train_depth_cmd(
+    data: Path,
+    config_path: Path,
+    out: Path,
+    val: Path | None,
+    epochs: int | None,
+    device: str | None,
+    no_progress: bool,
+) -> None:
+    """Train a monocular metric depth network (SigLoss + gradient matching; resumable)."""
+    from dataclasses import replace
+
+    from byogg.errors import require_package
+
+    require_package("torch", "torch")
+    from byogg.training.config import load_train_config
+    from byogg.training.data import list_pairs
+    from byogg.training.train import train_depth
+
+    cfg = load_train_config(config_path)
+    if val is not None:
+        cfg = replace(cfg, data=replace(cfg.data, val=str(val)))
+    if cfg.data.val:
+        list_pairs(cfg.data.val)
+    list_pairs(data)
+    if epochs is not None or device is not None:
+        cfg = replace(
+            cfg,
+            train=replace(cfg.train, epochs=epochs or cfg.train.epochs, device=device or cfg.train.device),
+        )
+    res = train_depth(cfg, out, data=data, progress=False if no_progress else None)
+    b = res["best"]
+    click.echo(
+        f"trained {res['epochs_done']} epochs; best epoch {b.get('epoch')} ({b.get('by')} {b.get('score', float('nan')):.4f})"
+    )
+    if res["onnx"]:
+        click.echo(f"onnx: {res['onnx']}")
+    click.echo(f"run: {out}/ (last.pt, best.pt, metrics.csv, config.json)")
+
+
+def _data_command(folder: str, role: str) -> dict:
+    """How a depth-dataset folder was made, from its meta.json (None fields when it has none)."""
+    import json
+
+    meta_path = Path(folder) / "meta.json"
+    meta = json.loads(meta_path.read_text()) if folder and meta_path.is_file() else {}
+    out = {
+        "role": role,
+        "folder": folder,
+        **{k: meta.get(k) for k in ("generator", "seed", "n_images", "split")},
+    }
+    if meta.get("generator") == "byogg.sim.depth_dataset":
+        out["command"] = (
+            f"byogg synth depth-dataset --n {meta['n_images']} --seed {meta['seed']} "
+            f"--split-objects {meta['split']} --out {folder}"
+        )
+    return out
+
+
+@train_group.command("export")
+@click.argument("checkpoint", type=click.Path(path_type=Path))
+@click.option(
+    "--out", required=True, type=click.Path(path_type=Path), help="ONNX file to write (and its recipe .json)."
+)
+@click.option(
+    "--size",
+    nargs=2,
+    type=int,
+    default=None,
+    help="Export input width height (default: the run's input size).",
+)
+@click.option(
+    "--test-metrics",
+    "test_metrics",
+    default=None,
+    type=click.Path(path_type=Path),
+    help="metrics.json of `byogg eval depth` to record in the recipe.",
+)
+def train_export_cmd(
+    checkpoint: Path, out: Path, size: tuple[int, int] | None, test_metrics: Path | None
+) -> None:
+    """Export a `tiny` checkpoint (best.pt / last.pt) to ONNX, check it against torch, write OUT.json (the recipe)."""
+    import json
+
+    from byogg.errors import ConfigError, InputError, require_package
+    from byogg.io.outputs import write_json
+
+    require_package("torch", "torch")
+    require_package("onnx", "torch")
+    from byogg.training.config import train_config_from_dict
+    from byogg.training.export import export_onnx
+    from byogg.training.models import build_model, load_checkpoint
+
+    if not checkpoint.is_file():
+        raise InputError(f"{checkpoint}: checkpoint file not found")
+    if test_metrics is not None and not test_metrics.is_file():
+        raise InputError(f"{test_metrics}: metrics file not found")
+    try:
+        state = load_checkpoint(checkpoint)
+    except Exception as exc:  # torch raises several types for a bad file
+        raise InputError(f"{checkpoint}: not a readable torch checkpoint ({type(exc).__name__})") from None
+    if not isinstance(state, dict) or "config" not in state or "model" not in state:
+        raise InputError(f"{checkpoint}: not a byogg training checkpoint (expected 'model' and 'config')")
+    saved = state["config"]
+    doc = {k: v for k, v in saved.items() if k in ("model", "data", "train", "loss", "augment")}
+    doc["model"] = {**doc["model"], "encoder_checkpoint": "", "decoder": "random", "decoder_checkpoint": ""}
+    cfg = train_config_from_dict(doc)
+    if cfg.model.name != "tiny":
+        raise ConfigError(
+            f"{checkpoint}: only 'tiny' checkpoints export to the embedded ONNX format, got {cfg.model.name!r}"
+        )
+    model, _ = build_model(cfg.model)
+    model.load_state_dict(state["model"])
+    wh = tuple(size) if size else cfg.data.input_size_wh
+    diff = export_onnx(model, out, wh, metadata={"model": "tiny", "source_checkpoint": checkpoint.name})
+    n_params = sum(p.numel() for p in model.parameters())
+    recipe = {
+        "model": "tiny",
+        "onnx": out.name,
+        "onnx_bytes": out.stat().st_size,
+        "params": n_params,
+        "input_size_wh": list(wh),
+        "onnx_vs_torch_max_abs_m": diff,
+        "checkpoint": {"file": str(checkpoint), "epoch": state.get("epoch"), "best": state.get("best")},
+        "config": saved,
+        "seeds": {"train": saved.get("train", {}).get("seed")},
+        "data": [
+            _data_command(saved["data"].get("train", ""), "train"),
+            _data_command(saved["data"].get("val", ""), "val"),
+        ],
+        "train_command": "byogg train depth --data DATA/train --val DATA/val --config CONFIG --out RUN "
+        "(CONFIG = 'config' below; the shipped weights: configs/tiny_depth.toml, then configs/tiny_depth_finetune.toml, "
+        "see docs/depth.md)",
+        "torch": state.get("torch"),
+    }
+    init = saved["model"].get("encoder_checkpoint") or saved["model"].get("decoder_checkpoint")
+    if init and Path(init).is_file():  # a multi-stage recipe: record the stage it started from
+        prev = load_checkpoint(init)
+        if isinstance(prev, dict) and "config" in prev:
+            recipe["init_from"] = {
+                "file": init,
+                "epoch": prev.get("epoch"),
+                "best": prev.get("best"),
+                "config": prev["config"],
+            }
+            recipe["seeds"]["init_train"] = prev["config"].get("train", {}).get("seed")
+    if test_metrics is not None:
+        ev = json.loads(test_metrics.read_text())
+        recipe["test"] = ev
+        recipe["data"].append(_data_command(ev.get("data", ""), "test"))
+    write_json(out.with_suffix(".json"), recipe)
+    click.echo(
+        f"onnx: {out} ({out.stat().st_size / 1e6:.2f} MB, {n_params / 1e6:.2f} M params, "
+        f"max |onnx - torch| = {diff:.2e} m); recipe: {out.with_suffix('.json')}"
+    )

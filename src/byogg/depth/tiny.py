@@ -1,0 +1,217 @@
+"""The ``tiny`` depth estimator: the embedded monocular metric depth network, run with onnxruntime.
+
+Core install only (numpy, OpenCV, onnxruntime; no torch). The weights ship in the package
+(``byogg/depth/weights/tiny_depth.onnx``) with the recipe they came from next to them
+(``tiny_depth.json``: config, seeds, data commands, measured metrics; see docs/depth.md).
+
+ONNX contract (what :func:`check_onnx_io` accepts):
+
+* input ``image``: (N, 3, H, W) float32 RGB in [0, 1];
+* input ``intrinsics``: (N, 4) float32 ``fx fy cx cy`` in pixels of that input;
+* output ``depth``: (N, 1, H, W) float32 metres along z (OpenCV camera frame).
+
+The frame is resized to ``input_size_wh`` (the intrinsics are scaled with it), the network predicts
+metric depth at that size (it is intrinsics-aware: the focal length rescales its output, so other
+cameras stay metric), and the prediction is resized back to the frame's size bilinearly. Pixels outside
+``[min_depth_m, max_depth_m]`` are invalid (0 in ``depth_m``).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from byogg.depth.base import DEPTH
+from byogg.errors import ConfigError, InputError, WeightsError
+from byogg.geometry.camera import Intrinsics
+from byogg.types import DepthMap, RgbFrame
+
+__all__ = [
+    "TinyDepthConfig",
+    "TinyDepth",
+    "DEFAULT_WEIGHTS",
+    "resize_rgb",
+    "network_input",
+    "check_onnx_io",
+    "ONNX_INPUTS",
+    "ONNX_OUTPUT",
+]
+
+DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "weights" / "tiny_depth.onnx"
+ONNX_INPUTS = {"image": 4, "intrinsics": 2}
+ONNX_OUTPUT = ("depth", 4)
+F32 = NDArray[np.float32]
+
+
+@dataclass(frozen=True, slots=True)
+class TinyDepthConfig:
+    """The embedded depth network.
+
+    Attributes:
+        weights: ONNX file (None: the shipped ``byogg/depth/weights/tiny_depth.onnx``).
+        input_size_wh: network input size (width, height) the frame is resized to (None: the size stored in
+            the ONNX file's metadata ``input_size_wh``, the training size; 320x240 if it has none).
+        threads: onnxruntime intra-op threads (0: onnxruntime's choice).
+        min_depth_m: predictions at or below are invalid.
+        max_depth_m: predictions above are invalid (the training data reaches 3 m).
+        warmup: run the network once when created, so the first frame (the trigger frame) is not slow.
+    """
+
+    weights: str | None = None
+    input_size_wh: tuple[int, int] | None = None
+    threads: int = 2
+    min_depth_m: float = 0.05
+    max_depth_m: float = 3.0
+    warmup: bool = True
+
+    def __post_init__(self) -> None:
+        if self.input_size_wh is not None:
+            wh = tuple(int(v) for v in self.input_size_wh)
+            if len(wh) != 2 or min(wh) < 32:
+                raise ConfigError(
+                    f"depth.tiny.input_size_wh: expected (width, height) >= 32 px, got {self.input_size_wh}"
+                )
+            object.__setattr__(self, "input_size_wh", wh)
+        if self.threads < 0:
+            raise ConfigError(f"depth.tiny.threads: expected >= 0, got {self.threads}")
+        if not 0 <= self.min_depth_m < self.max_depth_m:
+            raise ConfigError(
+                f"depth.tiny: expected 0 <= min_depth_m < max_depth_m, got {self.min_depth_m}, {self.max_depth_m}"
+            )
+
+    @property
+    def weights_path(self) -> Path:
+        return Path(self.weights) if self.weights else DEFAULT_WEIGHTS
+
+
+def resize_rgb(image_rgb_u8: NDArray[np.uint8], size_wh: tuple[int, int]) -> NDArray[np.uint8]:
+    """Resize an (H, W, 3) uint8 image to ``size_wh`` (area averaging when shrinking, bilinear otherwise).
+
+    Training (:mod:`byogg.training.data`) uses this same function, so train and test inputs match.
+    """
+    h, w = image_rgb_u8.shape[:2]
+    if (w, h) == tuple(size_wh):
+        return image_rgb_u8
+    interp = cv2.INTER_AREA if size_wh[0] < w and size_wh[1] < h else cv2.INTER_LINEAR
+    return cv2.resize(image_rgb_u8, tuple(size_wh), interpolation=interp)
+
+
+def network_input(image_rgb_u8: NDArray[np.uint8], intrinsics: Intrinsics) -> tuple[F32, F32]:
+    """The ONNX inputs for one image already at the network size.
+
+    Args:
+        image_rgb_u8: (h, w, 3) uint8 RGB.
+        intrinsics: the camera of that image (size h x w).
+
+    Returns:
+        ``image`` (1, 3, h, w) float32 in [0, 1] and ``intrinsics`` (1, 4) float32 ``fx fy cx cy``.
+    """
+    x = np.ascontiguousarray(image_rgb_u8.transpose(2, 0, 1)[None], dtype=np.float32) * np.float32(1 / 255)
+    k = np.array([[intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy]], dtype=np.float32)
+    return x, k
+
+
+def check_onnx_io(session: Any, path: Path | str) -> None:
+    """Raise :class:`WeightsError` unless ``session`` has the ``tiny`` ONNX contract (names and ranks)."""
+    ins = {i.name: len(i.shape) for i in session.get_inputs()}
+    outs = [(o.name, len(o.shape)) for o in session.get_outputs()]
+    if ins != ONNX_INPUTS or len(outs) != 1 or outs[0] != ONNX_OUTPUT:
+        raise WeightsError(
+            f"{path}: not a 'tiny' depth model: expected inputs image (N,3,H,W) + intrinsics (N,4) and output "
+            f"depth (N,1,H,W), got inputs {ins} and outputs {dict(outs)}"
+        )
+
+
+def _stored_size(session: Any, path: Path) -> tuple[int, int]:
+    meta = session.get_modelmeta().custom_metadata_map
+    if "input_size_wh" not in meta:
+        return (320, 240)
+    try:
+        w, h = (int(v) for v in meta["input_size_wh"].split())
+    except ValueError:
+        raise WeightsError(
+            f"{path}: bad input_size_wh metadata {meta['input_size_wh']!r} (expected 'W H')"
+        ) from None
+    if min(w, h) < 32:
+        raise WeightsError(f"{path}: input_size_wh metadata {w}x{h} is below 32x32")
+    return (w, h)
+
+
+class TinyDepth:
+    """Monocular metric depth with the embedded ONNX network (CPU, onnxruntime)."""
+
+    def __init__(self, cfg: TinyDepthConfig | None = None) -> None:
+        import onnxruntime as ort
+
+        self.cfg = cfg or TinyDepthConfig()
+        path = self.cfg.weights_path
+        if not path.is_file():
+            hint = (
+                " (the shipped weights are missing from the install; retrain with docs/depth.md)"
+                if path == DEFAULT_WEIGHTS
+                else ""
+            )
+            raise WeightsError(f"{path}: 'tiny' depth weights file not found{hint}; expected an ONNX file")
+        so = ort.SessionOptions()
+        so.intra_op_num_threads = self.cfg.threads
+        so.inter_op_num_threads = 1
+        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        try:
+            self.session = ort.InferenceSession(os.fspath(path), so, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime raises its own exception types
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise WeightsError(f"{path}: not a readable ONNX model ({msg})") from None
+        check_onnx_io(self.session, path)
+        self.path = path
+        self.input_size_wh: tuple[int, int] = self.cfg.input_size_wh or _stored_size(self.session, path)
+        if self.cfg.warmup:
+            w, h = self.input_size_wh
+            x = np.zeros((1, 3, h, w), np.float32)
+            k = np.array([[w, w, (w - 1) / 2, (h - 1) / 2]], np.float32)
+            self.session.run(None, {"image": x, "intrinsics": k})
+
+    def predict_array(self, image_rgb_u8: np.ndarray, intrinsics: Intrinsics) -> F32:
+        """Unmasked metric depth (H, W) float32 metres for one (H, W, 3) uint8 RGB image of ``intrinsics``' size.
+
+        Raises:
+            InputError: wrong dtype, channel count, size, or a size that disagrees with the intrinsics.
+        """
+        img = image_rgb_u8
+        if not isinstance(img, np.ndarray) or img.dtype != np.uint8:
+            raise InputError(
+                f"depth.tiny: expected a uint8 RGB image, got {getattr(img, 'dtype', type(img).__name__)}"
+            )
+        if img.ndim != 3 or img.shape[2] != 3:
+            raise InputError(f"depth.tiny: expected an (H, W, 3) RGB image, got shape {img.shape}")
+        h, w = img.shape[:2]
+        if (w, h) != intrinsics.size_wh:
+            raise InputError(
+                f"depth.tiny: image is {w}x{h} but the intrinsics are for {intrinsics.width_px}x{intrinsics.height_px}"
+            )
+        if min(w, h) < 32:
+            raise InputError(f"depth.tiny: image too small ({w}x{h}); expected at least 32x32")
+        size = self.input_size_wh
+        x, k = network_input(resize_rgb(img, size), intrinsics.scaled(*size))
+        (y,) = self.session.run(None, {"image": x, "intrinsics": k})
+        d = np.asarray(y, dtype=np.float32).reshape(size[1], size[0])
+        if (w, h) != size:
+            d = cv2.resize(d, (w, h), interpolation=cv2.INTER_LINEAR)
+        return d
+
+    def predict(self, frame: RgbFrame) -> DepthMap:
+        """Metric depth of ``frame`` (its size and intrinsics), invalid outside the configured band."""
+        d = self.predict_array(frame.image_rgb_u8, frame.intrinsics)
+        return DepthMap.from_raw(d, frame.intrinsics, min_m=self.cfg.min_depth_m, max_m=self.cfg.max_depth_m)
+
+
+@DEPTH.register(
+    "tiny", config=TinyDepthConfig, summary="embedded monocular metric depth CNN (ONNX, CPU, shipped weights)"
+)
+def _make_tiny(cfg: TinyDepthConfig) -> TinyDepth:
+    return TinyDepth(cfg)

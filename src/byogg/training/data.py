@@ -1,0 +1,183 @@
+"""Reading a depth-dataset folder for training, and the augmentations.
+
+Folder layout (``byogg synth depth-dataset``, DESIGN.md §3 style): ``rgb/*.png|jpg``, ``depth/*.png``
+(uint16 mm, 0 = no value, same stem), ``intrinsics.txt`` (one camera for all images).
+Images are resized once to the training size with the same function the ``tiny`` component uses
+(:func:`byogg.depth.tiny.resize_rgb`; depth by nearest neighbour) and kept in memory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from byogg.depth.tiny import resize_rgb
+from byogg.errors import ConfigError, InputError
+from byogg.geometry.camera import Intrinsics
+from byogg.io.calibration import read_intrinsics
+from byogg.io.images import IMAGE_SUFFIXES, read_depth_png, read_rgb
+
+__all__ = ["DepthFolder", "AugmentConfig", "augment", "list_pairs"]
+
+
+def list_pairs(root: str | Path) -> list[tuple[Path, Path]]:
+    """(rgb, depth) file pairs of a dataset folder, sorted by name.
+
+    Raises:
+        InputError: no ``rgb/`` or ``depth/`` folder, no images, or an image without its depth file.
+    """
+    root = Path(root)
+    rgb_dir, depth_dir = root / "rgb", root / "depth"
+    if not rgb_dir.is_dir() or not depth_dir.is_dir():
+        raise InputError(f"{root}: not a depth dataset (expected rgb/ and depth/ folders)")
+    rgbs = sorted(p for p in rgb_dir.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    if not rgbs:
+        raise InputError(f"{rgb_dir}: no images")
+    pairs = []
+    for p in rgbs:
+        d = depth_dir / f"{p.stem}.png"
+        if not d.is_file():
+            raise InputError(f"{d}: depth file missing for {p.name}")
+        pairs.append((p, d))
+    return pairs
+
+
+class DepthFolder:
+    """All pairs of a dataset folder at ``size_wh``, in memory.
+
+    Attributes:
+        rgb_u8: (N, h, w, 3) uint8.
+        depth_mm: (N, h, w) uint16 millimetres (0 = no value).
+        intrinsics: camera of the resized images.
+        names: file stems.
+    """
+
+    def __init__(
+        self, root: str | Path, size_wh: tuple[int, int], limit: int | None = None, progress: bool = False
+    ) -> None:
+        from tqdm import tqdm
+
+        pairs = list_pairs(root)[: limit or None]
+        first = read_rgb(pairs[0][0])
+        K_full = read_intrinsics(Path(root) / "intrinsics.txt", size_wh=(first.shape[1], first.shape[0]))
+        w, h = size_wh
+        self.intrinsics: Intrinsics = K_full.scaled(w, h)
+        self.rgb_u8 = np.empty((len(pairs), h, w, 3), np.uint8)
+        self.depth_mm = np.empty((len(pairs), h, w), np.uint16)
+        self.names = [p.stem for p, _ in pairs]
+        for i, (pr, pd) in enumerate(
+            tqdm(pairs, desc=f"loading {Path(root).name}", disable=not progress, unit="img")
+        ):
+            rgb, depth = read_rgb(pr), read_depth_png(pd)
+            if rgb.shape[:2] != (K_full.height_px, K_full.width_px) or depth.shape != rgb.shape[:2]:
+                raise InputError(
+                    f"{pr}: expected {K_full.width_px}x{K_full.height_px} rgb and depth, got {rgb.shape} / {depth.shape}"
+                )
+            self.rgb_u8[i] = resize_rgb(rgb, size_wh)
+            mm = np.round(depth * 1000.0).astype(np.uint16)
+            self.depth_mm[i] = (
+                cv2.resize(mm, size_wh, interpolation=cv2.INTER_NEAREST)
+                if (w, h) != (mm.shape[1], mm.shape[0])
+                else mm
+            )
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def item(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Image (h, w, 3) uint8, depth (h, w) float32 metres, intrinsics (4,) float32 ``fx fy cx cy``."""
+        K = self.intrinsics
+        return (
+            self.rgb_u8[i],
+            self.depth_mm[i].astype(np.float32) / 1000.0,
+            np.array([K.fx, K.fy, K.cx, K.cy], np.float32),
+        )
+
+
+@dataclass(frozen=True)
+class AugmentConfig:
+    """Training augmentations (each drawn per sample).
+
+    Attributes:
+        p_flip: probability of a horizontal flip (cx is mirrored).
+        brightness: image scaled by a factor in [1 - b, 1 + b].
+        contrast: deviation from the mean scaled by [1 - c, 1 + c].
+        saturation: deviation from the grey image scaled by [1 - s, 1 + s].
+        channel_gain: each RGB channel scaled by [1 - g, 1 + g] (white balance).
+        noise_std: Gaussian pixel noise (0-255 units).
+        p_zoom: probability of a zoom crop (changes the focal length: teaches the focal rescaling).
+        max_zoom: largest zoom factor (crop of 1 / zoom of the image, resized back).
+    """
+
+    p_flip: float = 0.5
+    brightness: float = 0.3
+    contrast: float = 0.3
+    saturation: float = 0.3
+    channel_gain: float = 0.08
+    noise_std: float = 3.0
+    p_zoom: float = 0.3
+    max_zoom: float = 1.25
+
+    def __post_init__(self) -> None:
+        for name in ("p_flip", "p_zoom", "brightness", "contrast", "saturation", "channel_gain"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ConfigError(f"augment.{name}: expected in [0, 1], got {getattr(self, name)}")
+        if self.noise_std < 0 or self.max_zoom < 1:
+            raise ConfigError(
+                f"augment: expected noise_std >= 0 and max_zoom >= 1, got {self.noise_std}, {self.max_zoom}"
+            )
+
+
+def augment(
+    rgb: np.ndarray, depth_m: np.ndarray, K: np.ndarray, cfg: AugmentConfig, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One augmented copy of a sample (same sizes): zoom crop, flip, colour jitter, noise.
+
+    Args:
+        rgb: (h, w, 3) uint8; depth_m: (h, w) float32 metres; K: (4,) ``fx fy cx cy`` of that image.
+        cfg: the augmentations. rng: the random source.
+
+    Returns:
+        ``rgb`` (h, w, 3) float32 in [0, 1], ``depth_m`` (h, w) float32, ``K`` (4,) float32.
+    """
+    h, w = depth_m.shape
+    K = K.astype(np.float64).copy()
+    if cfg.p_zoom > 0 and rng.random() < cfg.p_zoom and cfg.max_zoom > 1:
+        z = rng.uniform(1.0, cfg.max_zoom)
+        cw, ch = w / z, h / z
+        x0, y0 = rng.uniform(0, w - cw), rng.uniform(0, h - ch)
+        M = np.array(
+            [[z, 0, -x0 * z], [0, z, -y0 * z]], np.float64
+        )  # crop pixel edges map to [0, w] x [0, h]
+        # pixel centres: u' + 0.5 = z (u + 0.5 - x0)
+        M[:, 2] += 0.5 * (z - 1)
+        rgb = cv2.warpAffine(rgb, M, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+        depth_m = cv2.warpAffine(
+            depth_m, M, (w, h), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+        )
+        K[0] *= z
+        K[1] *= z
+        K[2] = z * (K[2] + 0.5 - x0) - 0.5
+        K[3] = z * (K[3] + 0.5 - y0) - 0.5
+    if rng.random() < cfg.p_flip:
+        rgb = rgb[:, ::-1]
+        depth_m = depth_m[:, ::-1]
+        K[2] = (w - 1) - K[2]
+    x = rgb.astype(np.float32)
+    if cfg.brightness:
+        x *= rng.uniform(1 - cfg.brightness, 1 + cfg.brightness)
+    if cfg.contrast:
+        m = x.mean()
+        x = (x - m) * rng.uniform(1 - cfg.contrast, 1 + cfg.contrast) + m
+    if cfg.saturation:
+        grey = x.mean(axis=2, keepdims=True)
+        x = (x - grey) * rng.uniform(1 - cfg.saturation, 1 + cfg.saturation) + grey
+    if cfg.channel_gain:
+        x *= rng.uniform(1 - cfg.channel_gain, 1 + cfg.channel_gain, size=3).astype(np.float32)
+    if cfg.noise_std:
+        x += np.float32(cfg.noise_std) * rng.standard_normal(size=x.shape, dtype=np.float32)
+    x = np.clip(x, 0, 255) * np.float32(1 / 255)
+    return np.ascontiguousarray(x), np.ascontiguousarray(depth_m, dtype=np.float32), K.astype(np.float32)

@@ -1,0 +1,77 @@
+"""Our ONNX export of the tiny network against the torch model (<= 1e-4 m), and the component against torch."""
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("onnx")
+
+from byogg.depth.tiny import TinyDepth, TinyDepthConfig, network_input, resize_rgb  # noqa: E402
+from byogg.geometry.camera import Intrinsics  # noqa: E402
+from byogg.training.export import compare_onnx, export_onnx  # noqa: E402
+from byogg.training.tiny_net import TinyDepthNet, TinyNetConfig  # noqa: E402
+
+
+def _random_net(seed=0):
+    torch.manual_seed(seed)
+    net = TinyDepthNet(
+        TinyNetConfig(
+            encoder_channels=(8, 12, 16, 24, 32),
+            encoder_blocks=(0, 1, 1, 1, 1),
+            decoder_channels=(8, 12, 16, 24),
+        )
+    )
+    with torch.no_grad():  # non-trivial BatchNorm statistics, so the folded BN is exercised
+        for m in net.modules():
+            if isinstance(m, torch.nn.BatchNorm2d):
+                m.running_mean.uniform_(-0.5, 0.5)
+                m.running_var.uniform_(0.5, 2.0)
+                m.weight.uniform_(0.5, 1.5)
+                m.bias.uniform_(-0.2, 0.2)
+    return net.eval()
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    net = _random_net()
+    path = tmp_path_factory.mktemp("onnx") / "tiny.onnx"
+    diff = export_onnx(net, path, (96, 64))
+    return net, path, diff
+
+
+def test_tiny_onnx_parity_export_size(exported):
+    net, path, diff = exported
+    assert diff <= 1e-4
+    g = torch.Generator().manual_seed(3)
+    x = torch.rand(2, 3, 64, 96, generator=g)
+    K = torch.tensor([[80.0, 82.0, 47.5, 31.5], [60.0, 60.0, 40.0, 30.0]])
+    d = compare_onnx(net, path, x, K)
+    with torch.no_grad():
+        scale = float(net(x, K).abs().max())
+    assert scale > 0.01  # the comparison is not between two zero maps
+    assert d <= 1e-4
+
+
+def test_tiny_onnx_parity_other_size(exported):
+    net, path, _ = exported
+    x = torch.rand(1, 3, 120, 160, generator=torch.Generator().manual_seed(4))  # dynamic H, W
+    K = torch.tensor([[150.0, 150.0, 79.5, 59.5]])
+    assert compare_onnx(net, path, x, K) <= 1e-4
+
+
+def test_tiny_component_matches_torch(exported):
+    """The onnxruntime component (resize, intrinsics scaling, upsampling) equals torch on the same inputs."""
+    net, path, _ = exported
+    K = Intrinsics(fx=120.0, fy=118.0, cx=99.0, cy=76.0, width_px=200, height_px=150)
+    img = np.random.default_rng(5).integers(0, 255, (150, 200, 3), dtype=np.uint8)
+    est = TinyDepth(TinyDepthConfig(weights=str(path), threads=1, min_depth_m=0.0, max_depth_m=100.0))
+    assert est.input_size_wh == (96, 64)  # from the file's metadata (the export size)
+    got = est.predict_array(img, K)
+    x, k = network_input(resize_rgb(img, (96, 64)), K.scaled(96, 64))
+    with torch.no_grad():
+        ref = net(torch.from_numpy(x), torch.from_numpy(k)).numpy()[0, 0]
+    import cv2
+
+    ref = cv2.resize(ref, (200, 150), interpolation=cv2.INTER_LINEAR)
+    assert got.shape == (150, 200)
+    assert np.max(np.abs(got - ref)) <= 1e-4
