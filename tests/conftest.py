@@ -3,6 +3,14 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+import contextlib
+
+# MuJoCo's EGL context (Mesa llvmpipe) and triton both bundle LLVM: loading triton *after* an EGL
+# context exists segfaults the process, and torch loads triton lazily (at the first optimizer step).
+# Every pytest process loads it here first, before any test can render.
+with contextlib.suppress(ImportError):
+    import triton  # noqa: F401
+
 import numpy as np
 import pytest
 

@@ -1,10 +1,5 @@
 """`byogg depth`, `byogg eval depth`, `byogg train depth|export` on small data; bad input -> exit 2, nothing written."""
 
-import contextlib
-
-with contextlib.suppress(ImportError):  # before any MuJoCo EGL context: see tests/training/conftest.py
-    import triton  # noqa: F401
-
 import csv
 import json
 
