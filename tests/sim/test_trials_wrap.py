@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from byogg.geometry.se3 import so3_exp
+from byogg.geometry.se3 import so3_exp, so3_log
 from byogg.sim.trials import _forearm_turn
 
 
@@ -117,3 +117,100 @@ def test_user_keeps_the_closing_hand_off_the_table():
             w.close()
     assert forces[False][0] > 2 * cfg.stop_force_n and forces[False][1] == 0.0, forces
     assert forces[True][0] < cfg.stop_force_n and 0.0 < forces[True][1] <= cfg.close_raise_max_m, forces
+
+
+def test_attempt_settings_are_validated():
+    from byogg.errors import ConfigError
+
+    assert TrialConfig().max_attempts == 2
+    for bad in (
+        {"max_attempts": 0},
+        {"max_attempts": 6},
+        {"max_attempts": 1.5},
+        {"retry_clearance": 0.5},
+        {"creep_m": -0.01},
+        {"creep_m": 0.2},
+        {"max_reach_draws": 0},
+    ):
+        with pytest.raises(ConfigError):
+            TrialConfig(**bad)
+
+
+@pytest.mark.slow
+def test_second_attempt_after_a_failed_lift_holds_and_takes_time():
+    """The hand closed in the air (far from the bottle) lifts nothing; the user's second attempt (open, wrap,
+    close) holds the bottle, and the time it takes is on the trial clock. With max_attempts=1 there is none."""
+    from byogg.sim.trials import _ssc_target_q, _ssc_target_rotation
+
+    cfg = TrialConfig(method="cc-ssc", objects=("mustard_bottle",), camera=K_SMALL)
+    w = _World(
+        TrialSpec(trial=1, subject=0, session_index=0, object="mustard_bottle", seed=3), cfg, record=False
+    )
+    try:
+        w.follow_path(w.forearm_path[: int(0.7 * len(w.forearm_path))], 30.0)
+        w.sim.set_wrist_rad(_ssc_target_q(w))
+        w.step_time(1.2)
+        cmd = int(round(w.hand.fingers_cmd_from_width(0.058)))
+        w.sim.close_fingers(cmd, thumb="pinch")
+        w.wait_fingers()
+        first = w.judge()
+        assert not first.success and first.reason == "not_lifted", first
+        assert w.retry(first, lambda n: None, max_attempts=1) == (first, 1)
+        q = w.sim.wrist_q()
+        calls = []
+
+        def again(n: int) -> None:
+            calls.append(n)
+            w.open_hand()
+            assert w.sim.finger_q() < math.radians(-50.0)  # open again
+            G, R = w.follow_target(w.plan.aim_mj, _ssc_target_rotation(w))
+            w.wrap(q, G, R, w.plan.approach_mj, 0.15)
+            w.sim.close_fingers(cmd, thumb="pinch")
+            w.wait_fingers()
+
+        t0 = w.t
+        j, n = w.retry(first, again, max_attempts=3)
+        assert j.success and n == 2 and calls == [2], (j, n)
+        assert j.t_lifted_s - t0 > 3.0  # open, wrap, close and lift again: seconds that count in the AGT
+    finally:
+        w.close()
+
+
+@pytest.mark.slow
+def test_second_wrap_cannot_roll_the_forearm_further():
+    """The forearm's roll limit counts from before the first wrap: asking twice for an 80 deg roll about the
+    approach leaves the forearm rolled by at most max_forearm_twist_deg from where it started."""
+    cfg = TrialConfig(method="cc-ssc", objects=("baseball",), camera=K_SMALL)
+    w = _World(TrialSpec(trial=1, subject=0, session_index=0, object="baseball", seed=5), cfg, record=False)
+    try:
+        w.follow_path(w.forearm_path[: int(0.5 * len(w.forearm_path))], 30.0)
+        R_F0 = w.sim.forearm()[:3, :3].copy()
+        TH = w.sim.T_mj_grasp()
+        axis_F = R_F0[:, 1]  # the forearm's long axis (base y)
+        R_des = so3_exp(math.radians(80.0) * axis_F) @ TH[:3, :3]
+        G = TH[:3, 3] + np.array([0.0, 0.0, 0.10])  # up in the air: nothing in the way
+        for k in range(2):
+            w.wrap(w.sim.wrist_q(), G, R_des, w.plan.approach_mj, 0.2)
+            R_rel = R_F0.T @ w.sim.forearm()[:3, :3]
+            y = R_rel @ np.array([0.0, 1.0, 0.0])  # undo the swing, what is left is the roll about y
+            swing = np.cross([0.0, 1.0, 0.0], y)
+            s = float(np.linalg.norm(swing))
+            S = so3_exp(swing / s * math.asin(min(1.0, s))) if s > 1e-9 else np.eye(3)
+            roll = so3_log(S.T @ R_rel)
+            assert abs(math.degrees(roll[1])) <= cfg.max_forearm_twist_deg + 3.0, (k, np.degrees(roll))
+            if k == 0:
+                assert abs(math.degrees(roll[1])) >= cfg.max_forearm_twist_deg - 5.0, np.degrees(roll)
+    finally:
+        w.close()
+
+
+@pytest.mark.slow
+def test_user_edges_closer_when_the_hand_does_not_respond():
+    """Trial 34 of the seed-0 study (spray bottle): the reach ends just outside the trigger distance; a user who
+    holds still gets no distance trigger, one who edges the hand up to 3 cm closer does."""
+    spec = plan_trials(5, 6, TrialConfig().objects, 0)[33]
+    assert spec.trial == 34 and spec.object == "spray_bottle"
+    still = run_trial(spec, TrialConfig(method="byogg", creep_m=0.0, max_attempts=1))
+    assert still.failure_reason == "approach: no distance trigger", still
+    edged = run_trial(spec, TrialConfig(method="byogg", max_attempts=1))
+    assert not edged.failure_reason.startswith("approach") and math.isfinite(edged.wps_deg), edged

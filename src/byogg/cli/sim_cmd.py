@@ -55,6 +55,13 @@ def sim_group() -> None:
     help="Objects on the table, target included (1: the paper's single-object trials).",
 )
 @click.option(
+    "--max-attempts",
+    type=click.IntRange(1, 5),
+    default=2,
+    show_default=True,
+    help="Grasp attempts per trial (every method): after a failed lift the user opens, re-wraps, closes again.",
+)
+@click.option(
     "--seed", type=int, default=0, show_default=True, help="Study seed (scenes, subjects, reaches)."
 )
 @click.option(
@@ -74,6 +81,7 @@ def trials_cmd(
     trials_per_object: int,
     objects: tuple[str, ...],
     clutter: int,
+    max_attempts: int,
     seed: int,
     out: Path,
     workers: int,
@@ -88,7 +96,13 @@ def trials_cmd(
 
     names = _names(objects) or PAPER_OBJECTS
     cfg = TrialConfig(
-        method=method, objects=names, n_objects=clutter, depth=depth, grasps=grasps, odometry=odometry
+        method=method,
+        objects=names,
+        n_objects=clutter,
+        depth=depth,
+        grasps=grasps,
+        odometry=odometry,
+        max_attempts=max_attempts,
     )
     if method == "byogg":
         from byogg.components import registries

@@ -243,6 +243,14 @@ class SscUser:
         self.log.final_error_deg[dof] = float(target_deg - self.q_meas[k])
         return self.log.final_error_deg[dof]
 
+    def open_hand(self, *, max_s: float = 3.0) -> None:
+        """Drive the open channel until the fingers are fully open (a second attempt), then relax."""
+        t0 = self.clock()
+        act = self.s.max_activation
+        while self.clock() - t0 < max_s and self.fingers > self.f_lim[0]:
+            self._tick(act, 0.0)
+        self.wait(0.1)
+
     def close_hand(self, *, stall_rad_s: float = 0.05, min_s: float = 0.35, max_s: float = 3.0) -> None:
         """Drive the close channel until the fingers stall on the object (or are fully closed), then relax."""
         t0 = self.clock()

@@ -102,6 +102,7 @@ EXTRA_COLUMNS = (
     "grasp_error_m",
     "closing_axis_error_deg",
     "approach_error_deg",
+    "attempts",
     "wall_s",
 )
 _RENDER_GROUPS = (GROUP_STRUCTURE, GROUP_OBJECT, GROUP_TARGET)
@@ -122,7 +123,10 @@ class TrialConfig:
             because the simulated hand's fingers reach past the palm camera and a 5 cm trigger needs the camera
             so close that the open fingers touch the target on the way).
         standoff_m: range of the reach's final camera-to-surface distance.
-        max_wait_s: how long the byogg user holds still at the end of the reach for the trigger before giving up.
+        max_wait_s: how long the byogg user waits at the end of the reach for the trigger before giving up.
+        creep_m: meanwhile they edge the hand this far closer along their approach (0: they hold still).
+        max_reach_draws: reaches drawn until one keeps the open hand clear of the scene (else the trial is
+            void, failure ``world: ...``).
         max_trial_s: a trial is given up after this long (the authors' logger: 600 s).
         wrap_depth_m: how far in front of the target's intended part the wrap's first waypoint lies.
         wrap_push_m: how far past the intended part the user pushes the grasp centre.
@@ -137,6 +141,11 @@ class TrialConfig:
             whenever it presses on the table (or anything but the target), at most the max in all.
         ssc_reach_fraction: SSC users stop the reach at this fraction of the path (wrist adjustments
             happen clear of the object).
+        max_attempts: grasp attempts per trial (every method): when the object did not come up with the
+            hand, the user opens the hand, re-wraps it onto the same grasp (moved with the object if it was
+            pushed) and closes again; the time counts in the trial (1: no second attempt).
+        retry_clearance: a further attempt backs off and turns the hand this many times further from the
+            object than the one before.
         scene: tabletop drawing (textures small: the pipeline sees 640x480).
         hand: the simulated hand.
         judge: the success judge.
@@ -154,6 +163,8 @@ class TrialConfig:
     trigger_distance_m: float = 0.08
     standoff_m: tuple[float, float] = (0.05, 0.08)
     max_wait_s: float = 1.5
+    creep_m: float = 0.03
+    max_reach_draws: int = 40
     max_trial_s: float = 90.0
     wrap_depth_m: float = 0.09
     wrap_push_m: float = 0.0
@@ -165,6 +176,8 @@ class TrialConfig:
     close_raise_max_m: float = 0.04
     wrap_backoff_m: float = 0.05
     ssc_reach_fraction: float = 0.7
+    max_attempts: int = 2
+    retry_clearance: float = 1.5
     scene: SceneConfig = field(
         default_factory=lambda: SceneConfig(texture_px=128, structure_texture_px=256, shadow_px=512)
     )
@@ -195,6 +208,14 @@ class TrialConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ConfigError(f"{name}: expected a finite number > 0, got {v!r}")
+        if not (isinstance(self.max_attempts, int) and 1 <= self.max_attempts <= 5):
+            raise ConfigError(f"max_attempts: expected an integer in 1..5, got {self.max_attempts!r}")
+        if not 1.0 <= self.retry_clearance <= 3.0:
+            raise ConfigError(f"retry_clearance: expected in [1, 3], got {self.retry_clearance!r}")
+        if not (isinstance(self.max_reach_draws, int) and self.max_reach_draws >= 1):
+            raise ConfigError(f"max_reach_draws: expected an integer >= 1, got {self.max_reach_draws!r}")
+        if not 0.0 <= self.creep_m <= 0.06:
+            raise ConfigError(f"creep_m: expected in [0, 0.06] m, got {self.creep_m!r}")
         if not 0.2 <= self.ssc_reach_fraction <= 1.0:
             raise ConfigError(f"ssc_reach_fraction: expected in [0.2, 1], got {self.ssc_reach_fraction}")
 
@@ -250,6 +271,7 @@ class TrialResult:
     grasp_error_m: float = float("nan")
     closing_axis_error_deg: float = float("nan")
     approach_error_deg: float = float("nan")
+    attempts: int = 0
     wall_s: float = 0.0
 
     def row(self) -> dict[str, Any]:
@@ -315,7 +337,7 @@ class _World:
         self.q_home = self.hand.q_home_rad.copy()
         # the user's reach keeps the hand itself clear of everything (people see their hand): a reach whose
         # hand (wrist at home) would touch the table or an object is drawn again
-        for _ in range(12):
+        for _ in range(cfg.max_reach_draws):
             self.plan = plan_approach(self.scene, acfg, self.rng_world, table_margin_m=0.04)
             self.forearm_path = np.array(
                 [self.sim.forearm_for_camera(T, self.q_home) for T in self.plan.T_mj_cam]
@@ -333,11 +355,13 @@ class _World:
 
         mujoco.mj_forward(self.scene.model, self.scene.data)
         self.rest_com_z = float(self.scene.data.xipos[self.target.body_id][2])
+        self.T_obj_rest = self.target_pose()
         self.renderer = SceneRenderer(self.scene, cfg.camera)
         self.recorder = _Recorder(self.scene) if record else None
         self.table_guard = False
         self._raised_m = 0.0
         self._steps = 0
+        self._R_F_wrap0: np.ndarray | None = None
 
     def _path_clear(self, path: np.ndarray) -> bool:
         import mujoco
@@ -359,6 +383,43 @@ class _World:
         d.qpos[:] = qpos
         mujoco.mj_forward(m, d)
         return ok
+
+    def target_pose(self) -> np.ndarray:
+        """(4, 4) the target body's pose now (MuJoCo world)."""
+        d = self.scene.data
+        T = np.eye(4)
+        T[:3, :3] = np.asarray(d.xmat[self.target.body_id], dtype=np.float64).reshape(3, 3)
+        T[:3, 3] = d.xpos[self.target.body_id]
+        return T
+
+    def follow_target(self, G_mj: np.ndarray, R_H_des: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The same grasp on the target where it is now (the user sees the object; it may have been pushed or
+        knocked over by the first attempt): ``G_mj``/``R_H_des`` moved by the target's motion since rest."""
+        T_d = self.target_pose() @ inverse(self.T_obj_rest)
+        return T_d[:3, :3] @ np.asarray(G_mj) + T_d[:3, 3], T_d[:3, :3] @ np.asarray(R_H_des)
+
+    def open_hand(self, max_s: float = 1.5) -> None:
+        """The fingers back to open (the thumb keeps its pre-shape); steps until they stop."""
+        self.table_guard = False
+        self.sim.set_fingers_cmd(float(self.hand.config.fingers_cmd_limits[0]))
+        self.wait_fingers(max_s)
+
+    def retry(self, first: JudgeResult, attempt, *, max_attempts: int) -> tuple[JudgeResult, int]:
+        """Further grasp attempts after a failed lift (every method alike).
+
+        The user sees that the object did not come up with the hand: after a reaction time ``attempt(k)``
+        (k = 2, 3, ...) opens the hand, re-wraps it onto the grasp and closes again, and the judge is run again.
+        A world past ``max_trial_s`` gets no further attempt. Returns the last judgement and the attempts made.
+        """
+        j, n = first, 1
+        while not j.success and n < max_attempts and self.t < self.cfg.max_trial_s:
+            n += 1
+            self.step_time(self.subject.reaction_s(self.rng_user))
+            self._raised_m = 0.0
+            attempt(n)
+            self.step_time(self.subject.reaction_s(self.rng_user))
+            j = self.judge()
+        return j, n
 
     @property
     def t(self) -> float:
@@ -435,6 +496,7 @@ class _World:
         speed_mps: float,
         *,
         tick=None,
+        clearance: float = 1.0,
     ) -> dict:
         """Wrap the hand around the target: the grasp centre G onto ``G_mj`` along the hand's approach axis.
 
@@ -457,27 +519,32 @@ class _World:
         from byogg.sim.hannes_mjcf import grasp_frame_in_ee
 
         T_F = self.sim.forearm()
+        # the forearm's limits (swing, and above all twist) count from where it was before the first wrap: a
+        # second attempt cannot roll the forearm another max_forearm_twist_deg
+        if self._R_F_wrap0 is None:
+            self._R_F_wrap0 = T_F[:3, :3].copy()
+        R_F0 = self._R_F_wrap0
         T_bH = self.hand.kinematics.fk(q_final_rad) @ grasp_frame_in_ee(self.hand.config, self.cfg.hand)
-        R_H = T_F[:3, :3] @ T_bH[:3, :3]
+        R_H = R_F0 @ T_bH[:3, :3]
         R_des = np.asarray(R_H_des, dtype=np.float64)
         if float(R_des[:, 0] @ R_H[:, 0]) < 0:  # the symmetric grasp: closing axis reversed
             R_des = R_des @ np.diag([-1.0, -1.0, 1.0])
         R_turn, turn, twist = _forearm_turn(
-            T_F[:3, :3],
+            R_F0,
             T_bH[:3, :3],
             R_des,
             math.radians(self.cfg.max_forearm_turn_deg),
             math.radians(self.cfg.max_forearm_twist_deg),
         )
-        R_F2 = R_turn @ T_F[:3, :3]
+        R_F2 = R_turn @ R_F0
         R_H2 = R_F2 @ T_bH[:3, :3]
         G_now = T_F[:3, 3] + T_F[:3, :3] @ T_bH[:3, 3]
         a = R_H2[:, 2]
         G_goal = np.asarray(G_mj, dtype=np.float64)
-        pre = G_goal - self.cfg.wrap_depth_m * a
+        pre = G_goal - clearance * self.cfg.wrap_depth_m * a
         end = G_goal + self.cfg.wrap_push_m * a
         u = np.asarray(approach_mj, dtype=np.float64)
-        back = G_now - self.cfg.wrap_backoff_m * u / max(np.linalg.norm(u), 1e-9)
+        back = G_now - clearance * self.cfg.wrap_backoff_m * u / max(np.linalg.norm(u), 1e-9)
 
         def forearm_for(G: np.ndarray, R_F: np.ndarray) -> np.ndarray:
             T = np.eye(4)
@@ -492,7 +559,7 @@ class _World:
         move_forearm(
             self.sim,
             forearm_for(back, T_F[:3, :3]),
-            max(0.25, self.cfg.wrap_backoff_m / speed_mps),
+            max(0.25, clearance * self.cfg.wrap_backoff_m / speed_mps),
             tremor=self.tremor,
             on_step=on_step,
         )
@@ -867,9 +934,19 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
 
     hit = w.follow_path(w.forearm_path, 30.0, on_frame)
     if hit is None and ctl.state is ControllerState.APPROACH:
+        # the hand does not respond at the end of the reach: the user edges it slowly closer along their
+        # approach (at most creep_m over max_wait_s; stops if the hand touches anything) before giving up
         last = w.forearm_path[-1]
-        hold = np.array([last] * int(round(cfg.max_wait_s * 30.0)))
-        w.follow_path(hold, 30.0, on_frame)
+        n_hold = int(round(cfg.max_wait_s * 30.0))
+        u = np.asarray(w.plan.approach_mj, dtype=np.float64)
+        hold = np.array([last] * n_hold)
+        for k in range(n_hold):
+            hold[k][:3, 3] += cfg.creep_m * (k + 1) / n_hold * u / max(np.linalg.norm(u), 1e-9)
+
+        def on_hold(k: int) -> bool:
+            return on_frame(k) or w.sim.contact_force_other() > cfg.stop_force_n
+
+        w.follow_path(hold, 30.0, on_hold)
     res.n_frames = int(state["frames"])
     log.debug(
         "trial %d: closest grasp during the approach %.3f m", spec.trial, state.get("min_d", float("nan"))
@@ -911,7 +988,30 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     w.step_time(w.subject.reaction_s(w.rng_user))  # the user sees the hand closed
     tick(w.t)
     j = w.judge(tick=tick)
+
+    def again(_n: int) -> None:
+        # the user opens the hand (EMG), re-wraps it onto the same grasp (wrist unchanged) and closes it again
+        # by EMG to the same command; the controller's part of the trial ended with its close
+        w.open_hand()
+        G2, R2 = w.follow_target(G_mj, R_H_des)
+        _note_wrap(
+            res,
+            w.wrap(
+                q_final, G2, R2, w.plan.approach_mj, w.subject.wrap_speed_mps, clearance=_n_clear(_n, cfg)
+            ),
+        )
+        w.step_time(w.subject.reaction_s(w.rng_user))
+        w.sim.close_fingers(int(cmd.fingers_cmd), thumb="pinch")
+        w.wait_fingers()
+
+    j, res.attempts = w.retry(j, again, max_attempts=cfg.max_attempts)
     return _finish(res, w, j)
+
+
+def _n_clear(attempt: int, cfg: TrialConfig) -> float:
+    """How much more room the user leaves in attempt ``attempt`` (2, 3, ...): after a failed attempt they back off
+    further and turn the hand further in front of the object (``retry_clearance`` times the first wrap's)."""
+    return cfg.retry_clearance ** (attempt - 1)
 
 
 def rng_pause(w: _World) -> float:
@@ -1025,7 +1125,21 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     w.step_time(w.subject.reaction_s(w.rng_user))
     if w.t > cfg.max_trial_s:
         return _fail(res, "timeout", w.t)
-    return _finish(res, w, w.judge())
+    j = w.judge()
+
+    def again(_n: int) -> None:
+        # the same second attempt as the byogg user's: open (EMG), re-wrap (wrist unchanged), close (EMG)
+        user.open_hand()
+        G2, R2 = w.follow_target(w.plan.aim_mj, _ssc_target_rotation(w))
+        user.react()
+        _note_wrap(
+            res, w.wrap(q, G2, R2, w.plan.approach_mj, w.subject.wrap_speed_mps, clearance=_n_clear(_n, cfg))
+        )
+        user.react()
+        user.close_hand()
+
+    j, res.attempts = w.retry(j, again, max_attempts=cfg.max_attempts)
+    return _finish(res, w, j)
 
 
 def run_trial(spec: TrialSpec, cfg: TrialConfig, *, video_dir: str | Path | None = None) -> TrialResult:

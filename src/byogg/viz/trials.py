@@ -57,7 +57,8 @@ def _panel(ax, groups: Sequence[str], methods: Sequence[str], stats: dict, title
     ax.set_title(title)
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper left", ncol=2)
+    # below the panel: with high GSRs the diamonds sit where an in-panel legend would be
+    ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3)
 
 
 def write_trials_figure(
@@ -85,7 +86,7 @@ def write_trials_figure(
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.6))
     _panel(axes[0], objects, methods, per_object, "(a) per object")
     _panel(axes[1], subjects, methods, per_subject, "(b) per subject")
     if title:
