@@ -18,3 +18,13 @@ def test_max_attempts_option_is_listed_and_range_checked(tmp_path):
         )
         assert r.exit_code == 2 and "--max-attempts" in r.output, r.output
         assert not (tmp_path / "run").exists()
+
+
+def test_right_hand_fold_reaches_the_pipelines_hand():
+    from byogg.sim.trials import TrialConfig, _pipeline
+
+    on, off = _pipeline(TrialConfig()), _pipeline(TrialConfig(right_hand_fold_wps=False))
+    assert on.hand.config.right_hand_fold_wps is True
+    assert off.hand.config.right_hand_fold_wps is False
+    r = CliRunner().invoke(cli, ["sim", "trials", "--help"])
+    assert "--no-right-hand-fold" in r.output

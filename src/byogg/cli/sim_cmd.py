@@ -62,6 +62,13 @@ def sim_group() -> None:
     help="Grasp attempts per trial (every method): after a failed lift the user opens, re-wraps, closes again.",
 )
 @click.option(
+    "--right-hand-fold/--no-right-hand-fold",
+    "right_hand_fold",
+    default=True,
+    show_default=True,
+    help="The authors' right-hand rule in the Hannes mapping (WPS = -|WPS|); off: the whole PS range.",
+)
+@click.option(
     "--seed", type=int, default=0, show_default=True, help="Study seed (scenes, subjects, reaches)."
 )
 @click.option(
@@ -82,6 +89,7 @@ def trials_cmd(
     objects: tuple[str, ...],
     clutter: int,
     max_attempts: int,
+    right_hand_fold: bool,
     seed: int,
     out: Path,
     workers: int,
@@ -103,6 +111,7 @@ def trials_cmd(
         grasps=grasps,
         odometry=odometry,
         max_attempts=max_attempts,
+        right_hand_fold_wps=right_hand_fold,
     )
     if method == "byogg":
         from byogg.components import registries

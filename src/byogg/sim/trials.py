@@ -146,6 +146,9 @@ class TrialConfig:
             pushed) and closes again; the time counts in the trial (1: no second attempt).
         retry_clearance: a further attempt backs off and turns the hand this many times further from the
             object than the one before.
+        right_hand_fold_wps: the authors' right-hand rule in the Hannes mapping (WPS = -|WPS|, only half of
+            the pronation-supination range is used; :class:`byogg.hand.hannes.HannesConfig`); False uses the
+            whole range, for the byogg pipeline and the simulated hand alike.
         scene: tabletop drawing (textures small: the pipeline sees 640x480).
         hand: the simulated hand.
         judge: the success judge.
@@ -172,6 +175,7 @@ class TrialConfig:
     target_stop_force_n: float = 6.0
     max_forearm_turn_deg: float = 75.0
     max_forearm_twist_deg: float = 30.0
+    right_hand_fold_wps: bool = True
     close_raise_step_m: float = 0.0015
     close_raise_max_m: float = 0.04
     wrap_backoff_m: float = 0.05
@@ -316,7 +320,9 @@ class _World:
         from byogg.sim.trial_scene import build_trial_scene
 
         self.cfg = cfg
-        self.hand = HannesHand()
+        from byogg.hand.hannes import HannesConfig
+
+        self.hand = HannesHand(HannesConfig(right_hand_fold_wps=cfg.right_hand_fold_wps))
         ss = np.random.SeedSequence([spec.seed, spec.subject, spec.trial, 11])
         self.rng_world, self.rng_user, self.rng_method = (np.random.default_rng(s) for s in ss.spawn(3))
         self.scene, self.sim = build_trial_scene(
@@ -800,12 +806,13 @@ def _pipeline(cfg: TrialConfig):
     from byogg.pipeline import Pipeline, PipelineConfig, StageSpec
     from byogg.selection import SelectionConfig
 
-    key = (cfg.depth, cfg.grasps, cfg.odometry, cfg.trigger_distance_m)
+    key = (cfg.depth, cfg.grasps, cfg.odometry, cfg.trigger_distance_m, cfg.right_hand_fold_wps)
     if key not in _PIPELINES:
         pc = PipelineConfig(
             depth=StageSpec(cfg.depth),
             grasps=StageSpec(cfg.grasps),
             odometry=StageSpec(cfg.odometry),
+            hand=StageSpec("hannes", {"right_hand_fold_wps": cfg.right_hand_fold_wps}),
             selection=SelectionConfig(trigger_distance_m=cfg.trigger_distance_m),
         )
         _PIPELINES[key] = Pipeline.from_config(pc)
