@@ -531,26 +531,10 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
         data = _mujoco().MjData(model)
         steps = _settle(model, data, cfg)
         # ---- objects, labels, checks
-        geom_label = np.zeros(model.ngeom, np.int32)
-        geom_class = np.zeros(model.ngeom, np.int32)
-        for name, cls in structure:
-            geom_class[model.geom(name).id] = cls
-        objs: list[SceneObject] = []
-        ok = True
-        for k, (m, rest_name, _, _) in enumerate(placements):
-            bid = model.body(f"obj{k}").id
-            gids = [int(g) for g in np.nonzero(model.geom_bodyid == bid)[0]]
-            geom_label[gids] = k + 1
-            geom_class[gids] = CLASS_OBJECT
-            T = np.eye(4)
-            T[:3, :3] = data.xmat[bid].reshape(3, 3)
-            T[:3, 3] = data.xpos[bid]
-            so = SceneObject(id=k + 1, model=m, body_id=bid, geom_ids=gids, rest_pose=rest_name, T_mj_obj=T)
-            v = so.vertices_mj()
-            if v[:, 2].min() < top_z - 0.01 or np.abs(v[:, 0]).max() > sx / 2 + 0.02 or np.abs(v[:, 1]).max() > sy / 2 + 0.02:
-                ok = False
-                last_reason = f"{m.name} fell off the table"
-            objs.append(so)
+        geom_label, geom_class, objs, fell = _label_objects(model, data, structure, placements, top_z, sx, sy)
+        ok = fell is None
+        if fell is not None:
+            last_reason = fell
         scene = Scene(model=model, data=data, objects=objs, table_top_z_m=float(top_z), table_size_m=(float(sx), float(sy)),
                       camera_id=int(model.camera("eye").id), geom_label=geom_label, geom_class=geom_class,
                       info={"room": room, "textures": tex_kinds, "object_textures": obj_tex,
@@ -565,6 +549,35 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
             return scene
         log.debug("scene draw %d rejected: %s", attempt, last_reason)
     raise ConfigError(f"scene: no valid scene in {cfg.max_tries} draws (last: {last_reason})")
+
+
+def _label_objects(model, data, structure, placements, top_z: float, sx: float, sy: float):
+    """Segmentation ids and classes of every geom, the settled :class:`SceneObject` s, and why the draw fails.
+
+    Returns:
+        ``(geom_label (ngeom,), geom_class (ngeom,), objects, reason)``; ``reason`` is None unless an
+        object fell off the table (below its top, or beyond its edges by more than 2 cm).
+    """
+    geom_label = np.zeros(model.ngeom, np.int32)
+    geom_class = np.zeros(model.ngeom, np.int32)
+    for name, cls in structure:
+        geom_class[model.geom(name).id] = cls
+    objs: list[SceneObject] = []
+    reason = None
+    for k, (m, rest_name, _, _) in enumerate(placements):
+        bid = model.body(f"obj{k}").id
+        gids = [int(g) for g in np.nonzero(model.geom_bodyid == bid)[0]]
+        geom_label[gids] = k + 1
+        geom_class[gids] = CLASS_OBJECT
+        T = np.eye(4)
+        T[:3, :3] = data.xmat[bid].reshape(3, 3)
+        T[:3, 3] = data.xpos[bid]
+        so = SceneObject(id=k + 1, model=m, body_id=bid, geom_ids=gids, rest_pose=rest_name, T_mj_obj=T)
+        v = so.vertices_mj()
+        if v[:, 2].min() < top_z - 0.01 or np.abs(v[:, 0]).max() > sx / 2 + 0.02 or np.abs(v[:, 1]).max() > sy / 2 + 0.02:
+            reason = f"{m.name} fell off the table"
+        objs.append(so)
+    return geom_label, geom_class, objs, reason
 
 
 def _lights_info(model) -> list[dict]:

@@ -23,14 +23,13 @@ from byogg.sim.hannes_mjcf import HannesMjcfConfig, SimHannes, add_hannes
 from byogg.sim.objects import make_object
 from byogg.sim.render import camera_intrinsic_attributes
 from byogg.sim.scene import (
-    CLASS_OBJECT,
     Scene,
     SceneConfig,
-    SceneObject,
     _add_lights,
     _add_objects,
     _add_structure,
     _choose_objects,
+    _label_objects,
     _lights_info,
     _new_spec,
     _place,
@@ -125,30 +124,10 @@ def build_trial_scene(
         data = mj.MjData(model)
         sim = SimHannes(model, data, hand, hand_cfg)
         steps = _settle_objects(model, data, cfg)
-        geom_label = np.zeros(model.ngeom, np.int32)
-        geom_class = np.zeros(model.ngeom, np.int32)
-        for name, cls in structure:
-            geom_class[model.geom(name).id] = cls
-        objs: list[SceneObject] = []
-        ok = True
-        for k, (m, rest_name, _, _) in enumerate(placements):
-            bid = model.body(f"obj{k}").id
-            gids = [int(g) for g in np.nonzero(model.geom_bodyid == bid)[0]]
-            geom_label[gids] = k + 1
-            geom_class[gids] = CLASS_OBJECT
-            T = np.eye(4)
-            T[:3, :3] = data.xmat[bid].reshape(3, 3)
-            T[:3, 3] = data.xpos[bid]
-            so = SceneObject(id=k + 1, model=m, body_id=bid, geom_ids=gids, rest_pose=rest_name, T_mj_obj=T)
-            v = so.vertices_mj()
-            if (
-                v[:, 2].min() < top_z - 0.01
-                or np.abs(v[:, 0]).max() > sx / 2 + 0.02
-                or np.abs(v[:, 1]).max() > sy / 2 + 0.02
-            ):
-                ok = False
-                reason = f"{m.name} fell off the table"
-            objs.append(so)
+        geom_label, geom_class, objs, fell = _label_objects(model, data, structure, placements, top_z, sx, sy)
+        ok = fell is None
+        if fell is not None:
+            reason = fell
         scene = Scene(
             model=model,
             data=data,
