@@ -24,7 +24,7 @@ def test_full_config(tmp_path):
         ("[selection]\ntrigger_distance_m = -1\n", "trigger_distance_m"),
         ("[depth]\nnam = 'x'\n", r"\[depth\]: unknown key"),
         ("seed = 'a'\n", "seed: expected an integer"),
-        ("[selection\n", "invalid TOML"),
+        ("[selection\n", "not valid TOML"),
     ],
 )
 def test_bad_config(tmp_path, text, match):

@@ -26,10 +26,11 @@ params = { threshold_norm = 2.5 }
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from byogg.control import ControllerConfig
 from byogg.errors import ConfigError
@@ -51,7 +52,12 @@ class RunConfig:
     trigger: StageSpec = StageSpec("cocontraction")
 
 
-def _dc(cls: type, data: Any, where: str) -> Any:
+def dataclass_from_table(cls: type, data: Any, where: str) -> Any:
+    """Build dataclass ``cls`` from a TOML table (lists become tuples); unknown keys name the valid ones.
+
+    Raises:
+        ConfigError: not a table, unknown keys, or values ``cls`` rejects.
+    """
     if not isinstance(data, dict):
         raise ConfigError(f"[{where}]: expected a table, got {type(data).__name__}")
     names = {f.name for f in dataclasses.fields(cls)}
@@ -89,16 +95,27 @@ def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
         if st in data:
             kw[st] = _spec(data[st], st, getattr(base, st))
     if "cloud" in data:
-        kw["cloud"] = _dc(CloudConfig, data["cloud"], "cloud")
+        kw["cloud"] = dataclass_from_table(CloudConfig, data["cloud"], "cloud")
     if "selection" in data:
-        kw["selection"] = _dc(SelectionConfig, data["selection"], "selection")
+        kw["selection"] = dataclass_from_table(SelectionConfig, data["selection"], "selection")
     if "seed" in data:
         if not isinstance(data["seed"], int):
             raise ConfigError(f"seed: expected an integer, got {data['seed']!r}")
         kw["seed"] = data["seed"]
-    ctl = _dc(ControllerConfig, data["controller"], "controller") if "controller" in data else ControllerConfig()
+    ctl = dataclass_from_table(ControllerConfig, data["controller"], "controller") if "controller" in data else ControllerConfig()
     trig = _spec(data["trigger"], "trigger", StageSpec("cocontraction")) if "trigger" in data else StageSpec("cocontraction")
     return RunConfig(pipeline=PipelineConfig(**kw), controller=ctl, trigger=trig)
+
+
+def read_toml(path: str | Path, *, error: type[Exception] = ConfigError) -> dict[str, Any]:
+    """Parse a TOML file; a missing or invalid file raises ``error`` with one line naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise error(f"{path}: config file not found")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML ({exc})") from None
 
 
 def load_run_config(path: str | Path) -> RunConfig:
@@ -107,13 +124,7 @@ def load_run_config(path: str | Path) -> RunConfig:
     Raises:
         ConfigError: missing file, invalid TOML, unknown keys or bad values (naming them).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: config file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: invalid TOML ({exc})") from None
+    data = read_toml(path)
     try:
         return run_config_from_dict(data)
     except ConfigError as exc:

@@ -13,9 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
 from byogg.errors import ConfigError, InputError
+from byogg.io.config import dataclass_from_table, read_toml
 from byogg.training.data import AugmentConfig
 from byogg.training.losses import DepthLossConfig
 
@@ -147,18 +146,7 @@ class TrainConfig:
 
 
 def _section(cls: type, data: Any, where: str) -> Any:
-    if data is None:
-        return cls()
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where}: expected a table, got {type(data).__name__}")
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; valid: {sorted(names)}")
-    try:
-        return cls(**data)
-    except TypeError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
+    return cls() if data is None else dataclass_from_table(cls, data, where)
 
 
 def train_config_from_dict(data: dict[str, Any]) -> TrainConfig:
@@ -189,13 +177,7 @@ def load_train_config(path: str | Path) -> TrainConfig:
     Raises:
         InputError: missing or unparsable file. ConfigError: unknown keys or bad values.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: training config file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, error=InputError)
     try:
         return train_config_from_dict(data)
     except ConfigError as exc:
