@@ -5,7 +5,10 @@ from the registries). The stages it calls, per DESIGN.md §1:
 
 * on the trigger (reference frame F0): depth D0 -> point cloud -> grasp candidates, and the
   odometry starts at F0 (world = F0 camera frame);
-* on every later frame: odometry pose -> nearest grasp -> distance trigger;
+* on every later frame: odometry pose -> nearest grasp -> distance trigger; with
+  ``selection.prefer_executable`` and a hand model that offers ``executable_mask(grasps,
+  T_world_cam)`` (optional, not part of :class:`byogg.hand.base.HandModel`), the nearest grasp the
+  hand executes as planned, at the current camera pose (a hand without the method: as before);
 * when the trigger fires: the candidate grasp -> hand command (always inside the limits).
 """
 
@@ -108,19 +111,29 @@ class Pipeline:
         self.reference: Reference | None = None
 
     @classmethod
-    def from_config(cls, cfg: PipelineConfig) -> "Pipeline":
+    def from_config(cls, cfg: PipelineConfig) -> Pipeline:
         """Create every component from its registry (errors list the valid names)."""
         regs = registries()
         comps = {
             stage: regs[stage].create(spec.name, **dict(spec.params))
-            for stage, spec in (("depth", cfg.depth), ("grasps", cfg.grasps), ("odometry", cfg.odometry), ("hand", cfg.hand))
+            for stage, spec in (
+                ("depth", cfg.depth),
+                ("grasps", cfg.grasps),
+                ("odometry", cfg.odometry),
+                ("hand", cfg.hand),
+            )
         }
         return cls(
             **comps,
             cloud=cfg.cloud,
             selection=cfg.selection,
             seed=cfg.seed,
-            names={"depth": cfg.depth.name, "grasps": cfg.grasps.name, "odometry": cfg.odometry.name, "hand": cfg.hand.name},
+            names={
+                "depth": cfg.depth.name,
+                "grasps": cfg.grasps.name,
+                "odometry": cfg.odometry.name,
+                "hand": cfg.hand.name,
+            },
         )
 
     def on_trigger(self, frame0: RgbFrame) -> Reference:
@@ -152,15 +165,31 @@ class Pipeline:
         odo = self.odometry.update(frame)
         if odo.tracking_ok:
             ref = self.reference
-            sel = select_nearest(ref.centres_m, odo.position_m, self.selection_cfg)
+            mask = self.executable_mask(odo.T_world_cam)
+            sel = select_nearest(ref.centres_m, odo.position_m, self.selection_cfg, mask)
             if not sel.triggered and self.selection_cfg.arrival_distance_m > 0:
                 arrived = select_on_arrival(
-                    ref.centres_m, ref.grasps.contacts_m, ref.cloud.points_cam_m, odo.T_world_cam, self.selection_cfg
+                    ref.centres_m,
+                    ref.grasps.contacts_m,
+                    ref.cloud.points_cam_m,
+                    odo.T_world_cam,
+                    self.selection_cfg,
+                    mask,
                 )
                 sel = arrived if arrived.triggered else sel
         else:
             sel = Selection(None, float("inf"), False)
         return TrackStep(odometry=odo, selection=sel, elapsed_ms=1e3 * (time.perf_counter() - t0))
+
+    def executable_mask(self, T_world_cam: NDArray[np.float64]) -> NDArray[np.bool_] | None:
+        """(N,) bool: the reference grasps the hand executes as planned from ``T_world_cam``.
+
+        None when ``selection.prefer_executable`` is off or the hand model has no ``executable_mask``.
+        """
+        fn = getattr(self.hand, "executable_mask", None)
+        if self.reference is None or not self.selection_cfg.prefer_executable or fn is None:
+            return None
+        return fn(self.reference.grasps, T_world_cam)
 
     def map_grasp(self, index: int, T_world_cam: NDArray[np.float64]) -> tuple[HandCommand, float]:
         """Hand command for grasp ``index`` seen from ``T_world_cam``; returns (command, elapsed ms)."""

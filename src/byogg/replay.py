@@ -64,6 +64,7 @@ class RunResult:
     transitions: list[dict[str, Any]] = field(default_factory=list)
     n_frames: int = 0
     selection_rule: str | None = None
+    executable_preferred: bool | None = None
 
     @property
     def last_candidate(self) -> int | None:
@@ -126,6 +127,7 @@ def replay_sequence(
     grasp_idx: int | None = None
     selected: int | None = None
     selection_rule: str | None = None
+    executable_preferred: bool | None = None
     command: HandCommand | None = None
     first: RgbFrame | None = None
     emg = seq.emg if trigger == "emg" else None
@@ -177,6 +179,7 @@ def replay_sequence(
             if sel.triggered and sel.index is not None:
                 command, mapping_ms = pipeline.map_grasp(sel.index, st.odometry.T_world_cam)
                 selected, grasp_idx, selection_rule = sel.index, frame.index, sel.rule
+                executable_preferred = sel.executable_preferred
                 ctl.distance_reached(t, command)
                 break
 
@@ -213,6 +216,7 @@ def replay_sequence(
         poses=poses,
         selected=selected,
         selection_rule=selection_rule,
+        executable_preferred=executable_preferred,
         command=command,
         timings_ms=timings,
         components=dict(pipeline.names),

@@ -69,6 +69,13 @@ def sim_group() -> None:
     help="The authors' right-hand rule in the Hannes mapping (WPS = -|WPS|); off: the whole PS range.",
 )
 @click.option(
+    "--prefer-executable/--no-prefer-executable",
+    "prefer_executable",
+    default=True,
+    show_default=True,
+    help="byogg: at the trigger, prefer a grasp on the same spot that the hand executes as planned (not mirrored by the right-hand rule).",
+)
+@click.option(
     "--seed", type=int, default=0, show_default=True, help="Study seed (scenes, subjects, reaches)."
 )
 @click.option(
@@ -90,6 +97,7 @@ def trials_cmd(
     clutter: int,
     max_attempts: int,
     right_hand_fold: bool,
+    prefer_executable: bool,
     seed: int,
     out: Path,
     workers: int,
@@ -112,6 +120,7 @@ def trials_cmd(
         odometry=odometry,
         max_attempts=max_attempts,
         right_hand_fold_wps=right_hand_fold,
+        prefer_executable=prefer_executable,
     )
     if method == "byogg":
         from byogg.components import registries

@@ -47,7 +47,7 @@ from byogg.errors import ConfigError, ShapeError
 from byogg.geometry.se3 import hat, rot_x, rot_y, rot_z, so3_log
 from byogg.hand.base import HAND
 from byogg.hand.ik import STOP_RULES, OrientationIKConfig, OrientationIKResult, solve_orientation
-from byogg.types import Grasp, HandCommand
+from byogg.types import Grasp, GraspSet, HandCommand
 
 __all__ = [
     "ALTERNATIVE_RULES",
@@ -156,6 +156,14 @@ class HannesConfig:
             the range is used) whatever the IK found. On by default like the authors; it means the
             commanded PS differs from the IK solution whenever that is positive (the IK result is kept
             in ``HandCommand.ik``).
+        executable_wps_tol_deg: beyond the authors: with the right-hand rule on, a grasp whose IK PS is
+            above this (degrees) is *not executable as planned* (:meth:`HannesHand.executable_mask`): the
+            fold turns the wrist by twice the PS about the forearm, so the fingers close across a mirrored
+            axis. Default 15 deg (a fold error of at most 30 deg). Used only by the executable preference
+            of the selection, never by the mapping itself.
+        executable_within_limits: also count a grasp as not executable when the wrist angles that align
+            the fingers with it (closed form) lie beyond the PS/FE joint limits (the IK then stops at a
+            limit with the closing axis off). Off by default (a sensitivity option).
 
     Desired camera orientation:
         grasp_correction_rz_deg, grasp_correction_ry_deg: ``R_des = R_cam^T R_grasp Rz(gamma) Ry(beta)``
@@ -210,6 +218,8 @@ class HannesConfig:
     narrow_grasp_zero_wps: bool = True
     narrow_grasp_width_m: float = 0.024
     right_hand_fold_wps: bool = True
+    executable_wps_tol_deg: float = 15.0
+    executable_within_limits: bool = False
 
     grasp_correction_rz_deg: float = -90.0
     grasp_correction_ry_deg: float = -45.0
@@ -237,6 +247,7 @@ class HannesConfig:
             "L1_m",
             "L2_m",
             "narrow_grasp_width_m",
+            "executable_wps_tol_deg",
             "grasp_correction_rz_deg",
             "grasp_correction_ry_deg",
             "ik_dt_s",
@@ -282,7 +293,16 @@ class HannesConfig:
             raise ConfigError(
                 f"hand.hannes.narrow_grasp_width_m: expected >= 0, got {self.narrow_grasp_width_m}"
             )
-        for name in ("narrow_grasp_zero_wps", "right_hand_fold_wps", "try_flipped_alternative"):
+        if self.executable_wps_tol_deg < 0:
+            raise ConfigError(
+                f"hand.hannes.executable_wps_tol_deg: expected >= 0, got {self.executable_wps_tol_deg}"
+            )
+        for name in (
+            "narrow_grasp_zero_wps",
+            "right_hand_fold_wps",
+            "try_flipped_alternative",
+            "executable_within_limits",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"hand.hannes.{name}: expected a bool, got {getattr(self, name)!r}")
         if self.alternative_rule not in ALTERNATIVE_RULES:
@@ -808,6 +828,152 @@ class HannesHand:
             alternative_costs=(costs[0], costs[1]),
             ik=ik,
         )
+
+    def wps_unfolded_deg(
+        self, grasps: GraspSet, T_world_cam: NDArray[np.float64], q_current_rad: ArrayLike | None = None
+    ) -> F64:
+        """PS the IK of :meth:`solve` reaches for every grasp, before the mapping rules (closed form).
+
+        Vectorised, for every approach frame. It makes the same choice as :meth:`solve` between the
+        desired camera rotation and its flipped alternative (``alternative_rule`` ``"xz_norm"``,
+        ``"axis_x"`` or ``"angle"`` evaluated exactly; ``"ik"`` approximated by "inside the limits, then
+        the smaller joint motion"), then solves the converged state of the loop in closed form: the loop
+        drives the camera x and z rotation errors to zero, so it ends with the camera y axis (the
+        fingers' closing direction) on the target's y axis ``t`` (in the base frame); with
+        ``R_base_cam(q) = Ry(q_ps) Rz(-q_fe) R_ee_cam``, FE is fixed by ``t_y`` and PS by ``(t_x, t_z)``.
+        Angles are clipped to the joint limits like the loop's.
+
+        Args:
+            grasps: N candidates (a :class:`byogg.types.GraspSet`, world = F0 frame).
+            T_world_cam: (4, 4) camera pose the mapping would use.
+            q_current_rad: (2,) wrist configuration the IK starts from; default the model home angles.
+
+        Returns:
+            (N,) PS in degrees (nan for every grasp when ``T_world_cam`` is unusable: the mapping then
+            returns home).
+        """
+        return self._closed_form(grasps, T_world_cam, q_current_rad)[0]
+
+    def executable_mask(
+        self, grasps: GraspSet, T_world_cam: NDArray[np.float64], q_current_rad: ArrayLike | None = None
+    ) -> NDArray[np.bool_]:
+        """Which grasps the hand executes as planned: (N,) bool.
+
+        With the right-hand rule (``right_hand_fold_wps``) a grasp whose unfolded PS
+        (:meth:`wps_unfolded_deg`) is above ``executable_wps_tol_deg`` is commanded at ``-PS``: the
+        fingers close across a mirrored axis. Narrow grasps (the "always pinch" rule, PS forced to 0)
+        are executable; with the rule off, or with an unusable camera pose, every grasp is. With
+        ``executable_within_limits`` a grasp whose closed-form wrist angles lie beyond the joint limits
+        is not executable either (whatever the rule).
+
+        Cost: about 0.35 ms for 200 grasps on a shared 2-core CPU (vectorised; no IK loop).
+        """
+        c = self.config
+        n = len(grasps.widths_m)
+        if (not c.right_hand_fold_wps and not c.executable_within_limits) or n == 0:
+            return np.ones(n, dtype=bool)
+        ps, inside = self._closed_form(grasps, T_world_cam, q_current_rad)
+        ok = np.ones(n, dtype=bool)
+        if c.right_hand_fold_wps:
+            ok = ~(ps > c.executable_wps_tol_deg)  # nan (unusable pose) -> executable
+            if c.narrow_grasp_zero_wps:
+                ok |= np.asarray(grasps.widths_m, dtype=np.float64) < c.narrow_grasp_width_m
+        if c.executable_within_limits:
+            ok &= inside
+        return ok
+
+    def _closed_form(
+        self, grasps: GraspSet, T_world_cam: NDArray[np.float64], q_current_rad: ArrayLike | None
+    ) -> tuple[F64, NDArray[np.bool_]]:
+        """(PS degrees clipped to the limits (N,), whether both closed-form angles are inside the limits (N,))."""
+        c = self.config
+        a = np.asarray(grasps.approaches, dtype=np.float64).reshape(-1, 3)
+        b = np.asarray(grasps.baselines, dtype=np.float64).reshape(-1, 3)
+        n = len(a)
+        R_wc, _ = self._camera_rotation(np.asarray(T_world_cam, dtype=np.float64))
+        if n == 0 or R_wc is None:
+            return np.full(n, np.nan), np.ones(n, dtype=bool)
+        q_start = self._start_configuration(q_current_rad)
+        kin = self.kinematics
+        # grasp rotations [b_perp, a x b_perp, a] and the desired camera rotation in the current camera frame
+        a = a / np.linalg.norm(a, axis=1, keepdims=True)
+        b = b - np.einsum("ij,ij->i", a, b)[:, None] * a
+        b /= np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-12)
+        R_wg = np.stack([b, np.cross(a, b), a], axis=2)  # (N, 3, 3), columns
+        R_des = np.einsum("ji,njk->nik", R_wc, R_wg) @ self._R_corr  # R_wc^T R_wg R_corr
+        flip = np.zeros(n, dtype=bool)
+        lo_q, hi_q = kin.q_limits_rad[:, 0], kin.q_limits_rad[:, 1]
+        R_b0 = kin.rotation_base_cam(q_start)
+        t0 = R_des[:, :, 1] @ R_b0.T  # (N, 3): desired camera y in the base frame (flipped: -t0)
+        if c.try_flipped_alternative:
+            if c.alternative_rule == "ik":
+                qa = self._ps_fe_for_camera_y(t0, q_start)
+                qb = self._ps_fe_for_camera_y(-t0, q_start)
+
+                def key(q: F64) -> tuple[F64, F64]:
+                    out = np.any((q < lo_q - 1e-9) | (q > hi_q + 1e-9), axis=1)
+                    return out, np.linalg.norm(np.clip(q, lo_q, hi_q) - q_start, axis=1)
+
+                (oa, da), (ob, db) = key(qa), key(qb)
+                flip = (ob < oa) | ((ob == oa) & (db < da))
+            else:
+                cost0 = self._alternative_cost(R_des)
+                cost1 = self._alternative_cost(R_des @ _RZ_PI)
+                flip = cost1 < cost0
+        t = np.where(flip[:, None], -t0, t0)
+        q = self._ps_fe_for_camera_y(t, q_start)
+        inside = np.all((q >= lo_q - 1e-9) & (q <= hi_q + 1e-9), axis=1)
+        return np.degrees(np.clip(q[:, 0], lo_q[0], hi_q[0])), inside
+
+    def _alternative_cost(self, R: F64) -> F64:
+        """``alternative_rule`` cost (N,) of rotations (N, 3, 3): the magnitudes of their axis-angle."""
+        cos = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+        v = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)
+        theta = np.arctan2(0.5 * np.linalg.norm(v, axis=1), cos)
+        # small angles: theta / (2 sin theta) v; large ones: |n_i| from sym(R) = cos I + (1 - cos) n n^T
+        s = np.sin(theta)
+        small = theta < 0.5 * np.pi
+        scale = np.where(theta < 1e-6, 0.5, theta / np.where(small & (theta >= 1e-6), 2.0 * s, 1.0))
+        w2_small = (scale[:, None] * v) ** 2
+        diag = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
+        n2 = np.clip((diag - cos[:, None]) / np.maximum(1.0 - cos[:, None], 1e-12), 0.0, 1.0)
+        w2 = np.where(small[:, None], w2_small, theta[:, None] ** 2 * n2)
+        rule = self.config.alternative_rule
+        if rule == "axis_x":
+            return np.sqrt(w2[:, 0])
+        if rule == "xz_norm":
+            return np.sqrt(w2[:, 0] + w2[:, 2])
+        return theta
+
+    def _ps_fe_for_camera_y(self, t: F64, q_start: F64) -> F64:
+        """(N, 2) wrist angles (radians) putting the camera y axis on ``t`` (N, 3).
+
+        ``Ry(ps) Rz(-fe) y_e = t`` with ``y_e`` the camera y axis in the hand frame: FE from the y
+        component (of the two roots the one inside the FE limits, else the nearer one, ties to the one
+        nearer the start), then PS as the turn about the forearm taking the xz part onto ``t``'s, at FE
+        clipped to its limits. The FE returned is the root before clipping (outside the limits when
+        ``t`` is out of reach); PS is not clipped.
+        """
+        kin = self.kinematics
+        p, q, r = kin.R_ee_cam[:, 1]
+        lo, hi = kin.q_limits_rad[1]
+        rho = math.hypot(p, q)
+        psi = math.atan2(q, p)
+        # Rz(al) y_e has y component p sin(al) + q cos(al) = rho sin(al + psi)
+        s = np.arcsin(np.clip(t[:, 1] / max(rho, 1e-12), -1.0, 1.0))
+        fe = np.stack([psi - s, psi - (np.pi - s)], axis=1)  # fe = -al
+        fe = (fe + np.pi) % (2.0 * np.pi) - np.pi
+        fe_c = np.clip(fe, lo, hi)
+        key = np.abs(fe - fe_c) * 1e3 + np.abs(fe_c - q_start[1])
+        k = np.argmin(key, axis=1)
+        rows = np.arange(len(t))
+        fe_sel = fe_c[rows, k]
+        al = -fe_sel
+        ux = p * np.cos(al) - q * np.sin(al)
+        uz = np.full_like(ux, r)
+        # Ry(ps) (ux, ., uz) = (ux cos + uz sin, ., -ux sin + uz cos) = (t_x, ., t_z)
+        ps = np.arctan2(uz * t[:, 0] - ux * t[:, 2], ux * t[:, 0] + uz * t[:, 2])
+        return np.stack([ps, fe[rows, k]], axis=1)
 
     # ----------------------------------------------------------------- private
     def _start_configuration(self, q_current_rad: ArrayLike | None) -> F64:

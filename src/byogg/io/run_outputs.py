@@ -62,6 +62,7 @@ def result_to_json(res: "RunResult", *, sequence: str = "") -> dict[str, Any]:
             "score": gi.score,
             "distance_m": next((p.distance_m for p in res.poses if p.index == res.grasp_frame), None),
             "rule": res.selection_rule,
+            "executable_preferred": res.executable_preferred,
         }
     hand = None
     if res.command is not None:

@@ -149,6 +149,9 @@ class TrialConfig:
         right_hand_fold_wps: the authors' right-hand rule in the Hannes mapping (WPS = -|WPS|, only half of
             the pronation-supination range is used; :class:`byogg.hand.hannes.HannesConfig`); False uses the
             whole range, for the byogg pipeline and the simulated hand alike.
+        prefer_executable: byogg: the selection prefers grasps the hand executes as planned (not mirrored
+            by the right-hand rule; :attr:`byogg.selection.SelectionConfig.prefer_executable`); False: the
+            nearest grasp whatever the rule does to it (the paper's selection).
         scene: tabletop drawing (textures small: the pipeline sees 640x480).
         hand: the simulated hand.
         judge: the success judge.
@@ -176,6 +179,7 @@ class TrialConfig:
     max_forearm_turn_deg: float = 75.0
     max_forearm_twist_deg: float = 30.0
     right_hand_fold_wps: bool = True
+    prefer_executable: bool = True
     close_raise_step_m: float = 0.0015
     close_raise_max_m: float = 0.04
     wrap_backoff_m: float = 0.05
@@ -806,14 +810,23 @@ def _pipeline(cfg: TrialConfig):
     from byogg.pipeline import Pipeline, PipelineConfig, StageSpec
     from byogg.selection import SelectionConfig
 
-    key = (cfg.depth, cfg.grasps, cfg.odometry, cfg.trigger_distance_m, cfg.right_hand_fold_wps)
+    key = (
+        cfg.depth,
+        cfg.grasps,
+        cfg.odometry,
+        cfg.trigger_distance_m,
+        cfg.right_hand_fold_wps,
+        cfg.prefer_executable,
+    )
     if key not in _PIPELINES:
         pc = PipelineConfig(
             depth=StageSpec(cfg.depth),
             grasps=StageSpec(cfg.grasps),
             odometry=StageSpec(cfg.odometry),
             hand=StageSpec("hannes", {"right_hand_fold_wps": cfg.right_hand_fold_wps}),
-            selection=SelectionConfig(trigger_distance_m=cfg.trigger_distance_m),
+            selection=SelectionConfig(
+                trigger_distance_m=cfg.trigger_distance_m, prefer_executable=cfg.prefer_executable
+            ),
         )
         _PIPELINES[key] = Pipeline.from_config(pc)
     return _PIPELINES[key]
