@@ -12,13 +12,14 @@ from byogg.training.export import compare_onnx, export_onnx  # noqa: E402
 from byogg.training.tiny_net import TinyDepthNet, TinyNetConfig  # noqa: E402
 
 
-def _random_net(seed=0):
+def _random_net(seed=0, decoder_rays=False):
     torch.manual_seed(seed)
     net = TinyDepthNet(
         TinyNetConfig(
             encoder_channels=(8, 12, 16, 24, 32),
             encoder_blocks=(0, 1, 1, 1, 1),
             decoder_channels=(8, 12, 16, 24),
+            decoder_rays=decoder_rays,
         )
     )
     with torch.no_grad():  # non-trivial BatchNorm statistics, so the folded BN is exercised
@@ -31,9 +32,9 @@ def _random_net(seed=0):
     return net.eval()
 
 
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory):
-    net = _random_net()
+@pytest.fixture(scope="module", params=[False, True], ids=["plain", "decoder_rays"])
+def exported(tmp_path_factory, request):
+    net = _random_net(decoder_rays=request.param)
     path = tmp_path_factory.mktemp("onnx") / "tiny.onnx"
     diff = export_onnx(net, path, (96, 64))
     return net, path, diff
@@ -75,3 +76,16 @@ def test_tiny_component_matches_torch(exported):
     ref = cv2.resize(ref, (200, 150), interpolation=cv2.INTER_LINEAR)
     assert got.shape == (150, 200)
     assert np.max(np.abs(got - ref)) <= 1e-4
+
+
+def test_tiny_decoder_rays_use_the_intrinsics_in_the_decoder():
+    """With decoder_rays the decoder's output depends on the principal point even for a blank image."""
+    net = _random_net(decoder_rays=True)
+    x = torch.full((1, 3, 64, 96), 0.5)
+    with torch.no_grad():
+        feats = net.backbone(torch.zeros(1, 5, 64, 96))
+        r1 = torch.zeros(1, 2, 64, 96)
+        r2 = torch.ones(1, 2, 64, 96)
+        assert float((net.decode_head(feats, r1) - net.decode_head(feats, r2)).abs().max()) > 1e-3
+        K1, K2 = torch.tensor([[80.0, 80.0, 47.5, 31.5]]), torch.tensor([[80.0, 80.0, 20.0, 31.5]])
+        assert float((net(x, K1) - net(x, K2)).abs().max()) > 1e-4

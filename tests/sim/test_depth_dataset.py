@@ -19,9 +19,14 @@ from byogg.sim.scene import SceneConfig  # noqa: E402
 
 @pytest.fixture(scope="module")
 def cfg():
-    return DepthDatasetConfig(width_px=160, height_px=120, views_per_scene=2,
-                              scene=SceneConfig(n_objects_min=2, n_objects_max=5, texture_px=32, structure_texture_px=64,
-                                                shadow_px=256))
+    return DepthDatasetConfig(
+        width_px=160,
+        height_px=120,
+        views_per_scene=2,
+        scene=SceneConfig(
+            n_objects_min=2, n_objects_max=5, texture_px=32, structure_texture_px=64, shadow_px=256
+        ),
+    )
 
 
 def test_files_depth_and_split(tmp_path, cfg):
@@ -70,7 +75,9 @@ def test_deterministic_and_resumable(tmp_path, cfg, monkeypatch):
 
 
 def test_synv2_views_vary(tmp_path, cfg):
-    out = generate_depth_dataset(2, 3, tmp_path / "v", replace(cfg, views_per_scene=2), workers=1, progress=False)
+    out = generate_depth_dataset(
+        2, 3, tmp_path / "v", replace(cfg, views_per_scene=2), workers=1, progress=False
+    )
     info = json.loads((out / "scenes" / "000000.json").read_text())
     T0, T1 = (np.array(v["T_table_cam"]) for v in info["views"])
     assert np.linalg.norm(T0[:3, 3] - T1[:3, 3]) > 0.01  # a new camera for each view
@@ -82,3 +89,34 @@ def test_config_validation():
         DepthDatasetConfig(split="paper")
     with pytest.raises(ConfigError, match="views_per_scene"):
         DepthDatasetConfig(views_per_scene=0)
+
+
+def test_handcam_views_are_reach_starts():
+    """``handcam`` views: an object ahead, within the preset's distance, tilt and roll ranges."""
+    from byogg.sim.depth_dataset import VIEW_PRESETS, sample_view, view_preset_name
+    from byogg.sim.scene import build_scene
+
+    hc = DepthDatasetConfig(**VIEW_PRESETS["handcam"])
+    assert view_preset_name(hc) == "handcam" and view_preset_name(DepthDatasetConfig()) == "synv2"
+    assert view_preset_name(replace(hc, roll_deg=45.0)) == "custom"
+    rng = np.random.default_rng(0)
+    scene = build_scene(
+        replace(hc.scene_config(), n_objects_min=3, n_objects_max=3, texture_px=16, structure_texture_px=16),
+        rng,
+    )
+    centres = np.array([o.T_mj_obj[:3, 3] for o in scene.objects])
+    rolls, tilts, dists = [], [], []
+    for _ in range(60):
+        T = sample_view(scene, hc, rng)
+        R, p = T[:3, :3], T[:3, 3]
+        z, x = R[:, 2], R[:, 0]
+        tilts.append(np.degrees(np.arcsin(-z[2])))  # downward angle of the optical axis
+        rolls.append(np.degrees(np.arcsin(abs(x[2]))))  # the camera's x axis leaves the horizontal plane
+        to_obj = centres - p
+        cosang = to_obj @ z / np.linalg.norm(to_obj, axis=1)
+        dists.append(np.linalg.norm(to_obj, axis=1)[np.argmax(cosang)])
+    lo, hi = hc.elevation_deg
+    assert lo - hc.axis_jitter_deg - 1 <= min(tilts) and max(tilts) <= hi + hc.axis_jitter_deg + 1
+    assert max(rolls) <= hc.roll_deg + hc.axis_jitter_deg + 1 and np.median(rolls) < 20
+    # most views have an object near the optical axis at a reach-start distance
+    assert np.median(dists) < hc.distance_m[1] + 0.1 and min(dists) > 0.1

@@ -68,17 +68,19 @@ def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distrac
               show_default=True, help="Objects in the scenes: known (training), unknown (test), all.")
 @click.option("--camera", default="hannes", show_default=True, help="hannes | d435 | an intrinsics file.")
 @click.option("--size", nargs=2, type=int, default=None, help="Image width and height (scales the camera).")
+@click.option("--views", type=click.Choice(["synv2", "handcam"]), default="synv2", show_default=True,
+              help="Camera views: any view of the table (synv2) or the palm camera at the start of a reach (handcam).")
 @click.option("--views-per-scene", type=click.IntRange(min=1), default=4, show_default=True)
 @click.option("--max-objects", type=click.IntRange(1, 30), default=10, show_default=True)
 @click.option("--image-format", type=click.Choice(["png", "jpg"]), default="png", show_default=True)
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Processes.")
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
-def depth_dataset_cmd(n: int, seed: int, out: str, split: str, camera: str, size: tuple[int, int] | None,
+def depth_dataset_cmd(n: int, seed: int, out: str, split: str, camera: str, size: tuple[int, int] | None, views: str,
                       views_per_scene: int, max_objects: int, image_format: str, workers: int, no_progress: bool) -> None:
     """SynV2-style RGB + metric depth pairs (random clutter, camera axis, lights, materials)."""
-    from byogg.sim.depth_dataset import DepthDatasetConfig, generate_depth_dataset
+    from byogg.sim.depth_dataset import VIEW_PRESETS, DepthDatasetConfig, generate_depth_dataset
 
-    base = DepthDatasetConfig()
+    base = DepthDatasetConfig(**VIEW_PRESETS[views])
     w, h = size if size else (None, None)
     cfg = replace(base, camera=camera, width_px=w, height_px=h, split=split, views_per_scene=views_per_scene,
                   image_format=image_format,

@@ -95,7 +95,7 @@ def _data_command(folder: str, role: str) -> dict:
     if meta.get("generator") == "byogg.sim.depth_dataset":
         out["command"] = (
             f"byogg synth depth-dataset --n {meta['n_images']} --seed {meta['seed']} "
-            f"--split-objects {meta['split']} --out {folder}"
+            f"--split-objects {meta['split']} --views {meta.get('views', 'synv2')} --out {folder}"
         )
     return out
 
@@ -172,8 +172,7 @@ def train_export_cmd(
             _data_command(saved["data"].get("val", ""), "val"),
         ],
         "train_command": "byogg train depth --data DATA/train --val DATA/val --config CONFIG --out RUN "
-        "(CONFIG = 'config' below; the shipped weights: configs/tiny_depth.toml, then configs/tiny_depth_finetune.toml, "
-        "see docs/depth.md)",
+        "(CONFIG = 'config' below; the shipped weights: configs/tiny_depth.toml, see docs/depth.md)",
         "torch": state.get("torch"),
     }
     init = saved["model"].get("encoder_checkpoint") or saved["model"].get("decoder_checkpoint")

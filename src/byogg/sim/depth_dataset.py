@@ -45,7 +45,13 @@ from byogg.sim.sequences import resolve_intrinsics, run_parallel
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-__all__ = ["DepthDatasetConfig", "sample_view", "generate_depth_dataset", "render_scene_views"]
+__all__ = [
+    "DepthDatasetConfig",
+    "VIEW_PRESETS",
+    "sample_view",
+    "generate_depth_dataset",
+    "render_scene_views",
+]
 
 log = logging.getLogger(__name__)
 
@@ -94,7 +100,9 @@ class DepthDatasetConfig:
         if self.split not in ("known", "unknown", "all"):
             raise ConfigError(f"split: expected 'known', 'unknown' or 'all', got {self.split!r}")
         if (self.width_px is None) != (self.height_px is None):
-            raise ConfigError(f"width_px/height_px: give both or neither, got {self.width_px}, {self.height_px}")
+            raise ConfigError(
+                f"width_px/height_px: give both or neither, got {self.width_px}, {self.height_px}"
+            )
         if self.views_per_scene < 1:
             raise ConfigError(f"views_per_scene: expected >= 1, got {self.views_per_scene}")
         for name in ("distance_m", "elevation_deg"):
@@ -117,6 +125,32 @@ class DepthDatasetConfig:
 
     def scene_config(self) -> SceneConfig:
         return replace(self.scene, split=self.split, objects=(), targets=())
+
+
+#: Camera view distributions (fields of :class:`DepthDatasetConfig`).
+#:
+#: * ``synv2``: the paper's SynV2 spirit, any view of the tabletop: 0.15-0.9 m, looking 10-80 deg down,
+#:   any roll up to 90 deg, 30 % of views at a bare table point.
+#: * ``handcam``: the views the depth model serves in byogg, the palm camera at the start of a reach
+#:   (frame F0, where depth is estimated): the user points the hand at an object from 0.25-0.85 m,
+#:   5-60 deg down, with a wrist roll up to 30 deg. It covers the start poses of
+#:   :class:`byogg.sim.approach.ApproachConfig` (0.35-0.7 m, 15-45 deg, roll 12 deg) with margin.
+VIEW_PRESETS: dict[str, dict[str, Any]] = {
+    "synv2": {
+        "distance_m": (0.15, 0.9),
+        "elevation_deg": (10.0, 80.0),
+        "axis_jitter_deg": 20.0,
+        "roll_deg": 90.0,
+        "p_look_at_object": 0.7,
+    },
+    "handcam": {
+        "distance_m": (0.25, 0.85),
+        "elevation_deg": (5.0, 60.0),
+        "axis_jitter_deg": 12.0,
+        "roll_deg": 30.0,
+        "p_look_at_object": 0.9,
+    },
+}
 
 
 def _random_rotation_small(rng: np.random.Generator, max_deg: float) -> F64:
@@ -192,10 +226,14 @@ def render_scene_views(cfg: DepthDatasetConfig, seed: int, scene_index: int, n_v
             for _ in range(cfg.max_view_tries):
                 T = sample_view(scene, cfg, rng)
                 o = r.render(T, labels=False)
-                if (o.depth_m > 0).mean() >= cfg.min_valid_fraction and float(o.depth_m[o.depth_m > 0].min()) > 0.05:
+                if (o.depth_m > 0).mean() >= cfg.min_valid_fraction and float(
+                    o.depth_m[o.depth_m > 0].min()
+                ) > 0.05:
                     break
             else:
-                raise ConfigError(f"depth dataset: scene {scene_index}: no valid view in {cfg.max_view_tries} tries")
+                raise ConfigError(
+                    f"depth dataset: scene {scene_index}: no valid view in {cfg.max_view_tries} tries"
+                )
             yield v, o.rgb, o.depth_m, T
 
 
@@ -228,8 +266,16 @@ def _scene_task(args: tuple) -> int:
     info = {
         "scene": s,
         "images": [first + v for v in range(count)],
-        "objects": [{"id": o.id, "name": o.name, "category": o.model.category, "split": o.model.split,
-                     "T_table_obj": _table_pose(o.T_mj_obj, scene.table_top_z_m)} for o in scene.objects],
+        "objects": [
+            {
+                "id": o.id,
+                "name": o.name,
+                "category": o.model.category,
+                "split": o.model.split,
+                "T_table_obj": _table_pose(o.T_mj_obj, scene.table_top_z_m),
+            }
+            for o in scene.objects
+        ],
         "views": views,
         "frame": "table frame: origin at the centre of the table top, z up; cameras are OpenCV frames",
         "textures": scene.info["textures"],
@@ -247,12 +293,22 @@ def _table_pose(T_mj: F64, top: float) -> list:
 def _scene_done(out: Path, s: int, first: int, count: int, ext: str) -> bool:
     if not (out / "scenes" / f"{s:06d}.json").is_file():
         return False
-    return all((out / "rgb" / f"{i:06d}.{ext}").is_file() and (out / "depth" / f"{i:06d}.png").is_file()
-               for i in range(first, first + count))
+    return all(
+        (out / "rgb" / f"{i:06d}.{ext}").is_file() and (out / "depth" / f"{i:06d}.png").is_file()
+        for i in range(first, first + count)
+    )
 
 
-def generate_depth_dataset(n: int, seed: int, out: str | Path, cfg: DepthDatasetConfig | None = None, *,
-                           split: str | None = None, workers: int = 2, progress: bool = True) -> Path:
+def generate_depth_dataset(
+    n: int,
+    seed: int,
+    out: str | Path,
+    cfg: DepthDatasetConfig | None = None,
+    *,
+    split: str | None = None,
+    workers: int = 2,
+    progress: bool = True,
+) -> Path:
     """Make (or complete) a SynV2-style dataset of ``n`` RGB + depth pairs in ``out``.
 
     Args:
@@ -288,8 +344,16 @@ def generate_depth_dataset(n: int, seed: int, out: str | Path, cfg: DepthDataset
             tasks.append((cfg, int(seed), s, first, count, str(out)))
     K = cfg.intrinsics()
     write_intrinsics(out / "intrinsics.txt", K)
-    run_parallel(_scene_task, tasks, workers=min(workers, max(1, len(tasks))), progress=progress,
-                 desc=f"depth dataset ({cfg.split})", total=n, done=done, unit="img")
+    run_parallel(
+        _scene_task,
+        tasks,
+        workers=min(workers, max(1, len(tasks))),
+        progress=progress,
+        desc=f"depth dataset ({cfg.split})",
+        total=n,
+        done=done,
+        unit="img",
+    )
     meta = {
         "generator": "byogg.sim.depth_dataset",
         "seed": int(seed),
@@ -297,6 +361,7 @@ def generate_depth_dataset(n: int, seed: int, out: str | Path, cfg: DepthDataset
         "split": cfg.split,
         "objects": list(object_names(cfg.split)),
         "views_per_scene": V,
+        "views": view_preset_name(cfg),
         "depth": "uint16 PNG, z-depth in millimetres, 0 = no value",
         "config": describe(cfg),
     }
@@ -305,6 +370,17 @@ def generate_depth_dataset(n: int, seed: int, out: str | Path, cfg: DepthDataset
     if tmp.is_dir() and not any(tmp.iterdir()):
         tmp.rmdir()
     return out
+
+
+def view_preset_name(cfg: DepthDatasetConfig) -> str:
+    """The name of the :data:`VIEW_PRESETS` entry ``cfg`` uses, or ``"custom"``."""
+    for name, fields in VIEW_PRESETS.items():
+        if all(
+            tuple(getattr(cfg, k)) == tuple(v) if isinstance(v, tuple) else getattr(cfg, k) == v
+            for k, v in fields.items()
+        ):
+            return name
+    return "custom"
 
 
 def describe(cfg: DepthDatasetConfig) -> dict[str, Any]:

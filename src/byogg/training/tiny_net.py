@@ -9,7 +9,10 @@ Design (why it looks like this):
 * **Decoder** (``decode_head``): a U-Net decoder (bilinear upsampling, skip concatenation, two 3x3
   convs per level) plus a *global context* vector (global average pool of the stride-32 features added
   back everywhere): metric scale is a property of the whole scene (object and texture sizes, the table
-  plane), which a purely local receptive field cannot see.
+  plane), which a purely local receptive field cannot see. With ``decoder_rays`` every decoder level
+  also gets the two ray channels at its resolution (CoordConv): the depth of a plane is
+  ``h / (n . ray)``, a function of the pixel's ray and a few scene-wide numbers, which convolutions
+  cannot compute without knowing where in the image they are.
 * **Intrinsics-aware**: the input carries two extra channels, the normalised ray coordinates
   ``((u - cx) / fx, (v - cy) / fy)`` of each pixel, so the network knows where the principal point is and
   how wide the field of view is (the depth of a tilted table plane depends on it). The network predicts
@@ -53,6 +56,7 @@ class TinyNetConfig:
         focal_canonical_px: focal length (pixels at the input resolution) the raw output refers to.
         min_depth_m: smallest depth the output can take.
         max_depth_m: largest depth the output can take (canonical camera).
+        decoder_rays: feed the ray channels to every decoder level and the head (CoordConv).
     """
 
     encoder_channels: tuple[int, ...] = (16, 32, 64, 128, 192)
@@ -61,6 +65,7 @@ class TinyNetConfig:
     focal_canonical_px: float = 300.0
     min_depth_m: float = 0.05
     max_depth_m: float = 5.0
+    decoder_rays: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "encoder_channels", tuple(int(c) for c in self.encoder_channels))
@@ -126,21 +131,33 @@ class TinyDecoder(nn.Module):
     def __init__(self, cfg: TinyNetConfig) -> None:
         super().__init__()
         enc, dec = cfg.encoder_channels, cfg.decoder_channels
+        r = 2 if cfg.decoder_rays else 0
+        self.decoder_rays = cfg.decoder_rays
         self.context = nn.Sequential(
             nn.AdaptiveAvgPool2d(1), nn.Conv2d(enc[-1], enc[-1], 1), nn.ReLU(inplace=True)
         )
         self.levels = nn.ModuleList()
         c_in = enc[-1]
         for k in range(3, -1, -1):
-            self.levels.append(nn.Sequential(_cbr(c_in + enc[k], dec[k]), _cbr(dec[k], dec[k])))
+            self.levels.append(nn.Sequential(_cbr(c_in + enc[k] + r, dec[k]), _cbr(dec[k], dec[k])))
             c_in = dec[k]
-        self.head = nn.Conv2d(c_in, 1, 3, 1, 1)
+        self.head = nn.Conv2d(c_in + r, 1, 3, 1, 1)
 
-    def forward(self, feats: list[torch.Tensor]) -> torch.Tensor:
+    def forward(self, feats: list[torch.Tensor], rays: torch.Tensor | None = None) -> torch.Tensor:
+        """``feats`` from the encoder; ``rays`` (N, 2, H, W) the input's ray channels (with ``decoder_rays``)."""
         x = feats[-1] + self.context(feats[-1])
         for k, level in zip(range(3, -1, -1), self.levels, strict=True):
             x = F.interpolate(x, size=feats[k].shape[-2:], mode="bilinear", align_corners=False)
-            x = level(torch.cat([x, feats[k]], dim=1))
+            parts = [x, feats[k]]
+            if self.decoder_rays:
+                parts.append(
+                    F.interpolate(rays, size=feats[k].shape[-2:], mode="bilinear", align_corners=False)
+                )
+            x = level(torch.cat(parts, dim=1))
+        if self.decoder_rays:
+            x = torch.cat(
+                [x, F.interpolate(rays, size=x.shape[-2:], mode="bilinear", align_corners=False)], dim=1
+            )
         return self.head(x)
 
 
@@ -175,8 +192,9 @@ class TinyDepthNet(nn.Module):
         v = torch.arange(h, dtype=image.dtype, device=image.device).view(1, 1, h, 1)
         ray_x = ((u - cx) / fx).expand(n, 1, h, w)
         ray_y = ((v - cy) / fy).expand(n, 1, h, w)
-        x = torch.cat([(image - self.mean) / self.std, ray_x, ray_y], dim=1)
-        z = self.decode_head(self.backbone(x))
+        rays = torch.cat([ray_x, ray_y], dim=1)
+        x = torch.cat([(image - self.mean) / self.std, rays], dim=1)
+        z = self.decode_head(self.backbone(x), rays)
         z = F.interpolate(z, size=(h, w), mode="bilinear", align_corners=False)
         lo, hi = math.log(self.cfg.min_depth_m), math.log(self.cfg.max_depth_m)
         log_depth = lo + (hi - lo) * torch.sigmoid(z)

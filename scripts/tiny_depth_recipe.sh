@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The whole recipe of the shipped `tiny` depth weights (docs/depth.md): data, two training stages,
+# the test evaluation on unseen objects and, with EXPORT=1, the export into the package.
+# Run from the repository root:
+#
+#   bash scripts/tiny_depth_recipe.sh
+#
+# Environment (defaults = the shipped recipe):
+#   WORKERS=2      generator processes
+#   DEVICE=        override train.device: cpu | cuda (default: auto)
+#   EXPORT=0       1: overwrite src/byogg/depth/weights/tiny_depth.onnx + .json with stage 2
+# Layout: data/depth/{train,val,test}, runs/tiny_depth (stage 1), runs/tiny_depth_ft (stage 2; its
+# config starts from runs/tiny_depth/best.pt). Every step resumes: existing images and runs are kept.
+set -euo pipefail
+WORKERS=${WORKERS:-2}
+EXTRA=()
+if [[ -n "${DEVICE:-}" ]]; then EXTRA+=(--device "$DEVICE"); fi
+gen() { byogg synth depth-dataset --views handcam --workers "$WORKERS" --no-progress "$@"; }
+train() { byogg train depth --val data/depth/val --no-progress "${EXTRA[@]}" "$@"; }
+gen --n 8000 --seed 11 --split-objects known   --out data/depth/train
+gen --n 300  --seed 12 --split-objects known   --out data/depth/val
+gen --n 400  --seed 13 --split-objects unknown --out data/depth/test
+train --data data/depth/train --config configs/tiny_depth.toml --out runs/tiny_depth           # stage 1: 8000 images
+gen --n 16000 --seed 11 --split-objects known --out data/depth/train                          # the same 8000 + 8000 more
+train --data data/depth/train --config configs/tiny_depth_finetune.toml --out runs/tiny_depth_ft  # stage 2: 16000 images
+byogg eval depth --model tiny --weights runs/tiny_depth_ft/model.onnx --data data/depth/test --out runs/tiny_depth_ft/test_eval
+if [[ "${EXPORT:-0}" == 1 ]]; then
+    byogg train export runs/tiny_depth_ft/best.pt --out src/byogg/depth/weights/tiny_depth.onnx \
+        --test-metrics runs/tiny_depth_ft/test_eval/metrics.json
+fi
