@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import rot_y, rot_z
@@ -94,7 +95,7 @@ def test_pipeline_picks_the_executable_grasp_with_the_hannes_hand() -> None:
     pipe, sel, cmd = _run(HannesHand())
     assert pipe.executable_mask(np.eye(4)).tolist() == [False, True]
     assert sel.index == 1 and sel.triggered and sel.executable_preferred
-    assert cmd.wps_deg == np.float64(cmd.ik.q_rad[0] * 180 / np.pi)  # not folded: executed as planned
+    assert cmd.wps_deg == pytest.approx(np.degrees(cmd.ik.q_rad[0]), abs=1e-9)  # not folded: executed as planned
     assert abs(cmd.wps_deg + 30.0) < 0.1
 
 

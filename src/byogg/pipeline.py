@@ -164,19 +164,21 @@ class Pipeline:
         t0 = time.perf_counter()
         odo = self.odometry.update(frame)
         if odo.tracking_ok:
-            ref = self.reference
-            mask = self.executable_mask(odo.T_world_cam)
-            sel = select_nearest(ref.centres_m, odo.position_m, self.selection_cfg, mask)
-            if not sel.triggered and self.selection_cfg.arrival_distance_m > 0:
+            ref, cfg = self.reference, self.selection_cfg
+            sel = select_nearest(ref.centres_m, odo.position_m, cfg)
+            if not sel.triggered and cfg.arrival_distance_m > 0:
                 arrived = select_on_arrival(
-                    ref.centres_m,
-                    ref.grasps.contacts_m,
-                    ref.cloud.points_cam_m,
-                    odo.T_world_cam,
-                    self.selection_cfg,
-                    mask,
+                    ref.centres_m, ref.grasps.contacts_m, ref.cloud.points_cam_m, odo.T_world_cam, cfg
                 )
                 sel = arrived if arrived.triggered else sel
+            if sel.triggered:  # the choice is made now: prefer a grasp the hand executes as planned
+                mask = self.executable_mask(odo.T_world_cam)
+                if mask is not None and sel.rule == "distance":
+                    sel = select_nearest(ref.centres_m, odo.position_m, cfg, mask)
+                elif mask is not None:
+                    sel = select_on_arrival(
+                        ref.centres_m, ref.grasps.contacts_m, ref.cloud.points_cam_m, odo.T_world_cam, cfg, mask
+                    )
         else:
             sel = Selection(None, float("inf"), False)
         return TrackStep(odometry=odo, selection=sel, elapsed_ms=1e3 * (time.perf_counter() - t0))

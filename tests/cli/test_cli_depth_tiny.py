@@ -172,7 +172,7 @@ def test_train_cli_errors_and_export(folder, tmp_path, capsys):
     )
     assert "trained 1 epochs" in capsys.readouterr().out
     ev = tmp_path / "ev"
-    assert main(["eval", "depth", "--data", str(folder), "--out", str(ev)]) == 0
+    assert main(["eval", "depth", "--data", str(folder), "--weights", str(run / "model.onnx"), "--out", str(ev)]) == 0
     capsys.readouterr()
     onnx = tmp_path / "m.onnx"
     assert (

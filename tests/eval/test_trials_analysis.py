@@ -112,6 +112,10 @@ def test_bad_inputs(tmp_path):
     q.write_text(q.read_text().replace("success", "maybe"))
     with pytest.raises(InputError, match="outcome"):
         read_trials(q)
+    r = tmp_path / "z.csv"
+    r.write_text("trial,subject,object,method,outcome,total_time_s,start_s,stop_s\n1,S1,mug\n")
+    with pytest.raises(InputError, match="z.csv:2: 3 fields"):
+        read_trials(r)
 
 
 def test_cli_analyze_trials(tmp_path):

@@ -92,12 +92,11 @@ def test_mask_rules_fold_narrow_and_tolerance() -> None:
     ps = hand.wps_unfolded_deg(gs, np.eye(4))
     np.testing.assert_allclose(ps, [q[0] for q in qs], atol=0.05)
     # +40 and +20 are mirrored by the fold; -40 and +10 (within 15 deg) are not; the narrow one is pinched
-    assert hand.executable_mask(gs, np.eye(4)).tolist() == [False, True, True, False, True]
-    for i in range(len(gs)):  # the same decision as the full mapping
+    mask = hand.executable_mask(gs, np.eye(4))
+    assert mask.tolist() == [False, True, True, False, True]
+    for i in range(4):  # the full mapping: the commanded PS is > 30 deg off the IK's exactly where not executable
         cmd = hand.map_grasp(gs[i], np.eye(4))
-        assert (
-            abs(cmd.wps_deg - cmd.ik.q_rad[0] * 180 / np.pi) > 30.0 or hand.executable_mask(gs, np.eye(4))[i]
-        )
+        assert (abs(cmd.wps_deg - np.degrees(cmd.ik.q_rad[0])) > 30.0) == (not mask[i])
     strict = HannesHand(HannesConfig(executable_wps_tol_deg=5.0))
     assert strict.executable_mask(gs, np.eye(4)).tolist() == [False, True, False, False, True]
     no_pinch = HannesHand(HannesConfig(narrow_grasp_zero_wps=False))

@@ -34,7 +34,7 @@ def test_plan_trials_orders_sessions():
 def test_byogg_trial_ends_with_an_outcome():
     spec = plan_trials(1, 1, ("small_box",), seed=0)[0]
     r = run_trial(spec, TrialConfig(method="byogg", objects=("small_box",), camera=K_SMALL))
-    assert r.outcome in ("success", "fail")
+    assert (r.outcome == "success") == (r.failure_reason == "")
     assert r.method == "byogg" and r.depth == "sensor" and r.grasps == "antipodal"
     assert math.isfinite(r.start_s) and r.t_trigger_s == r.start_s
     assert r.n_frames > 1 and r.n_grasps > 0
@@ -51,7 +51,7 @@ def test_ssc_trial_ends_with_an_outcome_and_is_deterministic():
     spec = plan_trials(1, 1, ("baseball",), seed=1)[0]
     cfg = TrialConfig(method="cc-ssc", objects=("baseball",), camera=K_SMALL)
     a, b = run_trial(spec, cfg), run_trial(spec, cfg)
-    assert a.outcome in ("success", "fail")
+    assert (a.outcome == "success") == (a.failure_reason == "")
     assert a.switches >= 1 and math.isfinite(a.t_first_emg_s) and a.start_s == a.t_first_emg_s
     assert _strip(a.row()) == _strip(b.row())
 

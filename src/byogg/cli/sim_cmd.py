@@ -14,12 +14,7 @@ from pathlib import Path
 
 import click
 
-
-def _names(value: tuple[str, ...]) -> tuple[str, ...]:
-    out: list[str] = []
-    for v in value:
-        out += [x.strip() for x in v.split(",") if x.strip()]
-    return tuple(out)
+from byogg.cli.synth import _names
 
 
 @click.group("sim")

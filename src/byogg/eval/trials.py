@@ -95,6 +95,8 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
         for k, r in enumerate(rows[1:], start=2):
             if not any(x.strip() for x in r):
                 continue
+            if len(r) <= max(ix.values()):
+                raise InputError(f"{path}:{k}: {len(r)} fields, too few for the header's {len(header)}")
             label = r[ix["method"]] or (method or "unknown")
             if i_depth is not None and i_depth < len(r) and r[i_depth].strip():
                 label = f"{label} ({r[i_depth].strip()})"  # byogg runs with different depth models stay apart
@@ -115,6 +117,8 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
         for k, r in enumerate(rows[1:], start=2):
             if not any(x.strip() for x in r):
                 continue
+            if len(r) <= max(ix.values()):
+                raise InputError(f"{path}:{k}: {len(r)} fields, too few for the header's {len(header)}")
             tt = _num(r[ix["total time"]])
             if not math.isfinite(tt):
                 tt = _num(r[ix["stop"]]) - _num(r[ix["start"]])

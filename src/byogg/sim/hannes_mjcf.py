@@ -55,8 +55,10 @@ from numpy.typing import NDArray
 
 from byogg.errors import ConfigError, require_package
 from byogg.geometry.camera import Intrinsics
-from byogg.geometry.se3 import inverse, quat_xyzw_from_matrix, rot_y, rot_z
+from byogg.geometry.se3 import inverse, rot_y, rot_z
 from byogg.hand.hannes import HannesConfig, HannesHand
+from byogg.sim.render import R_MJCAM_CV
+from byogg.sim.scene import _quat_wxyz
 from byogg.types import HandCommand
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -66,17 +68,11 @@ __all__ = ["HAND_GROUP", "HannesMjcfConfig", "add_hannes", "SimHannes", "grasp_f
 F64 = NDArray[np.float64]
 
 HAND_GROUP = 3  # geom group of the hand (renders for the pipeline leave it out)
-R_MJCAM_CV = np.diag([1.0, -1.0, -1.0])  # OpenCV camera frame <-> MuJoCo camera frame
 _PREFIX = "hannes_"
 
 
 def _mj():
     return require_package("mujoco", "sim")
-
-
-def _quat_wxyz(R: F64) -> list[float]:
-    x, y, z, w = quat_xyzw_from_matrix(np.asarray(R, dtype=np.float64))
-    return [float(w), float(x), float(y), float(z)]
 
 
 @dataclass(frozen=True)

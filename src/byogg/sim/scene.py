@@ -471,8 +471,12 @@ def _add_objects(spec, cfg: SceneConfig, rng: np.random.Generator, placements) -
     return info
 
 
-def _settle(model, data, cfg: SceneConfig) -> int:
-    """Step physics until every object is still (or ``settle_time_s``); returns the steps taken."""
+def _settle(model, data, cfg: SceneConfig, dof_index: NDArray[np.int64] | None = None) -> int:
+    """Step physics until every object is still (or ``settle_time_s``); returns the steps taken.
+
+    ``dof_index`` (K, 6): the velocity entries of the K free bodies to watch (default: all of
+    ``qvel``, when every joint is an object's free joint).
+    """
     mj = _mujoco()
     mj.mj_forward(model, data)
     steps = int(cfg.settle_time_s / model.opt.timestep)
@@ -480,7 +484,7 @@ def _settle(model, data, cfg: SceneConfig) -> int:
     for i in range(steps):
         mj.mj_step(model, data)
         if i >= 150 and i % 25 == 0:  # at least 0.3 s of simulated time
-            v = data.qvel.reshape(-1, 6)
+            v = data.qvel.reshape(-1, 6) if dof_index is None else data.qvel[dof_index]
             speed = np.linalg.norm(v[:, :3], axis=1) + 0.05 * np.linalg.norm(v[:, 3:], axis=1)
             if speed.size == 0 or float(speed.max()) < cfg.settle_speed_mps:
                 break

@@ -33,6 +33,7 @@ from byogg.sim.scene import (
     _lights_info,
     _new_spec,
     _place,
+    _settle,
 )
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -54,19 +55,7 @@ def _settle_objects(model, data, cfg: SceneConfig) -> int:
         if model.jnt_type[j] == mj.mjtJoint.mjJNT_FREE and not model.joint(j).name.startswith("hannes_")
     ]
     idx = np.array([[a + k for k in range(6)] for a in free], dtype=np.int64).reshape(-1, 6)
-    mj.mj_forward(model, data)
-    steps = int(cfg.settle_time_s / model.opt.timestep)
-    i = 0
-    for i in range(steps):
-        mj.mj_step(model, data)
-        if i >= 150 and i % 25 == 0:
-            v = data.qvel[idx]
-            speed = np.linalg.norm(v[:, :3], axis=1) + 0.05 * np.linalg.norm(v[:, 3:], axis=1)
-            if speed.size == 0 or float(speed.max()) < cfg.settle_speed_mps:
-                break
-    data.qvel[:] = 0.0
-    mj.mj_forward(model, data)
-    return i + 1
+    return _settle(model, data, cfg, idx)
 
 
 def build_trial_scene(
