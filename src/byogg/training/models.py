@@ -15,6 +15,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from byogg.depth.checkpoints import load_strict, unwrap_state_dict
 from byogg.errors import ConfigError, MissingDependencyError, WeightsError
 from byogg.training.config import ModelSpec
 
@@ -125,6 +126,9 @@ def build_model(spec: ModelSpec) -> tuple[nn.Module, dict[str, Any]]:
     return model, desc
 
 
+_LAYOUT = "a byogg training checkpoint ('model': backbone.* / decode_head.*) or the authors' ('model.state_dict')"
+
+
 def load_checkpoint(path: str | Path) -> Any:
     """``torch.load`` in weights-only mode (tensors and plain data; torch's version string allowed), on the CPU."""
     from torch.torch_version import TorchVersion
@@ -148,15 +152,7 @@ def read_state_dict(path: str | Path) -> dict[str, torch.Tensor]:
         raise WeightsError(
             f"{path}: not a readable torch checkpoint ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
         ) from None
-    for key in ("model", "model.state_dict", "state_dict"):
-        if isinstance(obj, dict) and isinstance(obj.get(key), dict):
-            obj = obj[key]
-            break
-    if not isinstance(obj, dict) or not all(isinstance(v, torch.Tensor) for v in obj.values()):
-        raise WeightsError(
-            f"{path}: no state dict found (expected keys 'model', 'model.state_dict' or tensors)"
-        )
-    return obj
+    return unwrap_state_dict(obj, path=path, layout=_LAYOUT)
 
 
 def load_part(module: nn.Module, state: dict[str, torch.Tensor], prefix: str, source: str | Path) -> None:
@@ -168,18 +164,4 @@ def load_part(module: nn.Module, state: dict[str, torch.Tensor], prefix: str, so
     sub = {k[len(prefix) + 1 :]: v for k, v in state.items() if k.startswith(prefix + ".")}
     if not sub:
         raise WeightsError(f"{source}: no '{prefix}.*' weights in the checkpoint")
-    own = module.state_dict()
-    missing = sorted(set(own) - set(sub))
-    unexpected = sorted(set(sub) - set(own))
-    if missing or unexpected:
-        raise WeightsError(
-            f"{source}: '{prefix}' layout does not match: missing {missing[:5]}{'...' if len(missing) > 5 else ''} "
-            f"({len(missing)}), unexpected {unexpected[:5]}{'...' if len(unexpected) > 5 else ''} ({len(unexpected)})"
-        )
-    bad = [k for k in own if own[k].shape != sub[k].shape]
-    if bad:
-        raise WeightsError(
-            f"{source}: '{prefix}' shapes differ, e.g. {bad[0]}: expected {tuple(own[bad[0]].shape)}, "
-            f"got {tuple(sub[bad[0]].shape)}"
-        )
-    module.load_state_dict(sub, strict=True)
+    load_strict(module, sub, path=source, layout=_LAYOUT, what=f"'{prefix}'")
