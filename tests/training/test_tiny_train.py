@@ -122,6 +122,28 @@ def test_resume_mid_epoch_equals_uninterrupted(planes, tmp_path, monkeypatch):
         torch.testing.assert_close(a[k], b[k], rtol=0, atol=1e-6)
 
 
+def test_bf16_channels_last_training_tracks_fp32(planes, tmp_path):
+    """bf16 autocast + NHWC: the same run within bf16 rounding of fp32, exported as a float32 ONNX."""
+    a = train_depth(small_cfg(planes), tmp_path / "fp32", data=planes, progress=False)
+    b = train_depth(
+        small_cfg(planes, precision="bf16", channels_last=True), tmp_path / "bf16", data=planes, progress=False
+    )
+    la = float(next(csv.DictReader((tmp_path / "fp32" / "metrics.csv").open()))["train_loss"])
+    lb = float(next(csv.DictReader((tmp_path / "bf16" / "metrics.csv").open()))["train_loss"])
+    assert lb == pytest.approx(la, rel=0.05) and lb != la  # bf16 really ran, and ran the same recipe
+    wa = torch.load(tmp_path / "fp32" / "last.pt", map_location="cpu", weights_only=False)["model"]
+    wb = torch.load(tmp_path / "bf16" / "last.pt", map_location="cpu", weights_only=False)["model"]
+    assert all(v.dtype == torch.float32 for v in wb.values() if v.is_floating_point())
+    diffs = [float((wa[k] - wb[k]).abs().max()) for k in wa if wa[k].is_floating_point()]
+    assert max(diffs) < 5e-3  # two AdamW steps of lr 1e-3 move a weight by at most ~2e-3
+    assert a["onnx"] and b["onnx"]
+    ort = pytest.importorskip("onnxruntime")
+    sess = ort.InferenceSession(b["onnx"], providers=["CPUExecutionProvider"])
+    assert all(i.type == "tensor(float)" for i in sess.get_inputs())
+    with pytest.raises(ConfigError, match="train.precision"):
+        small_cfg(planes, precision="fp16")
+
+
 def test_resume_with_other_model_is_refused(planes, tmp_path):
     train_depth(small_cfg(planes), tmp_path / "r", data=planes, progress=False)
     cfg = small_cfg(planes)

@@ -100,6 +100,10 @@ class OptimSpec:
         device: ``"auto"`` (CUDA when present), ``"cpu"`` or ``"cuda"``.
         num_threads: torch CPU threads (0 = torch's default).
         checkpoint_every_steps: also write last.pt every this many steps (0 = only per epoch).
+        precision: ``"fp32"`` or ``"bf16"`` (autocast of the forward pass; the weights, the optimiser and
+            the loss stay float32). On a CPU with AMX-BF16 (Sapphire Rapids and later) bf16 with
+            ``channels_last`` made a tiny-net step 2.1x faster on 1 thread (0.15 vs 0.32 s, batch 16, 128x96).
+        channels_last: NHWC memory format for the network and its input (faster convolutions on CPU).
     """
 
     epochs: int = 8
@@ -114,8 +118,12 @@ class OptimSpec:
     device: str = "auto"
     num_threads: int = 0
     checkpoint_every_steps: int = 200
+    precision: str = "fp32"
+    channels_last: bool = False
 
     def __post_init__(self) -> None:
+        if self.precision not in ("fp32", "bf16"):
+            raise ConfigError(f"train.precision: expected 'fp32' or 'bf16', got {self.precision!r}")
         if self.epochs < 1 or self.batch_size < 1:
             raise ConfigError(
                 f"train: epochs and batch_size must be >= 1, got {self.epochs}, {self.batch_size}"

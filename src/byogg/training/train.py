@@ -156,6 +156,8 @@ def train_depth(
     torch.manual_seed(o.seed)
     model, desc = build_model(cfg.model)
     model.to(device)
+    if o.channels_last:
+        model.to(memory_format=torch.channels_last)
     doc = _config_doc(cfg, desc, train_dir)
     last = out / "last.pt"
     state = None
@@ -254,8 +256,11 @@ def train_depth(
             rng = np.random.default_rng([o.seed, epoch, step_in_epoch])
             idx = order[step_in_epoch * o.batch_size : (step_in_epoch + 1) * o.batch_size]
             x, d, K = _batch(train, idx, cfg, rng, device)
-            pred = model(x, K)
-            loss, parts = loss_fn(pred, d)
+            if o.channels_last:
+                x = x.contiguous(memory_format=torch.channels_last)
+            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=o.precision == "bf16"):
+                pred = model(x, K)
+            loss, parts = loss_fn(pred.float(), d)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             if o.grad_clip:
@@ -333,6 +338,7 @@ def train_depth(
 
         best_state = load_checkpoint(out / "best.pt")
         model.load_state_dict(best_state["model"])
+        model.to(memory_format=torch.contiguous_format)
         onnx_path = out / "model.onnx"
         export_onnx(model.cpu(), onnx_path, cfg.data.input_size_wh)
     return {
