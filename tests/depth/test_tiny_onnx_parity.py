@@ -60,22 +60,63 @@ def test_tiny_onnx_parity_other_size(exported):
     assert compare_onnx(net, path, x, K) <= 1e-4
 
 
-def test_tiny_component_matches_torch(exported):
-    """The onnxruntime component (resize, intrinsics scaling, upsampling) equals torch on the same inputs."""
+@pytest.mark.parametrize("frame_wh", [(200, 150), (80, 72)], ids=["shrink", "mixed"])
+def test_tiny_component_matches_torch(exported, frame_wh):
+    """The onnxruntime component (resize, intrinsics scaling, upsampling) equals torch on the same inputs.
+
+    The reference follows the documented preprocessing without the component's helpers: OpenCV area
+    resize when the frame shrinks in both axes (else bilinear), RGB / 255, intrinsics scaled about pixel
+    centres (``c' = (c + 0.5) s - 0.5``), the torch network, then bilinear upsampling with
+    ``torch.nn.functional.interpolate`` (half-pixel centres, as OpenCV's INTER_LINEAR).
+    """
+    import cv2
+
     net, path, _ = exported
-    K = Intrinsics(fx=120.0, fy=118.0, cx=99.0, cy=76.0, width_px=200, height_px=150)
-    img = np.random.default_rng(5).integers(0, 255, (150, 200, 3), dtype=np.uint8)
+    W, H = frame_wh
+    K = Intrinsics(fx=0.6 * W, fy=0.59 * W, cx=0.495 * W, cy=0.507 * H, width_px=W, height_px=H)
+    img = np.random.default_rng(5).integers(0, 255, (H, W, 3), dtype=np.uint8)
     est = TinyDepth(TinyDepthConfig(weights=str(path), threads=1, min_depth_m=0.0, max_depth_m=100.0))
     assert est.input_size_wh == (96, 64)  # from the file's metadata (the export size)
     got = est.predict_array(img, K)
-    x, k = network_input(resize_rgb(img, (96, 64)), K.scaled(96, 64))
+
+    w, h = 96, 64
+    interp = cv2.INTER_AREA if (w < W and h < H) else cv2.INTER_LINEAR
+    small = cv2.resize(img, (w, h), interpolation=interp)
+    x = torch.from_numpy(small).permute(2, 0, 1)[None].float() / 255.0
+    sx, sy = w / W, h / H
+    k = torch.tensor([[K.fx * sx, K.fy * sy, (K.cx + 0.5) * sx - 0.5, (K.cy + 0.5) * sy - 0.5]])
     with torch.no_grad():
-        ref = net(torch.from_numpy(x), torch.from_numpy(k)).numpy()[0, 0]
+        ref_small = net(x, k)
+        ref = torch.nn.functional.interpolate(ref_small, size=(H, W), mode="bilinear", align_corners=False)
+    ref = ref.numpy()[0, 0]
+    assert got.shape == (H, W)
+    assert float(ref_small.abs().max()) > 0.01  # not two zero maps
+    assert np.max(np.abs(got - ref)) <= 1e-4
+
+
+def test_tiny_preprocessing_matches_documented_recipe():
+    """resize_rgb / network_input / Intrinsics.scaled equal an independent computation of the same recipe."""
     import cv2
 
-    ref = cv2.resize(ref, (200, 150), interpolation=cv2.INTER_LINEAR)
-    assert got.shape == (150, 200)
-    assert np.max(np.abs(got - ref)) <= 1e-4
+    img = np.random.default_rng(7).integers(0, 255, (150, 200, 3), dtype=np.uint8)
+    K = Intrinsics(fx=120.0, fy=118.0, cx=99.0, cy=76.0, width_px=200, height_px=150)
+    # shrinking both axes: area averaging; otherwise bilinear; same size: untouched
+    np.testing.assert_array_equal(
+        resize_rgb(img, (96, 64)), cv2.resize(img, (96, 64), interpolation=cv2.INTER_AREA)
+    )
+    np.testing.assert_array_equal(
+        resize_rgb(img, (96, 200)), cv2.resize(img, (96, 200), interpolation=cv2.INTER_LINEAR)
+    )
+    assert resize_rgb(img, (200, 150)) is img
+    x, k = network_input(img[:64, :96], K.scaled(96, 64))
+    assert x.shape == (1, 3, 64, 96) and x.dtype == np.float32 and k.shape == (1, 4) and k.dtype == np.float32
+    np.testing.assert_allclose(x[0], img[:64, :96].transpose(2, 0, 1) / 255.0, rtol=0, atol=1e-7)
+    # pixel-centre convention: the image edges (-0.5 and W - 0.5) map onto each other
+    np.testing.assert_allclose(
+        k[0],
+        [120.0 * 0.48, 118.0 * 64 / 150, (99.0 + 0.5) * 0.48 - 0.5, (76.0 + 0.5) * 64 / 150 - 0.5],
+        rtol=1e-6,
+    )
 
 
 def test_tiny_decoder_rays_use_the_intrinsics_in_the_decoder():

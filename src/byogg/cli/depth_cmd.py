@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-__all__ = ["depth_cmd", "make_estimator", "list_images"]
+__all__ = ["depth_cmd", "make_estimator"]
 
 _WEIGHT_FIELDS = ("weights", "weights_path", "checkpoint", "checkpoint_path")
 
@@ -33,25 +33,14 @@ def make_estimator(name: str, weights: Path | None) -> Any:
     return DEPTH.create(name, **params)
 
 
-def list_images(folder: Path) -> list[Path]:
-    """Image files of ``folder`` sorted by name.
-
-    Raises:
-        InputError: not a folder, or no images in it.
-    """
+def _check_unique_stems(folder: Path, files: list[Path]) -> None:
+    """Raise InputError when two images of ``folder`` share a stem (their outputs would collide)."""
     from byogg.errors import InputError
-    from byogg.io.images import IMAGE_SUFFIXES
 
-    if not folder.is_dir():
-        raise InputError(f"{folder}: not a folder of images")
-    files = sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
-    if not files:
-        raise InputError(f"{folder}: no images ({', '.join(IMAGE_SUFFIXES)})")
     stems = [p.stem for p in files]
     if len(set(stems)) != len(stems):
         dup = next(s for s in stems if stems.count(s) > 1)
         raise InputError(f"{folder}: two images share the name {dup!r} (outputs are <name>.png)")
-    return files
 
 
 @click.command("depth")
@@ -87,25 +76,21 @@ def depth_cmd(
 
     from tqdm import tqdm
 
-    from byogg.errors import InputError
-    from byogg.io.calibration import read_intrinsics
-    from byogg.io.images import read_rgb, write_depth_png
+    from byogg.io.images import write_depth_png
     from byogg.io.outputs import AtomicDir
+    from byogg.io.sequence import open_image_folder
     from byogg.types import RgbFrame
 
-    files = list_images(rgb_dir)
-    first = read_rgb(files[0])
-    K = read_intrinsics(intrinsics_path, size_wh=(first.shape[1], first.shape[0]))
+    seq = open_image_folder(rgb_dir, intrinsics_path)  # one size, one camera; errors name the file
+    files = seq.rgb_paths
+    _check_unique_stems(rgb_dir, files)
+    K = seq.intrinsics
     est = make_estimator(model, weights)
     with AtomicDir(out) as tmp:
         for i, f in enumerate(
             tqdm(files, desc="depth", unit="img", disable=no_progress or not sys.stderr.isatty())
         ):
-            img = first if i == 0 else read_rgb(f)
-            if img.shape[:2] != (K.height_px, K.width_px):
-                raise InputError(
-                    f"{f}: image is {img.shape[1]}x{img.shape[0]}, expected {K.width_px}x{K.height_px} like the others"
-                )
+            img, _ = seq.read(i)
             d = est.predict(RgbFrame(image_rgb_u8=img, intrinsics=K, timestamp_s=0.0, index=i))
             write_depth_png(tmp / f"{f.stem}.png", d.depth_m)
     click.echo(f"{len(files)} depth maps ({model}) in {out}/")

@@ -34,10 +34,19 @@ def _find_sequences(paths: tuple[Path, ...]) -> list[Path]:
 
 @eval_group.command("pipeline")
 @click.argument("sequences", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="Folder for the runs and report.json.")
+@click.option(
+    "--out", required=True, type=click.Path(path_type=Path), help="Folder for the runs and report.json."
+)
 @stage_options
-def eval_pipeline(sequences: tuple[Path, ...], out: Path, depth: str | None, grasps: str | None, odometry: str | None,
-                  config_path: Path | None, seed: int | None) -> None:
+def eval_pipeline(
+    sequences: tuple[Path, ...],
+    out: Path,
+    depth: str | None,
+    grasps: str | None,
+    odometry: str | None,
+    config_path: Path | None,
+    seed: int | None,
+) -> None:
     """Run every sequence (folders, or folders of sequences, with poses.txt and truth/) and report ATE,
     contact-to-target distance, trigger rate and command limits."""
     from tqdm import tqdm
@@ -59,74 +68,122 @@ def eval_pipeline(sequences: tuple[Path, ...], out: Path, depth: str | None, gra
     rep = summarise(runs)
     rep["components"] = {k: getattr(cfg.pipeline, k).name for k in ("depth", "grasps", "odometry", "hand")}
     write_json(out / "report.json", rep)
-    click.echo(f"{'sequence':<28} {'status':<14} {'ATE [mm]':>9} {'contact [mm]':>13} {'grasps':>7} {'on target':>9}")
+    click.echo(
+        f"{'sequence':<28} {'status':<14} {'ATE [mm]':>9} {'contact [mm]':>13} {'grasps':>7} {'on target':>9}"
+    )
     for r in runs:
-        click.echo(f"{Path(r.sequence).name:<28} {r.status:<14} {1e3 * r.ate_m:>9.2f} {1e3 * r.contact_to_target_m:>13.1f} "
-                   f"{r.n_grasps:>7d} {r.grasps_on_target:>9d}")
+        click.echo(
+            f"{Path(r.sequence).name:<28} {r.status:<14} {1e3 * r.ate_m:>9.2f} {1e3 * r.contact_to_target_m:>13.1f} "
+            f"{r.n_grasps:>7d} {r.grasps_on_target:>9d}"
+        )
     fmt = lambda v, k=1e3: "-" if v is None else f"{k * v:.2f}"  # noqa: E731
-    click.echo(f"median ATE {fmt(rep['ate_median_m'])} mm (max {fmt(rep['ate_max_m'])} mm); "
-               f"contact within {1e3 * rep['contact_tol_m']:.0f} mm: {fmt(rep['contact_within_tol_fraction'], 100)} %; "
-               f"trigger fired: {fmt(rep['trigger_fired_fraction'], 100)} %; "
-               f"all commands in limits: {rep['all_commands_in_limits']}")
+    click.echo(
+        f"median ATE {fmt(rep['ate_median_m'])} mm (max {fmt(rep['ate_max_m'])} mm); "
+        f"contact within {1e3 * rep['contact_tol_m']:.0f} mm: {fmt(rep['contact_within_tol_fraction'], 100)} %; "
+        f"trigger fired: {fmt(rep['trigger_fired_fraction'], 100)} %; "
+        f"all commands in limits: {rep['all_commands_in_limits']}"
+    )
     click.echo(f"report: {out / 'report.json'}")
 
 
 @eval_group.command("depth")
-@click.option("--model", "model", default="tiny", show_default=True, help="Depth estimator (see `byogg list depth`).")
-@click.option("--weights", default=None, type=click.Path(path_type=Path), help="Weights file of the model (default: its own).")
-@click.option("--data", "data", required=True, type=click.Path(path_type=Path),
-              help="Folder with rgb/, depth/ (uint16 mm) and intrinsics.txt (byogg synth depth-dataset, or a sequence).")
-@click.option("--out", default=None, type=click.Path(path_type=Path), help="Folder for per_image.csv and metrics.json.")
-@click.option("--band", nargs=2, type=float, default=(0.2, 2.0), show_default=True, help="Valid ground-truth band MIN MAX [m].")
-@click.option("--limit", default=0, type=click.IntRange(min=0), help="Evaluate only the first N images (0 = all).")
-@click.option("--label", default=None, help="Row label of the table (default: the data folder's meta.json split).")
-def eval_depth(model: str, weights: Path | None, data: Path, out: Path | None, band: tuple[float, float], limit: int,
-               label: str | None) -> None:
+@click.option(
+    "--model", "model", default="tiny", show_default=True, help="Depth estimator (see `byogg list depth`)."
+)
+@click.option(
+    "--weights",
+    default=None,
+    type=click.Path(path_type=Path),
+    help="Weights file of the model (default: its own).",
+)
+@click.option(
+    "--data",
+    "data",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Folder with rgb/, depth/ (uint16 mm) and intrinsics.txt (byogg synth depth-dataset, or a sequence).",
+)
+@click.option(
+    "--out", default=None, type=click.Path(path_type=Path), help="Folder for per_image.csv and metrics.json."
+)
+@click.option(
+    "--band",
+    nargs=2,
+    type=float,
+    default=(0.2, 2.0),
+    show_default=True,
+    help="Valid ground-truth band MIN MAX [m].",
+)
+@click.option(
+    "--limit", default=0, type=click.IntRange(min=0), help="Evaluate only the first N images (0 = all)."
+)
+@click.option(
+    "--label", default=None, help="Row label of the table (default: the data folder's meta.json split)."
+)
+def eval_depth(
+    model: str,
+    weights: Path | None,
+    data: Path,
+    out: Path | None,
+    band: tuple[float, float],
+    limit: int,
+    label: str | None,
+) -> None:
     """Depth metrics (delta1-3, AbsRel, RMSE, log10; Eigen et al.) of a model on a folder with ground truth."""
     import csv
-    import json
     import time
 
     from tqdm import tqdm
 
     from byogg.cli.depth_cmd import make_estimator
     from byogg.eval.depth import METRICS, DepthBand, aggregate_metrics, depth_metrics
-    from byogg.io.calibration import read_intrinsics
-    from byogg.io.images import read_depth_png, read_rgb
     from byogg.io.outputs import AtomicDir, write_json
-    from byogg.training.data import list_pairs
+    from byogg.io.sequence import open_depth_dataset
     from byogg.types import RgbFrame
 
     b = DepthBand(*band)
-    pairs = list_pairs(data)[: limit or None]
-    first = read_rgb(pairs[0][0])
-    K = read_intrinsics(data / "intrinsics.txt", size_wh=(first.shape[1], first.shape[0]))
+    seq = open_depth_dataset(data)
+    n = min(len(seq), limit) if limit else len(seq)
+    K = seq.intrinsics
     est = make_estimator(model, weights)
     rows, times = [], []
-    for i, (pr, pd) in enumerate(tqdm(pairs, desc=f"eval depth ({model})", unit="img", disable=not sys.stderr.isatty())):
-        img = first if i == 0 else read_rgb(pr)
-        gt = read_depth_png(pd)
-        if img.shape[:2] != (K.height_px, K.width_px) or gt.shape != img.shape[:2]:
-            from byogg.errors import InputError
-
-            raise InputError(f"{pr}: expected {K.width_px}x{K.height_px} rgb and depth, got {img.shape[:2]} / {gt.shape}")
+    for i in tqdm(range(n), desc=f"eval depth ({model})", unit="img", disable=not sys.stderr.isatty()):
+        img, gt = seq.read(i)  # depth/ is required; sizes checked, errors name the file
         t0 = time.perf_counter()
         pred = est.predict(RgbFrame(image_rgb_u8=img, intrinsics=K, timestamp_s=0.0, index=i))
         times.append(time.perf_counter() - t0)
-        rows.append({"image": pr.name, **depth_metrics(pred.depth_m, gt, b), "pred_valid_fraction": pred.valid_fraction})
+        rows.append(
+            {
+                "image": seq.rgb_paths[i].name,
+                **depth_metrics(pred.depth_m, gt, b),
+                "pred_valid_fraction": pred.valid_fraction,
+            }
+        )
     agg = aggregate_metrics(rows)
-    meta_path = data / "meta.json"
-    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
-    row_label = label or (f"synthetic ({meta['split']} objects, seed {meta.get('seed')})" if "split" in meta else data.name)
+    meta = seq.meta
+    row_label = label or (
+        f"synthetic ({meta['split']} objects, seed {meta.get('seed')})" if "split" in meta else data.name
+    )
     own = getattr(getattr(est, "cfg", None), "weights_path", None)
-    report = {"model": model, "weights": str(weights) if weights else (str(own) if own else None),
-              "data": str(data), "data_meta": {k: meta.get(k) for k in ("generator", "seed", "n_images", "split") if k in meta},
-              "band_m": [b.min_m, b.max_m], "metrics": agg,
-              "predict_ms_median": 1e3 * float(sorted(times)[len(times) // 2]) if times else None}
-    click.echo(f"{'Data':<40} {'Model':<12} {'d1 ^':>7} {'d2 ^':>7} {'d3 ^':>7} {'AbsRel v':>9} {'RMSE v':>8} {'log10 v':>8}")
-    click.echo(f"{row_label:<40} {model:<12} {agg['delta1']:>7.3f} {agg['delta2']:>7.3f} {agg['delta3']:>7.3f} "
-               f"{agg['abs_rel']:>9.3f} {agg['rmse']:>8.3f} {agg['log10']:>8.3f}")
-    click.echo(f"{agg['n_images']} images, {agg['n_pixels']} pixels with ground truth in {b.min_m:g}-{b.max_m:g} m; RMSE in metres")
+    report = {
+        "model": model,
+        "weights": str(weights) if weights else (str(own) if own else None),
+        "data": str(data),
+        "data_meta": {k: meta.get(k) for k in ("generator", "seed", "n_images", "split") if k in meta},
+        "band_m": [b.min_m, b.max_m],
+        "metrics": agg,
+        "predict_ms_median": 1e3 * float(sorted(times)[len(times) // 2]) if times else None,
+    }
+    click.echo(
+        f"{'Data':<40} {'Model':<12} {'d1 ^':>7} {'d2 ^':>7} {'d3 ^':>7} {'AbsRel v':>9} {'RMSE v':>8} {'log10 v':>8}"
+    )
+    click.echo(
+        f"{row_label:<40} {model:<12} {agg['delta1']:>7.3f} {agg['delta2']:>7.3f} {agg['delta3']:>7.3f} "
+        f"{agg['abs_rel']:>9.3f} {agg['rmse']:>8.3f} {agg['log10']:>8.3f}"
+    )
+    click.echo(
+        f"{agg['n_images']} images, {agg['n_pixels']} pixels with ground truth in {b.min_m:g}-{b.max_m:g} m; RMSE in metres"
+    )
     if out is not None:
         with AtomicDir(out) as tmp:
             with (tmp / "per_image.csv").open("w", newline="") as f:

@@ -11,8 +11,13 @@ from byogg.errors import ConfigError, InputError, require_package
 __all__ = ["resolve_device", "check_device_name", "check_image_rgb_u8", "random_init", "resize_back"]
 
 
-def resolve_device(device: str, *, component: str) -> Any:
+def resolve_device(device: str, *, component: str = "", field: str | None = None) -> Any:
     """A torch device from a config name: "auto" (CUDA when available, else CPU), "cpu", "cuda", "cuda:N".
+
+    Args:
+        device: the config value.
+        component: depth component whose config holds it (the error names ``depth.<component>.device``).
+        field: the config field to name instead (e.g. ``"train.device"``).
 
     Raises:
         ConfigError: CUDA asked for but not available.
@@ -21,9 +26,8 @@ def resolve_device(device: str, *, component: str) -> Any:
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if device.startswith("cuda") and not torch.cuda.is_available():
-        raise ConfigError(
-            f"depth.{component}.device: {device!r} requested but CUDA is not available; use 'auto' or 'cpu'"
-        )
+        name = field or f"depth.{component}.device"
+        raise ConfigError(f"{name}: {device!r} requested but CUDA is not available; use 'auto' or 'cpu'")
     return torch.device(device)
 
 
@@ -108,4 +112,6 @@ def banded_depth_map(depth_m: np.ndarray, intrinsics: Any, min_m: float, max_m: 
     from byogg.types import DepthMap
 
     valid = np.isfinite(depth_m) & (depth_m > min_m) & (depth_m < max_m)
-    return DepthMap(depth_m=np.where(valid, depth_m, 0.0).astype(np.float32), valid_mask=valid, intrinsics=intrinsics)
+    return DepthMap(
+        depth_m=np.where(valid, depth_m, 0.0).astype(np.float32), valid_mask=valid, intrinsics=intrinsics
+    )

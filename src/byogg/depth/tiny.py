@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.depth.base import DEPTH
+from byogg.depth.learned_common import check_image_rgb_u8
 from byogg.errors import ConfigError, InputError, WeightsError
 from byogg.geometry.camera import Intrinsics
 from byogg.types import DepthMap, RgbFrame
@@ -182,13 +183,7 @@ class TinyDepth:
         Raises:
             InputError: wrong dtype, channel count, size, or a size that disagrees with the intrinsics.
         """
-        img = image_rgb_u8
-        if not isinstance(img, np.ndarray) or img.dtype != np.uint8:
-            raise InputError(
-                f"depth.tiny: expected a uint8 RGB image, got {getattr(img, 'dtype', type(img).__name__)}"
-            )
-        if img.ndim != 3 or img.shape[2] != 3:
-            raise InputError(f"depth.tiny: expected an (H, W, 3) RGB image, got shape {img.shape}")
+        img = check_image_rgb_u8(image_rgb_u8, component="tiny")
         h, w = img.shape[:2]
         if (w, h) != intrinsics.size_wh:
             raise InputError(

@@ -45,6 +45,7 @@ import numpy as np
 from byogg.cogload.pupil import SkippedTrial, TrialPupil, TrialSpec
 from byogg.cogload.recording import GazeRecording, ReadReport, direction_from_angles
 from byogg.errors import InputError
+from byogg.io.atomic import write_text_atomic
 
 __all__ = [
     "read_pupil_csv",
@@ -123,7 +124,9 @@ def read_pupil_csv(path: str | Path) -> GazeRecording:
     ipl = col("pd_left_mm", "pupil_left_mm", "pupil_diameter_left_mm")
     ipr = col("pd_right_mm", "pupil_right_mm", "pupil_diameter_right_mm")
     if ipl is None and ipr is None:
-        raise InputError(f"{path}: no pupil column; expected 'pd_left_mm' and/or 'pd_right_mm', got {', '.join(header)}")
+        raise InputError(
+            f"{path}: no pupil column; expected 'pd_left_mm' and/or 'pd_right_mm', got {', '.join(header)}"
+        )
 
     def trio(prefixes: Iterable[str]) -> list[int] | None:
         for p in prefixes:
@@ -132,14 +135,49 @@ def read_pupil_csv(path: str | Path) -> GazeRecording:
                 return idx  # type: ignore[return-value]
         return None
 
-    gl = trio(("gaze_dir_left", "gaze_direction_left", "gazedirection_left", "gd_left", "gaze_left", "left_gaze_dir",
-               "left_gaze_direction"))
-    gr = trio(("gaze_dir_right", "gaze_direction_right", "gazedirection_right", "gd_right", "gaze_right",
-               "right_gaze_dir", "right_gaze_direction"))
+    gl = trio(
+        (
+            "gaze_dir_left",
+            "gaze_direction_left",
+            "gazedirection_left",
+            "gd_left",
+            "gaze_left",
+            "left_gaze_dir",
+            "left_gaze_direction",
+        )
+    )
+    gr = trio(
+        (
+            "gaze_dir_right",
+            "gaze_direction_right",
+            "gazedirection_right",
+            "gd_right",
+            "gaze_right",
+            "right_gaze_dir",
+            "right_gaze_direction",
+        )
+    )
     gc = trio(("gaze_dir", "gaze_direction", "gazedirection", "gd", "gaze"))
-    ang = [col("gaze_x_deg", "gaze_h_deg", "gaze_yaw_deg", "gaze_azimuth_deg", "gaze_az_deg", "yaw_deg", "azimuth_deg"),
-           col("gaze_y_deg", "gaze_v_deg", "gaze_pitch_deg", "gaze_elevation_deg", "gaze_el_deg", "pitch_deg",
-               "elevation_deg")]
+    ang = [
+        col(
+            "gaze_x_deg",
+            "gaze_h_deg",
+            "gaze_yaw_deg",
+            "gaze_azimuth_deg",
+            "gaze_az_deg",
+            "yaw_deg",
+            "azimuth_deg",
+        ),
+        col(
+            "gaze_y_deg",
+            "gaze_v_deg",
+            "gaze_pitch_deg",
+            "gaze_elevation_deg",
+            "gaze_el_deg",
+            "pitch_deg",
+            "elevation_deg",
+        ),
+    ]
     ifx = col("fixation", "is_fixation", "fixation_flag", "eye_movement_type")
 
     n_corrupt, examples, n_records = 0, [], 0
@@ -158,7 +196,8 @@ def read_pupil_csv(path: str | Path) -> GazeRecording:
             if not math.isfinite(ts):
                 raise ValueError("no time")
             vals = (
-                _float(cell(row, ipl)), _float(cell(row, ipr)),
+                _float(cell(row, ipl)),
+                _float(cell(row, ipr)),
                 [_float(cell(row, i)) for i in gl] if gl else nan3,
                 [_float(cell(row, i)) for i in gr] if gr else nan3,
                 [_float(cell(row, i)) for i in gc] if gc else nan3,
@@ -193,8 +232,10 @@ def read_pupil_csv(path: str | Path) -> GazeRecording:
     n_ooo = int((~keep).sum())
     msgs = []
     if not (gl or gr or gc) and None in ang and col("gaze_x") is not None and col("gaze_y") is not None:
-        msgs.append(f"{path.name}: gaze_x/gaze_y without a z column or a unit are not used (name angles "
-                    f"gaze_x_deg/gaze_y_deg, or give gaze_x/_y/_z direction vectors)")
+        msgs.append(
+            f"{path.name}: gaze_x/gaze_y without a z column or a unit are not used (name angles "
+            f"gaze_x_deg/gaze_y_deg, or give gaze_x/_y/_z direction vectors)"
+        )
     if n_ooo:
         msgs.append(f"{path.name}: {n_ooo} row(s) with a time not after the previous row dropped")
     pl_a, pr_a = np.asarray(pl)[keep], np.asarray(pr)[keep]
@@ -210,14 +251,29 @@ def read_pupil_csv(path: str | Path) -> GazeRecording:
         dr_a = dr_a / np.linalg.norm(dr_a, axis=1, keepdims=True)
         dc_a = dc_a / np.linalg.norm(dc_a, axis=1, keepdims=True)
     empty = ~np.isfinite(pl_a) & ~np.isfinite(pr_a)
-    rep = ReadReport(n_records=n_records, n_samples=int(keep.sum()), n_corrupt=n_corrupt,
-                     corrupt_examples=tuple(examples), n_empty=int(empty.sum()),
-                     n_left_missing=int((~np.isfinite(pl_a)).sum()), n_right_missing=int((~np.isfinite(pr_a)).sum()),
-                     n_out_of_order=n_ooo, messages=tuple(msgs))
-    return GazeRecording(t_s=ta[keep], pupil_left_mm=pl_a, pupil_right_mm=pr_a, gaze_dir_left=dl_a,
-                         gaze_dir_right=dr_a, gaze_dir_combined=dc_a if gc else None,
-                         fixation=np.asarray(fx, dtype=bool)[keep] if ifx is not None else None,
-                         source=str(path), format="csv", report=rep)
+    rep = ReadReport(
+        n_records=n_records,
+        n_samples=int(keep.sum()),
+        n_corrupt=n_corrupt,
+        corrupt_examples=tuple(examples),
+        n_empty=int(empty.sum()),
+        n_left_missing=int((~np.isfinite(pl_a)).sum()),
+        n_right_missing=int((~np.isfinite(pr_a)).sum()),
+        n_out_of_order=n_ooo,
+        messages=tuple(msgs),
+    )
+    return GazeRecording(
+        t_s=ta[keep],
+        pupil_left_mm=pl_a,
+        pupil_right_mm=pr_a,
+        gaze_dir_left=dl_a,
+        gaze_dir_right=dr_a,
+        gaze_dir_combined=dc_a if gc else None,
+        fixation=np.asarray(fx, dtype=bool)[keep] if ifx is not None else None,
+        source=str(path),
+        format="csv",
+        report=rep,
+    )
 
 
 def _fmt(v: Any, nd: int = 6) -> str:
@@ -232,8 +288,13 @@ def _fmt(v: Any, nd: int = 6) -> str:
     return str(v)
 
 
-def write_pupil_csv(path: str | Path, rec: GazeRecording, *, per_eye_directions: bool = True,
-                    fixation: np.ndarray | None = None) -> Path:
+def write_pupil_csv(
+    path: str | Path,
+    rec: GazeRecording,
+    *,
+    per_eye_directions: bool = True,
+    fixation: np.ndarray | None = None,
+) -> Path:
     """Write ``rec`` as a plain CSV (``t_s,pd_left_mm,pd_right_mm,gaze_dir_left_x..,gaze_dir_right_x..[,fixation]``).
 
     Args:
@@ -266,6 +327,7 @@ def write_pupil_csv(path: str | Path, rec: GazeRecording, *, per_eye_directions:
 
 
 # ----------------------------------------------------------------------------- trial tables
+
 
 def _resolve(rec: str, base: Path) -> str:
     rec = rec.strip()
@@ -315,23 +377,38 @@ def read_trial_table(
     skipped: list[SkippedTrial] = []
     msgs: list[str] = []
     is_ours = all(c in low for c in ("subject", "method", "trial", "recording")) or (
-        method is not None and all(c in low for c in ("subject", "trial", "recording")))
+        method is not None and all(c in low for c in ("subject", "trial", "recording"))
+    )
     is_chrono = not is_ours and all(c in low for c in ("trial", "subject", "folder"))
     if not is_ours and not is_chrono:
         raise InputError(
             f"{path}: not a trial table; expected the columns {','.join(TRIAL_COLUMNS)} or the trial logger's "
-            f"{', '.join(CHRONO_COLUMNS)}; got {', '.join(header)}")
+            f"{', '.join(CHRONO_COLUMNS)}; got {', '.join(header)}"
+        )
     # byogg tables name recordings relative to the table; the logger's Folder is a name on the glasses' card
     base = Path(recordings_dir) if (recordings_dir is not None and is_chrono) else path.parent
     if is_chrono and "method" not in low and not method:
-        raise InputError(f"{path}: the trial logger's CSV has no Method column; pass the method of its trials "
-                         f"(--method NAME)")
+        raise InputError(
+            f"{path}: the trial logger's CSV has no Method column; pass the method of its trials "
+            f"(--method NAME)"
+        )
 
     def cell(row: list[str], name: str) -> str:
         i = low.get(name)
         return row[i].strip() if i is not None and i < len(row) else ""
 
-    known = {"subject", "method", "trial", "recording", "start_s", "stop_s", "folder", "total time", "start", "stop"}
+    known = {
+        "subject",
+        "method",
+        "trial",
+        "recording",
+        "start_s",
+        "stop_s",
+        "folder",
+        "total time",
+        "start",
+        "stop",
+    }
     seen: dict[tuple[str, str, str], str] = {}
     for ln, row in body:
         origin = f"{path.name}:{ln}"
@@ -347,7 +424,9 @@ def read_trial_table(
                 a, b = cell(row, "start_s"), cell(row, "stop_s")
                 start = None if a.lower() in _MISSING else _float(a)
                 stop = None if b.lower() in _MISSING else _float(b)
-                if (start is not None and not math.isfinite(start)) or (stop is not None and not math.isfinite(stop)):
+                if (start is not None and not math.isfinite(start)) or (
+                    stop is not None and not math.isfinite(stop)
+                ):
                     raise ValueError
             except ValueError:
                 problem = f"start_s/stop_s {cell(row, 'start_s')!r}/{cell(row, 'stop_s')!r} are not numbers"
@@ -365,8 +444,10 @@ def read_trial_table(
             extra = {k.lower().replace(" ", "_"): v for k, v in extra.items()}
             extra.update({"start_wall": cell(row, "start"), "stop_wall": cell(row, "stop")})
             if not rec_raw:
-                problem = ("no recording folder (the trial logger writes none when a trial was auto-failed "
-                           "after 600 s or recording was off)")
+                problem = (
+                    "no recording folder (the trial logger writes none when a trial was auto-failed "
+                    "after 600 s or recording was off)"
+                )
         if not problem and not subject:
             problem = "empty subject"
         if not problem and not meth:
@@ -377,22 +458,33 @@ def read_trial_table(
             problem = "empty recording"
         if not problem and start is not None and stop is not None and not stop > start:
             problem = f"stop_s ({stop:g}) is not after start_s ({start:g})"
-        spec = TrialSpec(subject=subject, method=meth, trial=trial,
-                         recording=_resolve(rec_raw, base) if rec_raw else "",
-                         start_s=start, stop_s=stop, extra=extra, origin=origin)
+        spec = TrialSpec(
+            subject=subject,
+            method=meth,
+            trial=trial,
+            recording=_resolve(rec_raw, base) if rec_raw else "",
+            start_s=start,
+            stop_s=stop,
+            extra=extra,
+            origin=origin,
+        )
         if problem:
             skipped.append(SkippedTrial(spec=spec, reason=f"{origin}: {problem}"))
             continue
         k = (subject, meth, trial)
         if k in seen:
-            msgs.append(f"{origin}: subject {subject}, method {meth}, trial {trial} also at {seen[k]}; both kept")
+            msgs.append(
+                f"{origin}: subject {subject}, method {meth}, trial {trial} also at {seen[k]}; both kept"
+            )
         else:
             seen[k] = origin
         specs.append(spec)
     return specs, skipped, msgs
 
 
-def write_trial_table(path: str | Path, specs: Sequence[TrialSpec], *, relative_to: str | Path | None = None) -> Path:
+def write_trial_table(
+    path: str | Path, specs: Sequence[TrialSpec], *, relative_to: str | Path | None = None
+) -> Path:
     """Write byogg's trial table (``subject,method,trial,recording,start_s,stop_s`` + extra columns)."""
     path = Path(path)
     base = Path(relative_to) if relative_to is not None else path.parent
@@ -406,8 +498,10 @@ def write_trial_table(path: str | Path, specs: Sequence[TrialSpec], *, relative_
             rec = str(Path(rec).relative_to(base.resolve())) if Path(rec).is_absolute() else rec
         except ValueError:
             pass
-        w.writerow([s.subject, s.method, s.trial, rec, _fmt(s.start_s), _fmt(s.stop_s)]
-                   + [s.extra.get(k, "") for k in extras])
+        w.writerow(
+            [s.subject, s.method, s.trial, rec, _fmt(s.start_s), _fmt(s.stop_s)]
+            + [s.extra.get(k, "") for k in extras]
+        )
     path.write_text(out.getvalue(), encoding="utf-8")
     return path
 
@@ -415,12 +509,35 @@ def write_trial_table(path: str | Path, specs: Sequence[TrialSpec], *, relative_
 # ----------------------------------------------------------------------------- outputs
 
 PUPIL_TRIALS_COLUMNS = (
-    "subject", "method", "trial", "pd_left_pct", "pd_right_pct", "fixation_fraction",
-    "pd_left_mm", "pd_right_mm", "baseline_left_mm", "baseline_right_mm", "status",
-    "n_samples", "n_used_left", "n_used_right", "n_missing_left", "n_missing_right",
-    "n_not_fixation_left", "n_not_fixation_right", "n_near_blink_left", "n_near_blink_right",
-    "n_edge_trim_left", "n_edge_trim_right", "n_out_of_range_left", "n_out_of_range_right",
-    "fixation_source", "start_s", "stop_s", "recording", "notes",
+    "subject",
+    "method",
+    "trial",
+    "pd_left_pct",
+    "pd_right_pct",
+    "fixation_fraction",
+    "pd_left_mm",
+    "pd_right_mm",
+    "baseline_left_mm",
+    "baseline_right_mm",
+    "status",
+    "n_samples",
+    "n_used_left",
+    "n_used_right",
+    "n_missing_left",
+    "n_missing_right",
+    "n_not_fixation_left",
+    "n_not_fixation_right",
+    "n_near_blink_left",
+    "n_near_blink_right",
+    "n_edge_trim_left",
+    "n_edge_trim_right",
+    "n_out_of_range_left",
+    "n_out_of_range_right",
+    "fixation_source",
+    "start_s",
+    "stop_s",
+    "recording",
+    "notes",
 )
 
 
@@ -432,22 +549,29 @@ def write_rows_csv(path: str | Path, columns: Sequence[str], rows: Iterable[dict
     w.writerow(columns)
     for r in rows:
         w.writerow([_fmt(r.get(c)) for c in columns])
-    tmp = path.with_name(f".{path.name}.partial")
-    tmp.write_text(out.getvalue(), encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return write_text_atomic(path, out.getvalue(), encoding="utf-8")
 
 
 def _trial_row(t: TrialPupil, baselines: dict[str, Any]) -> dict[str, Any]:
     b = baselines.get(t.spec.subject)
     r: dict[str, Any] = {
-        "subject": t.spec.subject, "method": t.spec.method, "trial": t.spec.trial,
-        "pd_left_pct": t.pd_left_pct, "pd_right_pct": t.pd_right_pct, "fixation_fraction": t.fixation_fraction,
-        "pd_left_mm": t.left.mm, "pd_right_mm": t.right.mm,
-        "baseline_left_mm": b.left_mm if b else None, "baseline_right_mm": b.right_mm if b else None,
+        "subject": t.spec.subject,
+        "method": t.spec.method,
+        "trial": t.spec.trial,
+        "pd_left_pct": t.pd_left_pct,
+        "pd_right_pct": t.pd_right_pct,
+        "fixation_fraction": t.fixation_fraction,
+        "pd_left_mm": t.left.mm,
+        "pd_right_mm": t.right.mm,
+        "baseline_left_mm": b.left_mm if b else None,
+        "baseline_right_mm": b.right_mm if b else None,
         "status": t.status if b else (t.status if t.status == "no_value" else "no_baseline"),
-        "n_samples": t.n_samples, "fixation_source": t.fixation_source, "start_s": t.start_s, "stop_s": t.stop_s,
-        "recording": t.spec.recording, "notes": "; ".join(t.notes),
+        "n_samples": t.n_samples,
+        "fixation_source": t.fixation_source,
+        "start_s": t.start_s,
+        "stop_s": t.stop_s,
+        "recording": t.spec.recording,
+        "notes": "; ".join(t.notes),
     }
     for eye in ("left", "right"):
         e = getattr(t, eye)
@@ -457,8 +581,9 @@ def _trial_row(t: TrialPupil, baselines: dict[str, Any]) -> dict[str, Any]:
     return r
 
 
-def write_pupil_trials_csv(path: str | Path, trials: Sequence[TrialPupil], skipped: Sequence[SkippedTrial],
-                           baselines: dict[str, Any]) -> Path:
+def write_pupil_trials_csv(
+    path: str | Path, trials: Sequence[TrialPupil], skipped: Sequence[SkippedTrial], baselines: dict[str, Any]
+) -> Path:
     """Write ``pupil_trials.csv``: one row per trial-table row, analysed or skipped (``status``).
 
     Columns: :data:`PUPIL_TRIALS_COLUMNS` plus the table's extra columns (object, outcome, ...).
@@ -466,9 +591,19 @@ def write_pupil_trials_csv(path: str | Path, trials: Sequence[TrialPupil], skipp
     """
     rows = [_trial_row(t, baselines) for t in trials]
     for s in skipped:
-        rows.append({"subject": s.spec.subject, "method": s.spec.method, "trial": s.spec.trial, "status": "skipped",
-                     "start_s": s.spec.start_s, "stop_s": s.spec.stop_s, "recording": s.spec.recording,
-                     "notes": s.reason, **s.spec.extra})
+        rows.append(
+            {
+                "subject": s.spec.subject,
+                "method": s.spec.method,
+                "trial": s.spec.trial,
+                "status": "skipped",
+                "start_s": s.spec.start_s,
+                "stop_s": s.spec.stop_s,
+                "recording": s.spec.recording,
+                "notes": s.reason,
+                **s.spec.extra,
+            }
+        )
     extras = list(dict.fromkeys(k for r in rows for k in r if k not in PUPIL_TRIALS_COLUMNS))
     return write_rows_csv(path, list(PUPIL_TRIALS_COLUMNS) + extras, rows)
 

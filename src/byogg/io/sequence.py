@@ -33,7 +33,16 @@ from byogg.io.images import IMAGE_SUFFIXES, read_depth_png, read_rgb, write_dept
 from byogg.io.trajectory import read_tum, write_tum
 from byogg.types import RgbFrame
 
-__all__ = ["Sequence", "open_sequence", "read_emg_csv", "write_emg_csv", "SequenceWriter", "VIDEO_SUFFIXES"]
+__all__ = [
+    "Sequence",
+    "open_sequence",
+    "open_image_folder",
+    "open_depth_dataset",
+    "read_emg_csv",
+    "write_emg_csv",
+    "SequenceWriter",
+    "VIDEO_SUFFIXES",
+]
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm")
 DEFAULT_FPS = 30.0
@@ -123,11 +132,24 @@ class Sequence:
         Raises:
             SequenceError: unreadable image, or a frame whose size differs from the intrinsics.
         """
-        if not self.rgb_paths:
-            raise SequenceError(f"{self.root}: random access is not available for video sources; use frames()")
-        return self._make_frame(i, read_rgb(self.rgb_paths[i]))
+        return self._make_frame(i, *self.read(i))
 
-    def _make_frame(self, i: int, rgb: NDArray[np.uint8]) -> RgbFrame:
+    def read(self, i: int) -> tuple[NDArray[np.uint8], NDArray[np.float32] | None]:
+        """Frame ``i`` as arrays: image (H, W, 3) uint8 RGB and depth (H, W) float32 metres (None without depth).
+
+        Raises:
+            SequenceError: a video source, or an image or depth file whose size differs from the intrinsics.
+            InputError: an unreadable file (naming it).
+        """
+        if not self.rgb_paths:
+            raise SequenceError(
+                f"{self.root}: random access is not available for video sources; use frames()"
+            )
+        return self._checked(i, read_rgb(self.rgb_paths[i]))
+
+    def _checked(
+        self, i: int, rgb: NDArray[np.uint8]
+    ) -> tuple[NDArray[np.uint8], NDArray[np.float32] | None]:
         k = self.intrinsics
         if rgb.shape[:2] != (k.height_px, k.width_px):
             where = self.rgb_paths[i] if self.rgb_paths else f"{self.root} frame {i}"
@@ -141,7 +163,16 @@ class Sequence:
                 raise SequenceError(
                     f"{self.depth_paths[i]}: depth is {depth.shape[1]}x{depth.shape[0]}, frames are {k.width_px}x{k.height_px}"
                 )
-        return RgbFrame(image_rgb_u8=rgb, intrinsics=k, timestamp_s=self.timestamp_s(i), index=i, depth_sensor_m=depth)
+        return rgb, depth
+
+    def _make_frame(self, i: int, rgb: NDArray[np.uint8], depth: NDArray[np.float32] | None) -> RgbFrame:
+        return RgbFrame(
+            image_rgb_u8=rgb,
+            intrinsics=self.intrinsics,
+            timestamp_s=self.timestamp_s(i),
+            index=i,
+            depth_sensor_m=depth,
+        )
 
     def frames(self, start: int = 0) -> Iterator[RgbFrame]:
         """Iterate frames from ``start`` on."""
@@ -159,7 +190,7 @@ class Sequence:
                 if not ok:
                     break
                 if i >= start:
-                    yield self._make_frame(i, np.ascontiguousarray(bgr[..., ::-1]))
+                    yield self._make_frame(i, *self._checked(i, np.ascontiguousarray(bgr[..., ::-1])))
                 i += 1
         finally:
             cap.release()
@@ -169,7 +200,86 @@ def _list_images(folder: Path) -> list[Path]:
     return sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
 
 
-def open_sequence(path: str | Path, *, intrinsics_path: str | Path | None = None, fps: float | None = None) -> Sequence:
+def _read_frame_files(
+    rgb_dir: Path, intrinsics_path: Path, depth_dir: Path | None
+) -> tuple[list[Path], list[Path] | None, Intrinsics]:
+    """List and check the frames of ``rgb_dir`` (and their depth PNGs in ``depth_dir``); read the camera file.
+
+    Checks, in order: there are frames; each has ``depth_dir/<stem>.png`` (when ``depth_dir`` is given);
+    they are readable images of one size; the intrinsics fit that size.
+    """
+    rgb = _list_images(rgb_dir)
+    if not rgb:
+        raise SequenceError(f"{rgb_dir}: no frames (no images with suffix {', '.join(IMAGE_SUFFIXES)})")
+    depth_paths = None
+    if depth_dir is not None:
+        depth_paths = []
+        for p in rgb:
+            d = depth_dir / (p.stem + ".png")
+            if not d.is_file():
+                raise SequenceError(
+                    f"{d}: missing depth for frame {p.name} (depth/ must have one PNG per frame)"
+                )
+            depth_paths.append(d)
+    sizes = {p: _image_size(p) for p in rgb}
+    first = sizes[rgb[0]]
+    for p, s in sizes.items():
+        if s != first:
+            raise SequenceError(
+                f"{p}: frame is {s[0]}x{s[1]} but {rgb[0].name} is {first[0]}x{first[1]} (all frames must be one size)"
+            )
+    K = read_intrinsics(intrinsics_path, size_wh=first)
+    return rgb, depth_paths, K
+
+
+def open_image_folder(
+    rgb_dir: str | Path,
+    intrinsics_path: str | Path,
+    *,
+    depth_dir: str | Path | None = None,
+    fps: float | None = None,
+) -> Sequence:
+    """A plain folder of frames (all one size, one camera), optionally with depth PNGs, as a :class:`Sequence`.
+
+    The frames are the ``.png``/``.jpg`` files of ``rgb_dir`` sorted by name; ``depth_dir`` (when given)
+    holds ``<stem>.png`` (uint16 mm) for each. ``open_sequence`` reads a sequence folder's ``rgb/`` and
+    ``depth/`` with the same checks.
+
+    Raises:
+        SequenceError: not a folder, no images, a missing depth PNG, or frames of different sizes
+            (one line, naming the file).
+        CalibrationError: missing or bad intrinsics file, or intrinsics for another size.
+    """
+    rgb_dir = Path(rgb_dir)
+    if not rgb_dir.is_dir():
+        raise SequenceError(f"{rgb_dir}: not a folder of images")
+    ddir = Path(depth_dir) if depth_dir is not None else None
+    if ddir is not None and not ddir.is_dir():
+        raise SequenceError(f"{ddir}: not a folder of depth PNGs")
+    rgb, depth_paths, K = _read_frame_files(rgb_dir, Path(intrinsics_path), ddir)
+    fps_val = float(fps if fps is not None else DEFAULT_FPS)
+    return Sequence(root=rgb_dir, intrinsics=K, fps=fps_val, rgb_paths=rgb, depth_paths=depth_paths)
+
+
+def open_depth_dataset(root: str | Path) -> Sequence:
+    """A depth dataset (``rgb/``, ``depth/`` with one PNG per frame, ``intrinsics.txt``), through :func:`open_sequence`.
+
+    That is the layout ``byogg synth depth-dataset`` writes (its ``scenes/`` folder is ignored) and any
+    sequence folder with depth.
+
+    Raises:
+        SequenceError: no ``rgb/`` or ``depth/`` folder, or the checks of :func:`open_sequence`.
+        CalibrationError: missing or bad ``intrinsics.txt``.
+    """
+    root = Path(root)
+    if not (root / "rgb").is_dir() or not (root / "depth").is_dir():
+        raise SequenceError(f"{root}: not a depth dataset (expected rgb/ and depth/ folders)")
+    return open_sequence(root)
+
+
+def open_sequence(
+    path: str | Path, *, intrinsics_path: str | Path | None = None, fps: float | None = None
+) -> Sequence:
     """Open and validate a sequence folder or a video file.
 
     Args:
@@ -190,36 +300,22 @@ def open_sequence(path: str | Path, *, intrinsics_path: str | Path | None = None
     rgb_dir = path / "rgb"
     if not rgb_dir.is_dir():
         raise SequenceError(f"{path}: not a sequence folder (missing rgb/ with the frames)")
-    rgb = _list_images(rgb_dir)
-    if not rgb:
-        raise SequenceError(f"{rgb_dir}: no frames (expected .png or .jpg files)")
-    sizes = {p: _image_size(p) for p in rgb}
-    first = sizes[rgb[0]]
-    for p, s in sizes.items():
-        if s != first:
-            raise SequenceError(f"{p}: frame is {s[0]}x{s[1]} but {rgb[0].name} is {first[0]}x{first[1]} (all frames must be one size)")
     kpath = Path(intrinsics_path) if intrinsics_path else path / "intrinsics.txt"
-    K = read_intrinsics(kpath, size_wh=first)
+    ddir = path / "depth"
+    rgb, depth_paths, K = _read_frame_files(rgb_dir, kpath, ddir if ddir.is_dir() else None)
     meta: dict[str, Any] = {}
     if (path / "meta.json").is_file():
         try:
             meta = json.loads((path / "meta.json").read_text())
         except json.JSONDecodeError as exc:
-            raise SequenceError(f"{path / 'meta.json'}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
+            raise SequenceError(
+                f"{path / 'meta.json'}: invalid JSON ({exc.msg} at line {exc.lineno})"
+            ) from None
         if not isinstance(meta, dict):
             raise SequenceError(f"{path / 'meta.json'}: expected a JSON object")
     fps_val = float(fps if fps is not None else meta.get("fps", DEFAULT_FPS))
     if not np.isfinite(fps_val) or fps_val <= 0:
         raise SequenceError(f"{path / 'meta.json'}: field 'fps' must be a positive number, got {fps_val}")
-    depth_paths = None
-    ddir = path / "depth"
-    if ddir.is_dir():
-        depth_paths = []
-        for p in rgb:
-            d = ddir / (p.stem + ".png")
-            if not d.is_file():
-                raise SequenceError(f"{d}: missing depth for frame {p.name} (depth/ must have one PNG per frame)")
-            depth_paths.append(d)
     poses = None
     if (path / "poses.txt").is_file():
         try:
@@ -227,7 +323,16 @@ def open_sequence(path: str | Path, *, intrinsics_path: str | Path | None = None
         except InputError as exc:
             raise SequenceError(str(exc)) from None
     emg = read_emg_csv(path / "emg.csv") if (path / "emg.csv").is_file() else None
-    return Sequence(root=path, intrinsics=K, fps=fps_val, rgb_paths=rgb, depth_paths=depth_paths, poses_gt=poses, emg=emg, meta=meta)
+    return Sequence(
+        root=path,
+        intrinsics=K,
+        fps=fps_val,
+        rgb_paths=rgb,
+        depth_paths=depth_paths,
+        poses_gt=poses,
+        emg=emg,
+        meta=meta,
+    )
 
 
 def _open_video(path: Path, intrinsics_path: str | Path | None, fps: float | None) -> Sequence:
@@ -266,7 +371,9 @@ class SequenceWriter:
         >>> #     w.add(rgb, depth_m=depth, T_world_cam=T)
     """
 
-    def __init__(self, root: str | Path, intrinsics: Intrinsics, *, fps: float = DEFAULT_FPS, image_format: str = "png") -> None:
+    def __init__(
+        self, root: str | Path, intrinsics: Intrinsics, *, fps: float = DEFAULT_FPS, image_format: str = "png"
+    ) -> None:
         self.root = Path(root)
         self.intrinsics = intrinsics
         self.fps = float(fps)
@@ -280,12 +387,19 @@ class SequenceWriter:
         self._has_depth: bool | None = None
         self.extra_dir = self.tmp  # for truth/ or other side files
 
-    def add(self, image_rgb_u8: NDArray[np.uint8], *, depth_m: NDArray[np.floating] | None = None,
-            T_world_cam: NDArray[np.float64] | None = None) -> int:
+    def add(
+        self,
+        image_rgb_u8: NDArray[np.uint8],
+        *,
+        depth_m: NDArray[np.floating] | None = None,
+        T_world_cam: NDArray[np.float64] | None = None,
+    ) -> int:
         """Append one frame; returns its index."""
         k = self.intrinsics
         if image_rgb_u8.shape != (k.height_px, k.width_px, 3):
-            raise SequenceError(f"frame {self.n}: expected {(k.height_px, k.width_px, 3)}, got {image_rgb_u8.shape}")
+            raise SequenceError(
+                f"frame {self.n}: expected {(k.height_px, k.width_px, 3)}, got {image_rgb_u8.shape}"
+            )
         has_depth = depth_m is not None
         if self._has_depth is None:
             self._has_depth = has_depth
@@ -322,7 +436,7 @@ class SequenceWriter:
     def abort(self) -> None:
         shutil.rmtree(self.tmp, ignore_errors=True)
 
-    def __enter__(self) -> "SequenceWriter":
+    def __enter__(self) -> SequenceWriter:
         return self
 
     def __exit__(self, exc_type: Any, *_: Any) -> None:

@@ -1,7 +1,8 @@
 """Reading a depth-dataset folder for training, and the augmentations.
 
 Folder layout (``byogg synth depth-dataset``, DESIGN.md §3 style): ``rgb/*.png|jpg``, ``depth/*.png``
-(uint16 mm, 0 = no value, same stem), ``intrinsics.txt`` (one camera for all images).
+(uint16 mm, 0 = no value, same stem), ``intrinsics.txt`` (one camera for all images); read and checked
+by :func:`byogg.io.sequence.open_depth_dataset`.
 Images are resized once to the training size with the same function the ``tiny`` component uses
 (:func:`byogg.depth.tiny.resize_rgb`; depth by nearest neighbour) and kept in memory.
 """
@@ -15,10 +16,9 @@ import cv2
 import numpy as np
 
 from byogg.depth.tiny import resize_rgb
-from byogg.errors import ConfigError, InputError
+from byogg.errors import ConfigError
 from byogg.geometry.camera import Intrinsics
-from byogg.io.calibration import read_intrinsics
-from byogg.io.images import IMAGE_SUFFIXES, read_depth_png, read_rgb
+from byogg.io.sequence import open_depth_dataset
 
 __all__ = ["DepthFolder", "AugmentConfig", "augment", "list_pairs"]
 
@@ -27,22 +27,11 @@ def list_pairs(root: str | Path) -> list[tuple[Path, Path]]:
     """(rgb, depth) file pairs of a dataset folder, sorted by name.
 
     Raises:
-        InputError: no ``rgb/`` or ``depth/`` folder, no images, or an image without its depth file.
+        InputError: no ``rgb/`` or ``depth/`` folder, no images, an image without its depth file, images of
+            different sizes, or a missing/bad ``intrinsics.txt`` (:func:`byogg.io.sequence.open_depth_dataset`).
     """
-    root = Path(root)
-    rgb_dir, depth_dir = root / "rgb", root / "depth"
-    if not rgb_dir.is_dir() or not depth_dir.is_dir():
-        raise InputError(f"{root}: not a depth dataset (expected rgb/ and depth/ folders)")
-    rgbs = sorted(p for p in rgb_dir.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
-    if not rgbs:
-        raise InputError(f"{rgb_dir}: no images")
-    pairs = []
-    for p in rgbs:
-        d = depth_dir / f"{p.stem}.png"
-        if not d.is_file():
-            raise InputError(f"{d}: depth file missing for {p.name}")
-        pairs.append((p, d))
-    return pairs
+    seq = open_depth_dataset(root)
+    return list(zip(seq.rgb_paths, seq.depth_paths, strict=True))
 
 
 class DepthFolder:
@@ -60,22 +49,15 @@ class DepthFolder:
     ) -> None:
         from tqdm import tqdm
 
-        pairs = list_pairs(root)[: limit or None]
-        first = read_rgb(pairs[0][0])
-        K_full = read_intrinsics(Path(root) / "intrinsics.txt", size_wh=(first.shape[1], first.shape[0]))
+        seq = open_depth_dataset(root)
+        n = min(len(seq), limit) if limit else len(seq)
         w, h = size_wh
-        self.intrinsics: Intrinsics = K_full.scaled(w, h)
-        self.rgb_u8 = np.empty((len(pairs), h, w, 3), np.uint8)
-        self.depth_mm = np.empty((len(pairs), h, w), np.uint16)
-        self.names = [p.stem for p, _ in pairs]
-        for i, (pr, pd) in enumerate(
-            tqdm(pairs, desc=f"loading {Path(root).name}", disable=not progress, unit="img")
-        ):
-            rgb, depth = read_rgb(pr), read_depth_png(pd)
-            if rgb.shape[:2] != (K_full.height_px, K_full.width_px) or depth.shape != rgb.shape[:2]:
-                raise InputError(
-                    f"{pr}: expected {K_full.width_px}x{K_full.height_px} rgb and depth, got {rgb.shape} / {depth.shape}"
-                )
+        self.intrinsics: Intrinsics = seq.intrinsics.scaled(w, h)
+        self.rgb_u8 = np.empty((n, h, w, 3), np.uint8)
+        self.depth_mm = np.empty((n, h, w), np.uint16)
+        self.names = [p.stem for p in seq.rgb_paths[:n]]
+        for i in tqdm(range(n), desc=f"loading {Path(root).name}", disable=not progress, unit="img"):
+            rgb, depth = seq.read(i)  # depth/ is required; sizes checked, errors name the file
             self.rgb_u8[i] = resize_rgb(rgb, size_wh)
             mm = np.round(depth * 1000.0).astype(np.uint16)
             self.depth_mm[i] = (

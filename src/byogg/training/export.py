@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from byogg.errors import WeightsError
+from byogg.io.atomic import atomic_path
 
 __all__ = ["export_onnx", "compare_onnx"]
 
@@ -47,32 +48,29 @@ def export_onnx(
     w, h = size_wh
     image = torch.rand(1, 3, h, w, generator=torch.Generator().manual_seed(0))
     K = torch.tensor([[0.95 * w, 0.95 * w, (w - 1) / 2, (h - 1) / 2]], dtype=torch.float32)
-    tmp = path.with_name(f".{path.name}.partial")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        torch.onnx.export(
-            model,
-            (image, K),
-            os.fspath(tmp),
-            input_names=["image", "intrinsics"],
-            output_names=["depth"],
-            dynamic_axes={
-                "image": {0: "n", 2: "h", 3: "w"},
-                "intrinsics": {0: "n"},
-                "depth": {0: "n", 2: "h", 3: "w"},
-            },
-            opset_version=opset,
-            dynamo=False,
+    with atomic_path(path) as tmp:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            torch.onnx.export(
+                model,
+                (image, K),
+                os.fspath(tmp),
+                input_names=["image", "intrinsics"],
+                output_names=["depth"],
+                dynamic_axes={
+                    "image": {0: "n", 2: "h", 3: "w"},
+                    "intrinsics": {0: "n"},
+                    "depth": {0: "n", 2: "h", 3: "w"},
+                },
+                opset_version=opset,
+                dynamo=False,
+            )
+        _add_metadata(
+            tmp, {"input_size_wh": f"{w} {h}", "producer": "byogg.training.export", **(metadata or {})}
         )
-    _add_metadata(tmp, {"input_size_wh": f"{w} {h}", "producer": "byogg.training.export", **(metadata or {})})
-    try:
         diff = compare_onnx(model, tmp, image, K) if check else 0.0
         if diff > tol:
             raise WeightsError(f"{path}: ONNX export differs from torch by {diff:.3g} m (> {tol:g})")
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    os.replace(tmp, path)
     return diff
 
 

@@ -13,7 +13,6 @@ import csv
 import json
 import logging
 import math
-import os
 import sys
 import time
 from dataclasses import replace
@@ -23,8 +22,10 @@ from typing import Any
 import numpy as np
 import torch
 
+from byogg.depth.learned_common import resolve_device
 from byogg.errors import ConfigError, InputError
 from byogg.eval.depth import DepthBand, aggregate_metrics, depth_metrics
+from byogg.io.atomic import atomic_path
 from byogg.training.config import TrainConfig
 from byogg.training.data import DepthFolder, augment
 from byogg.training.losses import DepthLoss
@@ -57,14 +58,6 @@ def lr_at(step: int, total: int, cfg: Any) -> float:
         return cfg.lr * (step + 1) / cfg.warmup_steps
     t = min(1.0, (step - cfg.warmup_steps) / max(1, total - cfg.warmup_steps))
     return cfg.lr * (cfg.min_lr_ratio + (1 - cfg.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * t)))
-
-
-def _device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("train.device = 'cuda' but no CUDA device is available")
-    return torch.device(name)
 
 
 def _batch(
@@ -109,9 +102,8 @@ def evaluate_folder(
 
 
 def _save(path: Path, obj: dict[str, Any]) -> None:
-    tmp = path.with_name(f".{path.name}.partial")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        torch.save(obj, tmp)
 
 
 def _config_doc(cfg: TrainConfig, desc: dict[str, Any], train_dir: str) -> dict[str, Any]:
@@ -149,7 +141,7 @@ def train_depth(
     o = cfg.train
     if o.num_threads:
         torch.set_num_threads(o.num_threads)
-    device = _device(o.device)
+    device = resolve_device(o.device, field="train.device")  # ConfigError when CUDA is asked for but absent
     progress = sys.stderr.isatty() if progress is None else progress
     band = DepthBand(*cfg.eval_band_m)
 
@@ -318,12 +310,10 @@ def train_depth(
             }
             checkpoint(out / "best.pt", epoch, 0)
         checkpoint(last, epoch, 0)
-        tmp = metrics_csv.with_name(".metrics.csv.partial")
-        with tmp.open("w", newline="") as f:
+        with atomic_path(metrics_csv) as tmp, tmp.open("w", newline="") as f:
             wr = csv.DictWriter(f, fieldnames=CSV_FIELDS, extrasaction="ignore")
             wr.writeheader()
             wr.writerows(rows)
-        os.replace(tmp, metrics_csv)
         msg = " ".join(
             f"{k}={float(v):.4f}" for k, v in row.items() if k not in ("epoch", "step") and v != ""
         )
