@@ -172,7 +172,10 @@ def test_train_cli_errors_and_export(folder, tmp_path, capsys):
     )
     assert "trained 1 epochs" in capsys.readouterr().out
     ev = tmp_path / "ev"
-    assert main(["eval", "depth", "--data", str(folder), "--weights", str(run / "model.onnx"), "--out", str(ev)]) == 0
+    assert (
+        main(["eval", "depth", "--data", str(folder), "--weights", str(run / "model.onnx"), "--out", str(ev)])
+        == 0
+    )
     capsys.readouterr()
     onnx = tmp_path / "m.onnx"
     assert (
@@ -230,6 +233,31 @@ def test_train_cli_errors_and_export(folder, tmp_path, capsys):
     recipe2 = json.loads((tmp_path / "m2.json").read_text())
     assert recipe2["seeds"] == {"train": 5, "init_train": 0}
     assert recipe2["init_from"]["config"]["model"]["decoder"] == "random"
+    # a third stage from the second: the whole chain, each stage's config and seed
+    cfg3 = tmp_path / "ft3.toml"
+    cfg3.write_text(
+        cfg2.read_text().replace(str(run / "best.pt"), str(run2 / "best.pt")).replace("seed = 5", "seed = 7")
+    )
+    run3 = tmp_path / "r3"
+    args3 = [
+        "train",
+        "depth",
+        "--data",
+        str(folder),
+        "--config",
+        str(cfg3),
+        "--out",
+        str(run3),
+        "--no-progress",
+    ]
+    assert main(args3) == 0
+    assert main(["train", "export", str(run3 / "best.pt"), "--out", str(tmp_path / "m3.onnx")]) == 0
+    recipe3 = json.loads((tmp_path / "m3.json").read_text())
+    assert recipe3["seeds"] == {"train": 7, "init_train": 5, "init_train_2": 0}
+    assert recipe3["init_from"]["file"] == str(run2 / "best.pt")
+    assert recipe3["init_from"]["init_from"]["file"] == str(run / "best.pt")
+    assert recipe3["init_from"]["init_from"]["config"]["model"]["decoder"] == "random"
+    assert "init_from" not in recipe3["init_from"]["init_from"]
     assert (
         main(
             [

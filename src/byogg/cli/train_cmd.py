@@ -172,20 +172,29 @@ def train_export_cmd(
             _data_command(saved["data"].get("val", ""), "val"),
         ],
         "train_command": "byogg train depth --data DATA/train --val DATA/val --config CONFIG --out RUN "
-        "(CONFIG = 'config' below; the shipped weights: configs/tiny_depth.toml, see docs/depth.md)",
+        "(CONFIG = 'config' below; the shipped weights: configs/tiny_depth*.toml in stages, see docs/depth.md)",
         "torch": state.get("torch"),
     }
+    # a multi-stage recipe: record the stage it started from, and that stage's own start, and so on
+    parent, seeds, level = recipe, recipe["seeds"], 0
     init = saved["model"].get("encoder_checkpoint") or saved["model"].get("decoder_checkpoint")
-    if init and Path(init).is_file():  # a multi-stage recipe: record the stage it started from
+    while init and Path(init).is_file() and level < 8:
         prev = load_checkpoint(init)
-        if isinstance(prev, dict) and "config" in prev:
-            recipe["init_from"] = {
-                "file": init,
-                "epoch": prev.get("epoch"),
-                "best": prev.get("best"),
-                "config": prev["config"],
-            }
-            recipe["seeds"]["init_train"] = prev["config"].get("train", {}).get("seed")
+        if not (isinstance(prev, dict) and "config" in prev):
+            break
+        parent["init_from"] = {
+            "file": init,
+            "epoch": prev.get("epoch"),
+            "best": prev.get("best"),
+            "config": prev["config"],
+        }
+        level += 1
+        seeds["init_train" if level == 1 else f"init_train_{level}"] = (
+            prev["config"].get("train", {}).get("seed")
+        )
+        parent = parent["init_from"]
+        pm = prev["config"].get("model", {})
+        init = pm.get("encoder_checkpoint") or pm.get("decoder_checkpoint")
     if test_metrics is not None:
         ev = json.loads(test_metrics.read_text())
         recipe["test"] = ev
