@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import logging
 import math
+import numbers
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -66,6 +67,7 @@ __all__ = [
     "EmgFingerControl",
     "detect_events",
     "split_channels",
+    "check_positive",
 ]
 
 logger = logging.getLogger(__name__)
@@ -94,8 +96,12 @@ TRIGGER: Registry[TriggerDetector] = Registry("trigger")
 # validation helpers
 
 
-def _positive(name: str, value: float, *, allow_zero: bool = False) -> None:
-    ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+def check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
+    """Raise :class:`~byogg.errors.ConfigError` ``"<name>: expected a finite number > 0 (>= 0), got ..."``
+    unless ``value`` is a finite real number, positive (or zero, with ``allow_zero``)."""
+    ok = (
+        isinstance(value, numbers.Real) and math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+    )
     if not ok:
         bound = ">= 0" if allow_zero else "> 0"
         raise ConfigError(f"{name}: expected a finite number {bound}, got {value!r}")
@@ -183,9 +189,9 @@ class CoContractionConfig:
     def __post_init__(self) -> None:
         if not math.isfinite(self.threshold_norm):
             raise ConfigError(f"threshold_norm: expected a finite number, got {self.threshold_norm!r}")
-        _positive("min_hold_s", self.min_hold_s, allow_zero=True)
-        _positive("refractory_s", self.refractory_s, allow_zero=True)
-        _positive("max_gap_s", self.max_gap_s)
+        check_positive("min_hold_s", self.min_hold_s, allow_zero=True)
+        check_positive("refractory_s", self.refractory_s, allow_zero=True)
+        check_positive("max_gap_s", self.max_gap_s)
 
 
 class CoContractionDetector:
@@ -252,9 +258,9 @@ class OpenHoldConfig:
     def __post_init__(self) -> None:
         if not math.isfinite(self.threshold_norm):
             raise ConfigError(f"threshold_norm: expected a finite number, got {self.threshold_norm!r}")
-        _positive("hold_s", self.hold_s)
-        _positive("refractory_s", self.refractory_s, allow_zero=True)
-        _positive("max_gap_s", self.max_gap_s)
+        check_positive("hold_s", self.hold_s)
+        check_positive("refractory_s", self.refractory_s, allow_zero=True)
+        check_positive("max_gap_s", self.max_gap_s)
 
 
 class OpenHoldDetector:
@@ -308,10 +314,10 @@ class DoublePeakConfig:
     refractory_s: float = 1.0
 
     def __post_init__(self) -> None:
-        _positive("prominence_norm", self.prominence_norm)
-        _positive("window_s", self.window_s)
-        _positive("release_norm", self.release_norm)
-        _positive("refractory_s", self.refractory_s, allow_zero=True)
+        check_positive("prominence_norm", self.prominence_norm)
+        check_positive("window_s", self.window_s)
+        check_positive("release_norm", self.release_norm)
+        check_positive("refractory_s", self.refractory_s, allow_zero=True)
 
 
 class DoublePeakDetector:
@@ -449,10 +455,10 @@ class EmgFingerControlConfig:
         for name in ("open_threshold_norm", "close_threshold_norm"):
             if not math.isfinite(getattr(self, name)):
                 raise ConfigError(f"{name}: expected a finite number, got {getattr(self, name)!r}")
-        _positive("max_speed_cmd", self.max_speed_cmd)
-        _positive("open_gain", self.open_gain)
-        _positive("close_gain", self.close_gain)
-        _positive("channel_range_norm", self.channel_range_norm)
+        check_positive("max_speed_cmd", self.max_speed_cmd)
+        check_positive("open_gain", self.open_gain)
+        check_positive("close_gain", self.close_gain)
+        check_positive("channel_range_norm", self.channel_range_norm)
         if not self.min_cmd < self.max_cmd:
             raise ConfigError(
                 f"min_cmd/max_cmd: expected min_cmd < max_cmd, got {self.min_cmd}, {self.max_cmd}"

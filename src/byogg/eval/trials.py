@@ -30,9 +30,18 @@ import numpy as np
 
 from byogg.errors import InputError
 
-__all__ = ["Trial", "read_trials", "group_stats", "summary_table", "analyze_trials", "TrialsAnalysis"]
+__all__ = [
+    "TRIALS_CSV_COLUMNS",
+    "Trial",
+    "read_trials",
+    "group_stats",
+    "summary_table",
+    "analyze_trials",
+    "TrialsAnalysis",
+]
 
-_BYOGG = ("trial", "subject", "object", "method", "outcome", "total_time_s", "start_s", "stop_s")
+TRIALS_CSV_COLUMNS = ("trial", "subject", "object", "method", "outcome", "total_time_s", "start_s", "stop_s")
+"""The columns byogg's ``trials.csv`` starts with, in this order (:mod:`byogg.sim.trials` writes them)."""
 _AUTHORS = ("trial", "subject", "object", "outcome", "total time", "start", "stop")
 _SUCCESS = {"success", "succeeded", "ok", "true", "1", "yes", "s"}
 _FAIL = {"fail", "failure", "failed", "false", "0", "no", "f"}
@@ -89,8 +98,8 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
         raise InputError(f"{path}: empty file")
     header = [h.strip().lower() for h in rows[0]]
     out: list[Trial] = []
-    if all(c in header for c in _BYOGG):
-        ix = {c: header.index(c) for c in _BYOGG}
+    if all(c in header for c in TRIALS_CSV_COLUMNS):
+        ix = {c: header.index(c) for c in TRIALS_CSV_COLUMNS}
         i_depth = header.index("depth") if "depth" in header else None
         for k, r in enumerate(rows[1:], start=2):
             if not any(x.strip() for x in r):
@@ -135,7 +144,7 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
             )
         return out
     raise InputError(
-        f"{path}: header: expected byogg's {','.join(_BYOGG)} or the trial logger's "
+        f"{path}: header: expected byogg's {','.join(TRIALS_CSV_COLUMNS)} or the trial logger's "
         f"Trial,Subject,Object,Outcome,Total Time,Start,Stop,Folder; got {','.join(rows[0])}"
     )
 

@@ -58,8 +58,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.errors import ConfigError, require_package
-from byogg.geometry.se3 import so3_exp
+from byogg.geometry.se3 import make_T, so3_exp
 from byogg.sim.analytic import minimum_jerk  # one definition of the profile
+from byogg.sim.users import Tremor
 
 __all__ = ["PLANNER_VERSION", "ApproachConfig", "ApproachPlan", "PlanStats", "closing_width_m", "minimum_jerk", "look_rotation", "sample_trajectory",
            "plan_approach", "box_distance_m", "object_boxes_mj", "path_clearance_m",
@@ -328,12 +329,12 @@ def sample_trajectory(cfg: ApproachConfig, rng: np.random.Generator, *, start_mj
     amp_r = np.deg2rad(rng.uniform(*cfg.tremor_rot_deg))
 
     def tremor(amp: float) -> F64:
-        out = np.zeros((N, 3))
-        for _ in range(3):
-            f = rng.uniform(*cfg.tremor_hz, size=3)
-            ph = rng.uniform(0, 2 * np.pi, size=3)
-            out += (amp / np.sqrt(3)) * np.sin(2 * np.pi * f[None, :] * t_s[:, None] + ph[None, :])
-        return out
+        # draws per sinusoid (frequencies, then phases): the order that fixes a seed's reach
+        f, ph = np.empty((3, 3)), np.empty((3, 3))
+        for k in range(3):
+            f[k] = rng.uniform(*cfg.tremor_hz, size=3)
+            ph[k] = rng.uniform(0, 2 * np.pi, size=3)
+        return Tremor(amp, f, ph).terms(t_s).sum(axis=0)  # summed term by term, as the reaches always were
 
     trem_p = tremor(amp_p)
     trem_r = tremor(amp_r)
@@ -348,12 +349,10 @@ def sample_trajectory(cfg: ApproachConfig, rng: np.random.Generator, *, start_mj
     t1 = rng.uniform(0.15, 0.45)
     t2 = min(0.95, t1 + rng.uniform(0.25, 0.45))
     roll = roll0 + droll * minimum_jerk((tau - t1) / (t2 - t1))
-    T = np.tile(np.eye(4), (N, 1, 1))
+    T = np.empty((N, 4, 4))
     for k in range(N):
-        p = nominal[k] + trem_p[k]
         R = look_rotation(look[k] - nominal[k], UP, roll[k])
-        T[k, :3, :3] = R @ so3_exp(trem_r[k])
-        T[k, :3, 3] = p
+        T[k] = make_T(R @ so3_exp(trem_r[k]), nominal[k] + trem_p[k])
     params = {
         "n_frames": N, "n_hold": n_hold, "path_length_m": length, "mean_speed_mps": float(speed),
         "time_warp": float(beta), "drift_m": [float(amp1), float(amp2)], "tremor_pos_m": float(amp_p),

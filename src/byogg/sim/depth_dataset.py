@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from byogg.errors import ConfigError
 from byogg.geometry.camera import Intrinsics
+from byogg.geometry.se3 import make_T
 from byogg.sim.approach import look_rotation
 from byogg.sim.objects import object_names
 from byogg.sim.scene import SceneConfig, build_scene, randomise_lights, randomise_materials
@@ -199,10 +200,7 @@ def sample_view(scene, cfg: DepthDatasetConfig, rng: np.random.Generator) -> F64
             continue
         R = look_rotation(v, roll_rad=np.deg2rad(rng.uniform(-cfg.roll_deg, cfg.roll_deg)))
         R = _random_rotation_small(rng, cfg.axis_jitter_deg) @ R
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = pos
-        return T
+        return make_T(R, pos)
     raise ConfigError("depth dataset: no camera pose found for a scene (room too small?)")
 
 

@@ -53,9 +53,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from byogg.control.emg import check_positive
 from byogg.errors import ConfigError, require_package
 from byogg.geometry.camera import Intrinsics
-from byogg.geometry.se3 import inverse, rot_y, rot_z
+from byogg.geometry.se3 import inverse, make_T, rot_y, rot_z
 from byogg.hand.hannes import HannesConfig, HannesHand
 from byogg.sim.render import R_MJCAM_CV
 from byogg.sim.scene import _quat_wxyz
@@ -171,9 +172,7 @@ class HannesMjcfConfig:
             "finger_spacing_m",
         )
         for name in pos:
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"sim.hannes.{name}: expected a finite number > 0, got {v!r}")
+            check_positive(f"sim.hannes.{name}", getattr(self, name))
         if not self.finger_open_deg < self.finger_closed_deg:
             raise ConfigError(
                 f"sim.hannes.finger_open_deg/closed_deg: expected open < closed, got "
@@ -214,10 +213,8 @@ def grasp_frame_in_ee(hand: HannesConfig, cfg: HannesMjcfConfig) -> F64:
     R_corr = rot_z(math.radians(hand.grasp_correction_rz_deg)) @ rot_y(
         math.radians(hand.grasp_correction_ry_deg)
     )
-    T = np.eye(4)
-    T[:3, :3] = R_ee_cam @ R_corr.T
-    T[:3, 3] = np.asarray(hand.t_e2c_m, dtype=np.float64) + cfg.grasp_depth_m * T[:3, 2]
-    return T
+    R = R_ee_cam @ R_corr.T
+    return make_T(R, np.asarray(hand.t_e2c_m, dtype=np.float64) + cfg.grasp_depth_m * R[:, 2])
 
 
 def add_hannes(spec, hand: HannesConfig, cfg: HannesMjcfConfig, K: Intrinsics) -> None:
@@ -430,14 +427,11 @@ class _Ramp:
 
 @dataclass
 class ContactSummary:
-    """Contacts between the hand and one body: count, total normal force (N), geoms touched."""
+    """Contacts between the hand and one body: total normal force (N), whether a finger or the thumb (not
+    only the palm) touches it, the names of the hand geoms touched."""
 
-    n: int = 0
     normal_force_n: float = 0.0
     finger_or_thumb: bool = False
-    palm: bool = False
-    fingers_side: bool = False
-    thumb_side: bool = False
     geoms: set[str] = field(default_factory=set)
 
 
@@ -479,10 +473,7 @@ class SimHannes:
         self._geom_is_hand = np.zeros(model.ngeom, bool)
         self._geom_is_hand[self.geom_ids] = True
         names = {g: model.geom(g).name for g in self.geom_ids}
-        self._geom_role = {
-            g: ("palm" if n.endswith("palm") else "thumb" if "thumb" in n else "finger")
-            for g, n in names.items()
-        }
+        self._geom_is_palm = {g: n.endswith("palm") for g, n in names.items()}
         self.q_lim = np.radians(np.array([hand.config.wps_limits_deg, hand.config.wfe_limits_deg]))
         c = hand.config
         self._fing_lim = c.fingers_cmd_limits
@@ -609,10 +600,7 @@ class SimHannes:
         """Current forearm (wrist base) pose in the MuJoCo world."""
         buf = np.zeros(9)
         self._mj.mju_quat2Mat(buf, self.data.mocap_quat[self.mocap_id])
-        T = np.eye(4)
-        T[:3, :3] = buf.reshape(3, 3)
-        T[:3, 3] = self.data.mocap_pos[self.mocap_id]
-        return T
+        return make_T(buf.reshape(3, 3), self.data.mocap_pos[self.mocap_id])
 
     # ----------------------------------------------------------------- state
     def wrist_q(self) -> F64:
@@ -628,17 +616,13 @@ class SimHannes:
 
     def T_mj_cam(self) -> F64:
         """Palm camera pose (OpenCV frame) in the MuJoCo world, from the current kinematics."""
-        T = np.eye(4)
-        T[:3, :3] = self.data.cam_xmat[self.cam_id].reshape(3, 3) @ R_MJCAM_CV
-        T[:3, 3] = self.data.cam_xpos[self.cam_id]
-        return T
+        return make_T(
+            self.data.cam_xmat[self.cam_id].reshape(3, 3) @ R_MJCAM_CV, self.data.cam_xpos[self.cam_id]
+        )
 
     def T_mj_grasp(self) -> F64:
         """Grasp frame H (approach z, closing x, origin G) in the MuJoCo world."""
-        T = np.eye(4)
-        T[:3, :3] = self.data.site_xmat[self.site_id].reshape(3, 3)
-        T[:3, 3] = self.data.site_xpos[self.site_id]
-        return T
+        return make_T(self.data.site_xmat[self.site_id].reshape(3, 3), self.data.site_xpos[self.site_id])
 
     # ----------------------------------------------------------------- physics
     def _closure(self, finger_ctrl_rad: float) -> float:
@@ -676,18 +660,10 @@ class SimHannes:
             else:
                 continue
             mj.mj_contactForce(m, d, i, f6)
-            out.n += 1
             out.normal_force_n += abs(float(f6[0]))
-            role = self._geom_role[hg]
             out.geoms.add(m.geom(hg).name)
-            if role == "palm":
-                out.palm = True
-            else:
+            if not self._geom_is_palm[hg]:
                 out.finger_or_thumb = True
-                if role == "thumb":
-                    out.thumb_side = True
-                else:
-                    out.fingers_side = True
         return out
 
     def contact_force_other(self, exclude_body: int | None = None) -> float:

@@ -17,14 +17,24 @@ not held at all. :func:`lift_and_hold` returns the reason of a failure (``not_li
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from byogg.control.emg import check_positive
 from byogg.errors import ConfigError
+from byogg.geometry.se3 import make_T
 from byogg.sim.hannes_mjcf import SimHannes
 
-__all__ = ["JudgeConfig", "JudgeResult", "lift_and_hold", "move_forearm", "minimum_jerk_pose"]
+__all__ = [
+    "JudgeConfig",
+    "JudgeResult",
+    "lift_and_hold",
+    "move_forearm",
+    "move_forearm_along",
+    "minimum_jerk_pose",
+]
 
 
 @dataclass(frozen=True)
@@ -47,9 +57,7 @@ class JudgeConfig:
 
     def __post_init__(self) -> None:
         for name in ("lift_m", "lift_s", "min_lift_m", "hold_s", "sample_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"judge.{name}: expected a finite number > 0, got {v!r}")
+            check_positive(f"judge.{name}", getattr(self, name))
         if self.min_lift_m > self.lift_m:
             raise ConfigError(f"judge.min_lift_m: expected <= lift_m ({self.lift_m}), got {self.min_lift_m}")
 
@@ -81,11 +89,66 @@ def minimum_jerk_pose(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
     """Pose at phase ``s`` in [0, 1] between ``T0`` and ``T1`` (position linear in s, rotation along the geodesic)."""
     from byogg.geometry.se3 import so3_exp, so3_log
 
-    T = np.eye(4)
-    T[:3, 3] = (1 - s) * T0[:3, 3] + s * T1[:3, 3]
     w = so3_log(T0[:3, :3].T @ T1[:3, :3])
-    T[:3, :3] = T0[:3, :3] @ so3_exp(s * w)
-    return T
+    return make_T(T0[:3, :3] @ so3_exp(s * w), (1 - s) * T0[:3, 3] + s * T1[:3, 3])
+
+
+def move_forearm_along(
+    sim: SimHannes,
+    pose_at: Callable[[float], np.ndarray],
+    duration_s: float,
+    *,
+    tremor=None,
+    stop_force_n: float | None = None,
+    target_body: int | None = None,
+    target_stop_force_n: float | None = None,
+    check_every: int = 5,
+    on_step=None,
+) -> tuple[str, float]:
+    """Move the forearm through ``pose_at(s)`` (``s``: minimum-jerk phase over ``duration_s``), stepping physics.
+
+    The core of the user's hand moves (:func:`move_forearm`, the trial's wrap): one physics step per
+    sample, the tremor added to the position, and the user stops when the hand meets resistance.
+
+    Args:
+        sim: the hand.
+        pose_at: ``s -> (4, 4)`` forearm pose (MuJoCo world) at phase ``s`` in (0, 1]; a new array each call.
+        duration_s: move duration, seconds (> 0).
+        tremor: optional callable ``t_s -> (3,) offset`` added to the position (metres).
+        stop_force_n: stop early when the hand pushes on anything with more than this normal force
+            (the user feels the resistance and stops).
+        target_body: the object the hand closes in on; with ``target_stop_force_n`` its contacts count
+            against that (higher) limit and only the others against ``stop_force_n``.
+        target_stop_force_n: resistance from ``target_body`` that stops the move.
+        check_every: the resistance is checked every this many physics steps.
+        on_step: optional callable ``(physics step index)`` called after each step.
+
+    Returns:
+        ``(stopped_by, elapsed_s)``: ``stopped_by`` is ``"other"`` (the table or anything but the target),
+        ``"target"`` or ``""`` (not stopped).
+    """
+    from byogg.sim.analytic import minimum_jerk
+
+    dt = float(sim.model.opt.timestep)
+    n = max(1, int(round(duration_s / dt)))
+    for k in range(1, n + 1):
+        s = float(minimum_jerk(np.array([k / n]))[0])
+        T = pose_at(s)
+        if tremor is not None:
+            T[:3, 3] += tremor(float(sim.data.time))
+        sim.set_forearm(T)
+        sim.step(1)
+        if on_step is not None:
+            on_step(k)
+        if stop_force_n is not None and k % check_every == 0:
+            if target_body is not None and target_stop_force_n is not None:
+                if sim.contact_force_other(exclude_body=target_body) > stop_force_n:
+                    return "other", k * dt
+                if sim.contacts_with(target_body).normal_force_n > target_stop_force_n:
+                    return "target", k * dt
+            elif sim.contact_force_other() > stop_force_n:
+                return "other", k * dt
+    return "", n * dt
 
 
 def move_forearm(
@@ -101,45 +164,30 @@ def move_forearm(
 ) -> tuple[bool, float]:
     """Move the forearm from its current pose to ``T_to`` along a minimum-jerk profile, stepping physics.
 
+    The straight move (:func:`minimum_jerk_pose`) of :func:`move_forearm_along`, resistance checked every
+    5 steps.
+
     Args:
         sim: the hand.
         T_to: (4, 4) final forearm pose, MuJoCo world.
         duration_s: move duration, seconds (> 0).
-        tremor: optional callable ``t_s -> (3,) offset`` added to the position (metres).
-        stop_force_n: stop early when the hand pushes on anything with more than this normal force
-            (the user feels the resistance and stops).
-        target_body: the object the hand closes in on; with ``target_stop_force_n`` its contacts count
-            against that (higher) limit and only the others against ``stop_force_n``.
-        target_stop_force_n: resistance from ``target_body`` that stops the move.
-        on_step: optional callable ``(physics step index)`` called after each step.
+        tremor, stop_force_n, target_body, target_stop_force_n, on_step: as :func:`move_forearm_along`.
 
     Returns:
         ``(stopped_early, elapsed_s)``.
     """
-    from byogg.sim.analytic import minimum_jerk
-
     T0 = sim.forearm()
-    dt = float(sim.model.opt.timestep)
-    n = max(1, int(round(duration_s / dt)))
-    for k in range(1, n + 1):
-        s = float(minimum_jerk(np.array([k / n]))[0])
-        T = minimum_jerk_pose(T0, T_to, s)
-        if tremor is not None:
-            T[:3, 3] += tremor(float(sim.data.time))
-        sim.set_forearm(T)
-        sim.step(1)
-        if on_step is not None:
-            on_step(k)
-        if stop_force_n is not None and k % 5 == 0:
-            if target_body is not None and target_stop_force_n is not None:
-                if (
-                    sim.contact_force_other(exclude_body=target_body) > stop_force_n
-                    or sim.contacts_with(target_body).normal_force_n > target_stop_force_n
-                ):
-                    return True, k * dt
-            elif sim.contact_force_other() > stop_force_n:
-                return True, k * dt
-    return False, n * dt
+    stopped, elapsed = move_forearm_along(
+        sim,
+        lambda s: minimum_jerk_pose(T0, T_to, s),
+        duration_s,
+        tremor=tremor,
+        stop_force_n=stop_force_n,
+        target_body=target_body,
+        target_stop_force_n=target_stop_force_n,
+        on_step=on_step,
+    )
+    return bool(stopped), elapsed
 
 
 def _com_z(sim: SimHannes, body_id: int) -> float:

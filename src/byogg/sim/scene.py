@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.errors import ConfigError, require_package
+from byogg.geometry.se3 import make_T
 from byogg.sim import textures as tx
 from byogg.sim.objects import CATALOGUE, ObjectModel, make_object, object_names
 
@@ -573,9 +574,7 @@ def _label_objects(model, data, structure, placements, top_z: float, sx: float, 
         gids = [int(g) for g in np.nonzero(model.geom_bodyid == bid)[0]]
         geom_label[gids] = k + 1
         geom_class[gids] = CLASS_OBJECT
-        T = np.eye(4)
-        T[:3, :3] = data.xmat[bid].reshape(3, 3)
-        T[:3, 3] = data.xpos[bid]
+        T = make_T(data.xmat[bid].reshape(3, 3), data.xpos[bid])
         so = SceneObject(id=k + 1, model=m, body_id=bid, geom_ids=gids, rest_pose=rest_name, T_mj_obj=T)
         v = so.vertices_mj()
         if v[:, 2].min() < top_z - 0.01 or np.abs(v[:, 0]).max() > sx / 2 + 0.02 or np.abs(v[:, 1]).max() > sy / 2 + 0.02:

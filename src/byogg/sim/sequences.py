@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 
 from byogg.errors import ConfigError
 from byogg.geometry.camera import D435_640x480, HANNES_640x480, Intrinsics
-from byogg.geometry.se3 import inverse
+from byogg.geometry.se3 import inverse, make_T
 from byogg.sim.approach import ApproachConfig, PlanStats, plan_approach
 from byogg.sim.objects import PAPER_OBJECTS
 from byogg.sim.scene import GROUP_TARGET, SceneConfig, build_scene
@@ -192,8 +192,7 @@ def _objects_truth(scene, plan, T_w_mj: F64) -> dict:
             "T_world_obj": T.tolist(), "mass_kg": o.model.mass_kg,
         })
     R, t = T_w_mj[:3, :3], T_w_mj[:3, 3]
-    T_table = np.eye(4)
-    T_table[:3, 3] = [0.0, 0.0, scene.table_top_z_m]
+    T_table = make_T(t=[0.0, 0.0, scene.table_top_z_m])
     return {
         "frame": "world = OpenCV camera frame of frame 0 (x right, y down, z forward), metres",
         "object_frame": "origin at the centre of the object's bounding box, z up when upright (byogg.sim.objects)",

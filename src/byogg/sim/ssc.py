@@ -5,11 +5,15 @@ channels drive it proportionally (open channel: positive direction / open the ha
 negative / close), the firmware turns the envelope above an onset threshold into a joint speed.
 A switch to the next DoF is
 
-* ``cc``: a co-contraction recognised by the same detector the shared-autonomy user triggers
-  (:class:`byogg.control.emg.CoContractionDetector`); an under-shooting channel (the subject's leak
-  probability) is a missed switch, noticed at the visual check and repeated; during strong
-  single-channel use an unintended co-contraction (the subject's false-switch rate) moves the
-  active DoF on by one, noticed at the next check and undone by cycling on;
+* ``cc``: a co-contraction recognised by the detector the shared-autonomy user triggers with, with the
+  same settings (:class:`byogg.control.emg.CoContractionDetector`, ``TrialConfig.cocontraction``; by
+  default the authors' rule, both channels above 2.5 in one sample, no hold, 1 s refractory); an
+  under-shooting channel (the subject's leak probability) is a missed switch, noticed at the visual
+  check and repeated; during strong single-channel use an unintended co-contraction (the subject's
+  false-switch rate, drawn directly: the detector does not produce it) moves the active DoF on by one,
+  noticed at the next check and undone by cycling on. One attempt moves the DoF at most once (the
+  detector is reset before each attempt and fires once per co-contraction), so the refractory period
+  does not change what the user does here;
 * ``button``: a button held in the other hand: reaction time + press; missed presses at
   ``button_miss_prob`` (a modelling choice: no published figure was found).
 
@@ -23,13 +27,12 @@ The physics (wrist servo, contacts) is advanced by a callback, so this module kn
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from byogg.control.emg import CoContractionConfig, CoContractionDetector
+from byogg.control.emg import CoContractionConfig, CoContractionDetector, check_positive
 from byogg.errors import ConfigError
 from byogg.sim.users import EMG_RATE_HZ, EmgSynth, SubjectModel
 
@@ -77,22 +80,18 @@ class SscConfig:
             "cc_retry_s",
             "max_dof_s",
         ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"ssc.{name}: expected a finite number > 0, got {v!r}")
+            check_positive(f"ssc.{name}", getattr(self, name))
         if not 0 <= self.button_miss_prob < 1:
             raise ConfigError(f"ssc.button_miss_prob: expected in [0, 1), got {self.button_miss_prob}")
 
 
 @dataclass
 class SscLog:
-    """What the SSC user did: switches (intended, missed, false), time per phase."""
+    """What the SSC user did: switch attempts, missed and false switches, when the first EMG activity came."""
 
     switches: int = 0
     missed_switches: int = 0
     false_switches: int = 0
-    adjust_s: dict[str, float] = field(default_factory=dict)
-    final_error_deg: dict[str, float] = field(default_factory=dict)
     first_emg_s: float | None = None
 
 
@@ -107,6 +106,8 @@ class SscUser:
         advance: ``advance(dt_s, q_wrist_deg (2,), fingers_cmd)`` steps the world by ``dt_s`` with these
             joint references and returns the measured ``(q_wrist_deg (2,), finger_speed_rad_s)``.
         clock: ``clock() -> t_s``, the trial time.
+        cocontraction: the co-contraction detector's settings (default: :class:`CoContractionConfig`'s, those
+            of the byogg user's trigger).
     """
 
     def __init__(
@@ -121,10 +122,11 @@ class SscUser:
         fingers_cmd: float,
         fingers_limits: tuple[int, int],
         wrist_limits_deg: np.ndarray,
+        cocontraction: CoContractionConfig | None = None,
     ) -> None:
         self.s, self.cfg, self.rng = subject, cfg, rng
         self.emg = EmgSynth(subject, rng, trials_done)
-        self.detector = CoContractionDetector(CoContractionConfig(min_hold_s=0.05, refractory_s=0.5))
+        self.detector = CoContractionDetector(cocontraction or CoContractionConfig())
         self.advance, self.clock = advance, clock
         self.q_ref = np.array(q_wrist_deg, dtype=np.float64)  # firmware references (what the EMG integrates)
         self.q_meas = self.q_ref.copy()
@@ -239,9 +241,7 @@ class SscUser:
             seen.append(self.q_meas[k])
             seen.pop(0)
         self.wait(0.1)
-        self.log.adjust_s[dof] = self.clock() - t0
-        self.log.final_error_deg[dof] = float(target_deg - self.q_meas[k])
-        return self.log.final_error_deg[dof]
+        return float(target_deg - self.q_meas[k])
 
     def open_hand(self, *, max_s: float = 3.0) -> None:
         """Drive the open channel until the fingers are fully open (a second attempt), then relax."""

@@ -49,12 +49,14 @@ from typing import Any
 
 import numpy as np
 
+from byogg.control.emg import CoContractionConfig, check_positive
 from byogg.errors import ConfigError, InputError
+from byogg.eval.trials import TRIALS_CSV_COLUMNS
 from byogg.geometry.camera import HANNES_640x480, Intrinsics
-from byogg.geometry.se3 import inverse
+from byogg.geometry.se3 import inverse, make_T
 from byogg.sim.approach import ApproachConfig, plan_approach
 from byogg.sim.hannes_mjcf import HannesMjcfConfig
-from byogg.sim.judge import JudgeConfig, JudgeResult, lift_and_hold, move_forearm
+from byogg.sim.judge import JudgeConfig, JudgeResult, lift_and_hold, move_forearm, move_forearm_along
 from byogg.sim.objects import PAPER_OBJECTS
 from byogg.sim.scene import GROUP_OBJECT, GROUP_STRUCTURE, GROUP_TARGET, SceneConfig
 from byogg.sim.ssc import SSC_METHODS, SscConfig, SscUser
@@ -77,7 +79,8 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 METHODS = ("byogg", "cc-ssc", "b-ssc")
-CSV_COLUMNS = ("trial", "subject", "object", "method", "outcome", "total_time_s", "start_s", "stop_s")
+# the eight columns trials.csv starts with: the format byogg.eval.trials reads
+CSV_COLUMNS = TRIALS_CSV_COLUMNS
 EXTRA_COLUMNS = (
     "failure_reason",
     "depth",
@@ -156,6 +159,9 @@ class TrialConfig:
         hand: the simulated hand.
         judge: the success judge.
         ssc: the SSC firmware and switch.
+        cocontraction: the co-contraction detector of both users, byogg's trigger and the CC-SSC switch (one
+            detector, one setting: the default is the authors' trigger, both channels above 2.5 in one sample,
+            no hold, 1 s refractory; docs/trials.md "User model").
     """
 
     method: str = "byogg"
@@ -192,6 +198,7 @@ class TrialConfig:
     hand: HannesMjcfConfig = field(default_factory=HannesMjcfConfig)
     judge: JudgeConfig = field(default_factory=JudgeConfig)
     ssc: SscConfig = field(default_factory=SscConfig)
+    cocontraction: CoContractionConfig = field(default_factory=CoContractionConfig)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -213,9 +220,7 @@ class TrialConfig:
             "wrap_depth_m",
             "stop_force_n",
         ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"{name}: expected a finite number > 0, got {v!r}")
+            check_positive(name, getattr(self, name))
         if not (isinstance(self.max_attempts, int) and 1 <= self.max_attempts <= 5):
             raise ConfigError(f"max_attempts: expected an integer in 1..5, got {self.max_attempts!r}")
         if not 1.0 <= self.retry_clearance <= 3.0:
@@ -356,7 +361,7 @@ class _World:
                 break
         else:
             raise ConfigError("trial: no reach keeps the hand clear of the scene")
-        self.tremor = Tremor(self.subject.tremor_m, self.rng_user)
+        self.tremor = Tremor.draw(self.subject.tremor_m, self.rng_user)
         self.target = self.scene.target
         self.t0_phys = float(self.scene.data.time)
         self.sim.place_forearm(self.forearm_path[0])
@@ -397,10 +402,10 @@ class _World:
     def target_pose(self) -> np.ndarray:
         """(4, 4) the target body's pose now (MuJoCo world)."""
         d = self.scene.data
-        T = np.eye(4)
-        T[:3, :3] = np.asarray(d.xmat[self.target.body_id], dtype=np.float64).reshape(3, 3)
-        T[:3, 3] = d.xpos[self.target.body_id]
-        return T
+        return make_T(
+            np.asarray(d.xmat[self.target.body_id], dtype=np.float64).reshape(3, 3),
+            d.xpos[self.target.body_id],
+        )
 
     def follow_target(self, G_mj: np.ndarray, R_H_des: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The same grasp on the target where it is now (the user sees the object; it may have been pushed or
@@ -557,10 +562,7 @@ class _World:
         back = G_now - clearance * self.cfg.wrap_backoff_m * u / max(np.linalg.norm(u), 1e-9)
 
         def forearm_for(G: np.ndarray, R_F: np.ndarray) -> np.ndarray:
-            T = np.eye(4)
-            T[:3, :3] = R_F
-            T[:3, 3] = G - R_F @ T_bH[:3, 3]
-            return T
+            return make_T(R_F, G - R_F @ T_bH[:3, 3])
 
         stopped = ""
         t_start = self.t
@@ -633,7 +635,6 @@ class _World:
             ),
         }
         log.debug("wrap %s: G - goal %s", out, np.round(TH[:3, 3] - G_goal, 3))
-        self.last_wrap = out
         self.table_guard = True  # from here on the hand closes
         return out
 
@@ -743,36 +744,30 @@ def _move_grasp_centre(
     on_step=None,
 ) -> tuple[str, float]:
     """Move the forearm so that the grasp centre goes along the segment ``G0 -> G1`` (minimum jerk) while the
-    forearm turns from ``R0`` to ``R1`` (geodesic), the hand at ``T_bH`` in the forearm; physics stepping, the
-    user's tremor added; stops early on resistance like :func:`byogg.sim.judge.move_forearm` and returns
-    why (``"other"``: the table or another object, ``"target"``, ``""``: not stopped) and the time taken."""
+    forearm turns from ``R0`` to ``R1`` (geodesic), the hand at ``T_bH`` in the forearm: the user's move
+    :func:`byogg.sim.judge.move_forearm_along` (tremor added, resistance checked every 2 steps); returns why
+    it stopped (``"other"``: the table or another object, ``"target"``, ``""``: not stopped) and the time
+    taken."""
     from byogg.geometry.se3 import so3_exp, so3_log
-    from byogg.sim.analytic import minimum_jerk
 
-    sim = w.sim
-    dt = float(sim.model.opt.timestep)
-    n = max(1, int(round(duration_s / dt)))
     rv = so3_log(R0.T @ R1)
     p = T_bH[:3, 3]
-    for k in range(1, n + 1):
-        s = float(minimum_jerk(np.array([k / n]))[0])
+
+    def pose_at(s: float) -> np.ndarray:
         R = R0 @ so3_exp(s * rv)
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = (1 - s) * G0 + s * G1 - R @ p + w.tremor(float(sim.data.time))
-        sim.set_forearm(T)
-        sim.step(1)
-        if on_step is not None:
-            on_step(k)
-        if stop_force_n is not None and k % 2 == 0:
-            if target_body is not None and target_stop_force_n is not None:
-                if sim.contact_force_other(exclude_body=target_body) > stop_force_n:
-                    return "other", k * dt
-                if sim.contacts_with(target_body).normal_force_n > target_stop_force_n:
-                    return "target", k * dt
-            elif sim.contact_force_other() > stop_force_n:
-                return "other", k * dt
-    return "", n * dt
+        return make_T(R, (1 - s) * G0 + s * G1 - R @ p)
+
+    return move_forearm_along(
+        w.sim,
+        pose_at,
+        duration_s,
+        tremor=w.tremor,
+        stop_force_n=stop_force_n,
+        target_body=target_body,
+        target_stop_force_n=target_stop_force_n,
+        check_every=2,
+        on_step=on_step,
+    )
 
 
 class _Recorder:
@@ -869,7 +864,7 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     ctl = Controller(
         w.sim,
         ccfg,
-        trigger=CoContractionDetector(),
+        trigger=CoContractionDetector(cfg.cocontraction),
         on_action=lambda a: requested.append(a) if isinstance(a, RequestGrasps) else None,
     )
     emg = EmgSynth(w.subject, w.rng_user, spec.session_index)
@@ -1047,13 +1042,13 @@ def _note_wrap(res: TrialResult, info: dict) -> None:
 
 def _grasp_in_mj(g, T_mj_F0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The selected grasp in the MuJoCo world: the point between its finger contacts (where the hand should
-    close) and the hand rotation it asks for (columns: closing axis = baseline, approach x baseline, approach)."""
-    R = T_mj_F0[:3, :3]
-    b = R @ np.asarray(g.baseline, dtype=np.float64)
-    a = R @ np.asarray(g.approach, dtype=np.float64)
-    c = np.asarray(g.contact_m, dtype=np.float64) + 0.5 * float(g.width_m) * np.asarray(g.baseline)
-    G = T_mj_F0[:3, :3] @ c + T_mj_F0[:3, 3]
-    return G, np.stack([b, np.cross(a, b), a], 1)
+    close: the contact plus half the width along the closing axis) and the hand rotation it asks for, the
+    rotation of ``Grasp.T_grasp`` (columns closing axis = baseline, approach x baseline, approach) turned by
+    the camera pose at F0."""
+    R, T_g = T_mj_F0[:3, :3], g.T_grasp
+    G = R @ (g.contact_m + 0.5 * float(g.width_m) * T_g[:3, 0]) + T_mj_F0[:3, 3]
+    # column by column (matrix-vector products: the float operations of the reference studies)
+    return G, np.stack([R @ T_g[:3, k] for k in range(3)], 1)
 
 
 def _ssc_target_rotation(w: _World) -> np.ndarray:
@@ -1066,18 +1061,16 @@ def _ssc_target_rotation(w: _World) -> np.ndarray:
 
 def _ssc_target_q(w: _World) -> np.ndarray:
     """The wrist configuration the SSC user aims for: the Hannes mapping of the ideal grasp of the target
-    (approach = the reach's approach, closing axis horizontal) from where the reach ended (IK, unfolded)."""
+    (:func:`_ssc_target_rotation`) at its intended part, from where the reach ended (IK, unfolded)."""
     from byogg.types import Grasp
 
-    a = np.asarray(w.plan.approach_mj, dtype=np.float64)
-    b = np.cross(a, np.array([0.0, 0.0, 1.0]))
-    b = b / np.linalg.norm(b) if np.linalg.norm(b) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    R_H = _ssc_target_rotation(w)
     T_cam = w.sim.T_mj_cam()
     R = T_cam[:3, :3].T
     g = Grasp(
         contact_m=R @ (w.plan.contact_mj - T_cam[:3, 3]),
-        approach=R @ a,
-        baseline=R @ b,
+        approach=R @ R_H[:, 2],
+        baseline=R @ R_H[:, 0],
         width_m=0.06,
         score=1.0,
     )
@@ -1108,6 +1101,7 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         float(sim.fingers_cmd),
         w.hand.config.fingers_cmd_limits,
         lims,
+        cocontraction=cfg.cocontraction,
     )
     # 1. the reach (wrist at home), stopping short of the target
     user.react()

@@ -14,7 +14,8 @@ Sources and modelling choices are listed in ``docs/trials.md`` (section "User mo
 * Fatigue: MVC drops linearly with the trials already done in the session (0.2-0.8 % per trial),
   so late co-contractions reach the threshold less often (a modelling choice; the paper blames
   fatigue for part of the spread between subjects but gives no rate).
-* Tremor: 6-11 Hz sinusoids, 0.2-1 mm (as :mod:`byogg.sim.approach`).
+* Tremor: 6-11 Hz sinusoids, 0.2-1 mm (:class:`Tremor`, also the reaches' tremor of
+  :mod:`byogg.sim.approach`).
 """
 
 from __future__ import annotations
@@ -156,15 +157,40 @@ class EmgSynth:
 
 
 class Tremor:
-    """Physiological tremor: three 6-11 Hz sinusoids per axis, amplitude ``amp_m``; ``self(t_s) -> (3,)``."""
+    """Physiological tremor, the one model of the simulated users (the trials' hand and the reaches of
+    :mod:`byogg.sim.approach`): three sinusoids per axis,
+    ``tremor(t) = amp / sqrt(3) * sum_k sin(2 pi f_k t + phi_k)``.
 
-    def __init__(self, amp_m: float, rng: np.random.Generator) -> None:
+    Args:
+        amp_m: amplitude (metres; radians for a rotation tremor).
+        freqs_hz: (3, 3) frequencies, one row per sinusoid k, one column per axis.
+        phases_rad: (3, 3) phases, the same layout.
+    """
+
+    def __init__(self, amp_m: float, freqs_hz: F64, phases_rad: F64) -> None:
         self.amp = float(amp_m)
-        self.f = rng.uniform(6.0, 11.0, size=(3, 3))
-        self.ph = rng.uniform(0, 2 * np.pi, size=(3, 3))
+        self.f = np.asarray(freqs_hz, dtype=np.float64).reshape(3, 3)
+        self.ph = np.asarray(phases_rad, dtype=np.float64).reshape(3, 3)
 
-    def __call__(self, t_s: float) -> F64:
-        return (self.amp / math.sqrt(3)) * np.sin(2 * np.pi * self.f * t_s + self.ph).sum(axis=0)
+    @classmethod
+    def draw(cls, amp_m: float, rng: np.random.Generator, hz: tuple[float, float] = (6.0, 11.0)) -> Tremor:
+        """A tremor with frequencies uniform in ``hz`` and uniform phases (the frequencies drawn first)."""
+        return cls(amp_m, rng.uniform(*hz, size=(3, 3)), rng.uniform(0, 2 * np.pi, size=(3, 3)))
+
+    def _sines(self, t_s: float | F64) -> F64:
+        """(3, *t.shape, 3): ``sin(2 pi f_k t + phi_k)`` per sinusoid k, time and axis."""
+        t = np.asarray(t_s, dtype=np.float64)
+        k = (3,) + (1,) * t.ndim + (3,)
+        return np.sin(2 * np.pi * self.f.reshape(k) * t[None, ..., None] + self.ph.reshape(k))
+
+    def __call__(self, t_s: float | F64) -> F64:
+        """(3,) offset at time ``t_s`` (seconds), or (N, 3) at (N,) times."""
+        return (self.amp / math.sqrt(3)) * self._sines(t_s).sum(axis=0)
+
+    def terms(self, t_s: float | F64) -> F64:
+        """(3, *t.shape, 3): the three sinusoids ``amp / sqrt(3) sin(2 pi f_k t + phi_k)``; their sum is the
+        tremor (in the last bit it may differ from :meth:`__call__`, which factors the amplitude out)."""
+        return (self.amp / math.sqrt(3)) * self._sines(t_s)
 
 
 def session_order(objects: tuple[str, ...], trials_per_object: int, rng: np.random.Generator) -> list[str]:
