@@ -94,6 +94,25 @@ def test_tiny_component_matches_torch(exported, frame_wh):
     assert np.max(np.abs(got - ref)) <= 1e-4
 
 
+def test_tiny_flip_average_matches_torch(exported):
+    """flip_average = the mean of torch on the frame and on its mirror (cx mirrored), mirrored back."""
+    net, path, _ = exported
+    w, h = 96, 64  # the export size: no resizing, only the flip differs
+    K = Intrinsics(fx=70.0, fy=71.0, cx=40.0, cy=33.0, width_px=w, height_px=h)
+    img = np.random.default_rng(8).integers(0, 255, (h, w, 3), dtype=np.uint8)
+    cfg = dict(weights=str(path), threads=1, min_depth_m=0.0, max_depth_m=100.0)
+    plain = TinyDepth(TinyDepthConfig(**cfg)).predict_array(img, K)
+    got = TinyDepth(TinyDepthConfig(**cfg, flip_average=True)).predict_array(img, K)
+    x = torch.from_numpy(img).permute(2, 0, 1)[None].float() / 255.0
+    with torch.no_grad():
+        a = net(x, torch.tensor([[70.0, 71.0, 40.0, 33.0]]))[0, 0]
+        b = net(torch.flip(x, dims=[3]), torch.tensor([[70.0, 71.0, (w - 1) - 40.0, 33.0]]))[0, 0]
+    ref = (0.5 * (a + torch.flip(b, dims=[1]))).numpy()
+    assert np.max(np.abs(got - ref)) <= 1e-4
+    assert np.max(np.abs(plain - a.numpy())) <= 1e-4
+    assert np.max(np.abs(got - plain)) > 1e-3  # a random net is not mirror-symmetric: the average did run
+
+
 def test_tiny_preprocessing_matches_documented_recipe():
     """resize_rgb / network_input / Intrinsics.scaled equal an independent computation of the same recipe."""
     import cv2

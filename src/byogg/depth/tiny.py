@@ -62,6 +62,8 @@ class TinyDepthConfig:
         min_depth_m: predictions at or below are invalid.
         max_depth_m: predictions above are invalid (the training data reaches 3 m).
         warmup: run the network once when created, so the first frame (the trigger frame) is not slow.
+        flip_average: also predict the horizontally mirrored frame (principal point mirrored, as the training
+            flips) and average the two, in one batch of 2 (test-time augmentation; about 1.6x the network time).
     """
 
     weights: str | None = None
@@ -70,6 +72,7 @@ class TinyDepthConfig:
     min_depth_m: float = 0.05
     max_depth_m: float = 3.0
     warmup: bool = True
+    flip_average: bool = False
 
     def __post_init__(self) -> None:
         if self.input_size_wh is not None:
@@ -193,8 +196,16 @@ class TinyDepth:
             raise InputError(f"depth.tiny: image too small ({w}x{h}); expected at least 32x32")
         size = self.input_size_wh
         x, k = network_input(resize_rgb(img, size), intrinsics.scaled(*size))
-        (y,) = self.session.run(None, {"image": x, "intrinsics": k})
-        d = np.asarray(y, dtype=np.float32).reshape(size[1], size[0])
+        if self.cfg.flip_average:
+            x = np.concatenate([x, x[..., ::-1]])
+            k = np.concatenate([k, k])
+            k[1, 2] = (size[0] - 1) - k[1, 2]
+        (y,) = self.session.run(None, {"image": np.ascontiguousarray(x), "intrinsics": k})
+        y = np.asarray(y, dtype=np.float32)
+        if self.cfg.flip_average:
+            d = 0.5 * (y[0, 0] + y[1, 0, :, ::-1])
+        else:
+            d = y.reshape(size[1], size[0])
         if (w, h) != size:
             d = cv2.resize(d, (w, h), interpolation=cv2.INTER_LINEAR)
         return d
