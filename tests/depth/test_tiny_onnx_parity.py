@@ -75,7 +75,9 @@ def test_tiny_component_matches_torch(exported, frame_wh):
     W, H = frame_wh
     K = Intrinsics(fx=0.6 * W, fy=0.59 * W, cx=0.495 * W, cy=0.507 * H, width_px=W, height_px=H)
     img = np.random.default_rng(5).integers(0, 255, (H, W, 3), dtype=np.uint8)
-    est = TinyDepth(TinyDepthConfig(weights=str(path), threads=1, min_depth_m=0.0, max_depth_m=100.0))
+    est = TinyDepth(
+        TinyDepthConfig(weights=str(path), threads=1, min_depth_m=0.0, max_depth_m=100.0, flip_average=False)
+    )
     assert est.input_size_wh == (96, 64)  # from the file's metadata (the export size)
     got = est.predict_array(img, K)
 
@@ -101,7 +103,7 @@ def test_tiny_flip_average_matches_torch(exported):
     K = Intrinsics(fx=70.0, fy=71.0, cx=40.0, cy=33.0, width_px=w, height_px=h)
     img = np.random.default_rng(8).integers(0, 255, (h, w, 3), dtype=np.uint8)
     cfg = dict(weights=str(path), threads=1, min_depth_m=0.0, max_depth_m=100.0)
-    plain = TinyDepth(TinyDepthConfig(**cfg)).predict_array(img, K)
+    plain = TinyDepth(TinyDepthConfig(**cfg, flip_average=False)).predict_array(img, K)
     got = TinyDepth(TinyDepthConfig(**cfg, flip_average=True)).predict_array(img, K)
     x = torch.from_numpy(img).permute(2, 0, 1)[None].float() / 255.0
     with torch.no_grad():

@@ -63,7 +63,9 @@ class TinyDepthConfig:
         max_depth_m: predictions above are invalid (the training data reaches 3 m).
         warmup: run the network once when created, so the first frame (the trigger frame) is not slow.
         flip_average: also predict the horizontally mirrored frame (principal point mirrored, as the training
-            flips) and average the two, in one batch of 2 (test-time augmentation; about 1.6x the network time).
+            flips) and average the two, in one batch of 2 (test-time augmentation). With the shipped weights:
+            delta1 0.746 -> 0.760 on 200 test images, simulated-trial GSR 0.13 -> 0.17, 6.1 -> 10.6 ms per
+            640x480 frame on 1 thread (docs/depth.md).
     """
 
     weights: str | None = None
@@ -72,7 +74,7 @@ class TinyDepthConfig:
     min_depth_m: float = 0.05
     max_depth_m: float = 3.0
     warmup: bool = True
-    flip_average: bool = False
+    flip_average: bool = True
 
     def __post_init__(self) -> None:
         if self.input_size_wh is not None:
