@@ -171,14 +171,22 @@ class Pipeline:
                     ref.centres_m, ref.grasps.contacts_m, ref.cloud.points_cam_m, odo.T_world_cam, cfg
                 )
                 sel = arrived if arrived.triggered else sel
-            if sel.triggered:  # the choice is made now: prefer a grasp the hand executes as planned
+            if sel.triggered and sel.index is not None:
+                # the choice is made now: when the hand would not execute it as planned, choose again
+                # among the grasps it does (the same rule, masked; it keeps the trigger)
                 mask = self.executable_mask(odo.T_world_cam)
-                if mask is not None and sel.rule == "distance":
-                    sel = select_nearest(ref.centres_m, odo.position_m, cfg, mask)
-                elif mask is not None:
-                    sel = select_on_arrival(
-                        ref.centres_m, ref.grasps.contacts_m, ref.cloud.points_cam_m, odo.T_world_cam, cfg, mask
-                    )
+                if mask is not None and not mask[sel.index]:
+                    if sel.rule == "distance":
+                        sel = select_nearest(ref.centres_m, odo.position_m, cfg, mask)
+                    else:
+                        sel = select_on_arrival(
+                            ref.centres_m,
+                            ref.grasps.contacts_m,
+                            ref.cloud.points_cam_m,
+                            odo.T_world_cam,
+                            cfg,
+                            mask,
+                        )
         else:
             sel = Selection(None, float("inf"), False)
         return TrackStep(odometry=odo, selection=sel, elapsed_ms=1e3 * (time.perf_counter() - t0))

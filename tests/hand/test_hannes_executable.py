@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -128,20 +126,6 @@ def test_mask_unusable_pose_empty_set_and_config() -> None:
     assert hand.executable_mask(empty, np.eye(4)).shape == (0,)
     with pytest.raises(ConfigError, match="executable_wps_tol_deg"):
         HannesConfig(executable_wps_tol_deg=-1.0)
-
-
-def test_mask_cost_for_200_grasps() -> None:
-    """Cheap enough for every approach frame (measured about 0.33 ms on the shared 2-core CPU)."""
-    hand = HannesHand()
-    gs = random_grasps(np.random.default_rng(0), 200)
-    T = np.eye(4)
-    hand.executable_mask(gs, T)
-    times = []
-    for _ in range(50):
-        t0 = time.perf_counter()
-        hand.executable_mask(gs, T)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 3e-3  # a loose bound (10x the measurement) for a loaded machine
 
 
 def test_within_limits_option_marks_grasps_beyond_the_fe_limits() -> None:

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from byogg.errors import InputError
+from byogg.io.atomic import atomic_path
 
 __all__ = [
     "TRIALS_CSV_COLUMNS",
@@ -246,8 +247,7 @@ def analyze_trials(
 
     def write_csv(name: str, header: list[str], rows: list[list]) -> Path:
         p = out / name
-        tmp = p.with_name(p.name + ".tmp")
-        with tmp.open("w", newline="") as f:
+        with atomic_path(p) as tmp, tmp.open("w", newline="") as f:
             w = csv.writer(f, lineterminator="\n")
             w.writerow(header)
             for r in rows:
@@ -261,7 +261,6 @@ def analyze_trials(
                         for v in r
                     ]
                 )
-        tmp.replace(p)
         return p
 
     keys = [

@@ -866,7 +866,8 @@ class HannesHand:
         ``executable_within_limits`` a grasp whose closed-form wrist angles lie beyond the joint limits
         is not executable either (whatever the rule).
 
-        Cost: about 0.35 ms for 200 grasps on a shared 2-core CPU (vectorised; no IK loop).
+        Cost: median 0.59 ms for 200 grasps on the 2-core CPU (vectorised, no IK loop;
+        `benchmarks/bench_executable_mask.py`); the pipeline computes it once, on the trigger frame.
         """
         c = self.config
         n = len(grasps.widths_m)
@@ -926,24 +927,17 @@ class HannesHand:
         return np.degrees(np.clip(q[:, 0], lo_q[0], hi_q[0])), inside
 
     def _alternative_cost(self, R: F64) -> F64:
-        """``alternative_rule`` cost (N,) of rotations (N, 3, 3): the magnitudes of their axis-angle."""
-        cos = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-        v = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)
-        theta = np.arctan2(0.5 * np.linalg.norm(v, axis=1), cos)
-        # small angles: theta / (2 sin theta) v; large ones: |n_i| from sym(R) = cos I + (1 - cos) n n^T
-        s = np.sin(theta)
-        small = theta < 0.5 * np.pi
-        scale = np.where(theta < 1e-6, 0.5, theta / np.where(small & (theta >= 1e-6), 2.0 * s, 1.0))
-        w2_small = (scale[:, None] * v) ** 2
-        diag = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
-        n2 = np.clip((diag - cos[:, None]) / np.maximum(1.0 - cos[:, None], 1e-12), 0.0, 1.0)
-        w2 = np.where(small[:, None], w2_small, theta[:, None] ** 2 * n2)
+        """``alternative_rule`` cost (N,) of rotations (N, 3, 3): the magnitudes of their axis-angle
+        (batched ``so3_log``, by scipy's rotation vectors, as :meth:`solve` costs one rotation)."""
+        from scipy.spatial.transform import Rotation
+
+        w = Rotation.from_matrix(R).as_rotvec()
         rule = self.config.alternative_rule
         if rule == "axis_x":
-            return np.sqrt(w2[:, 0])
+            return np.abs(w[:, 0])
         if rule == "xz_norm":
-            return np.sqrt(w2[:, 0] + w2[:, 2])
-        return theta
+            return np.hypot(w[:, 0], w[:, 2])
+        return np.linalg.norm(w, axis=1)
 
     def _ps_fe_for_camera_y(self, t: F64, q_start: F64) -> F64:
         """(N, 2) wrist angles (radians) putting the camera y axis on ``t`` (N, 3).

@@ -108,7 +108,7 @@ class Selection:
 
 
 def _mask(executable: NDArray[np.bool_] | None, n: int, cfg: SelectionConfig) -> NDArray[np.bool_] | None:
-    """The mask to apply ((n,) bool), or None (no mask, preference off, or it selects nothing)."""
+    """The mask to apply ((n,) bool), or None (no mask given, or the preference is off)."""
     if executable is None or not cfg.prefer_executable:
         return None
     m = np.asarray(executable, dtype=bool).reshape(-1)

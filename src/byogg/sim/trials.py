@@ -54,6 +54,7 @@ from byogg.errors import ConfigError, InputError
 from byogg.eval.trials import TRIALS_CSV_COLUMNS
 from byogg.geometry.camera import HANNES_640x480, Intrinsics
 from byogg.geometry.se3 import inverse, make_T
+from byogg.io.atomic import write_text_atomic
 from byogg.sim.approach import ApproachConfig, plan_approach
 from byogg.sim.hannes_mjcf import HannesMjcfConfig
 from byogg.sim.judge import JudgeConfig, JudgeResult, lift_and_hold, move_forearm, move_forearm_along
@@ -1225,19 +1226,13 @@ def write_trials_csv(path: str | Path, results: list[TrialResult]) -> Path:
         wr.writerow({c: _fmt(row[c]) for c in cols})
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, path)
-    return path
+    return write_text_atomic(path, buf.getvalue())
 
 
 def _task(args: tuple) -> int:
     spec, cfg, parts, video_dir = args
     res = run_trial(spec, cfg, video_dir=video_dir)
-    p = Path(parts) / f"trial_{spec.trial:05d}.json"
-    tmp = p.with_suffix(".tmp")
-    tmp.write_text(json.dumps(res.row()))
-    os.replace(tmp, p)
+    write_text_atomic(Path(parts) / f"trial_{spec.trial:05d}.json", json.dumps(res.row()))
     return 1
 
 
