@@ -8,7 +8,20 @@ from typing import Any
 
 import click
 
-__all__ = ["depth_cmd", "make_estimator"]
+__all__ = ["depth_cmd", "make_estimator", "model_weights_options"]
+
+
+def model_weights_options(fn: Any) -> Any:
+    """``--model NAME`` (default ``tiny``) and ``--weights F`` of the depth commands (``depth``, ``eval depth``)."""
+    fn = click.option(
+        "--weights",
+        default=None,
+        type=click.Path(path_type=Path),
+        help="Weights file of the model (default: its own).",
+    )(fn)
+    return click.option(
+        "--model", "model", default="tiny", show_default=True, help="Depth estimator (see `byogg list depth`)."
+    )(fn)
 
 _WEIGHT_FIELDS = ("weights", "weights_path", "checkpoint", "checkpoint_path")
 
@@ -45,15 +58,7 @@ def _check_unique_stems(folder: Path, files: list[Path]) -> None:
 
 @click.command("depth")
 @click.argument("rgb_dir", type=click.Path(path_type=Path))
-@click.option(
-    "--model", "model", default="tiny", show_default=True, help="Depth estimator (see `byogg list depth`)."
-)
-@click.option(
-    "--weights",
-    default=None,
-    type=click.Path(path_type=Path),
-    help="Weights file of the model (default: its own).",
-)
+@model_weights_options
 @click.option(
     "--intrinsics",
     "intrinsics_path",

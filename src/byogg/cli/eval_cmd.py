@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from byogg.cli.depth_cmd import model_weights_options
 from byogg.cli.run_cmd import build_run_config, stage_options
 
 
@@ -87,15 +88,7 @@ def eval_pipeline(
 
 
 @eval_group.command("depth")
-@click.option(
-    "--model", "model", default="tiny", show_default=True, help="Depth estimator (see `byogg list depth`)."
-)
-@click.option(
-    "--weights",
-    default=None,
-    type=click.Path(path_type=Path),
-    help="Weights file of the model (default: its own).",
-)
+@model_weights_options
 @click.option(
     "--data",
     "data",
