@@ -64,6 +64,14 @@ def sim_group() -> None:
     help="The authors' right-hand rule in the Hannes mapping (WPS = -|WPS|); off: the whole PS range.",
 )
 @click.option(
+    "--wrist-plan",
+    type=click.Choice(["camera", "forearm_swing"]),
+    default="camera",
+    show_default=True,
+    help="byogg: the Hannes wrist plan: the authors' IK for the forearm at the trigger (camera), or planned "
+    "for the forearm pose at the grasp, the user swinging but not rolling the forearm (forearm_swing).",
+)
+@click.option(
     "--prefer-executable/--no-prefer-executable",
     "prefer_executable",
     default=True,
@@ -92,6 +100,7 @@ def trials_cmd(
     clutter: int,
     max_attempts: int,
     right_hand_fold: bool,
+    wrist_plan: str,
     prefer_executable: bool,
     seed: int,
     out: Path,
@@ -115,6 +124,7 @@ def trials_cmd(
         odometry=odometry,
         max_attempts=max_attempts,
         right_hand_fold_wps=right_hand_fold,
+        wrist_plan=wrist_plan,
         prefer_executable=prefer_executable,
     )
     if method == "byogg":

@@ -52,6 +52,7 @@ from byogg.types import Grasp, GraspSet, HandCommand
 __all__ = [
     "ALTERNATIVE_RULES",
     "ROUNDING_RULES",
+    "WRIST_PLANS",
     "HannesConfig",
     "HannesLimits",
     "HannesKinematics",
@@ -67,6 +68,7 @@ F64 = NDArray[np.float64]
 _I3 = np.eye(3)
 _I3.flags.writeable = False
 ALTERNATIVE_RULES = ("axis_x", "xz_norm", "angle", "ik")
+WRIST_PLANS = ("camera", "forearm_swing")
 ROUNDING_RULES = ("nearest", "truncate")
 
 
@@ -165,6 +167,20 @@ class HannesConfig:
             the fingers with it (closed form) lie beyond the PS/FE joint limits (the IK then stops at a
             limit with the closing axis off). Off by default (a sensitivity option).
 
+    Wrist plan (beyond the paper):
+        wrist_plan: ``"camera"`` (the authors': the IK below, for the camera pose at the trigger, with the
+            forearm where it is) or ``"forearm_swing"`` (:mod:`byogg.hand.forearm_plan`: the wrist angles
+            with which the hand reaches the grasp once the user *swings* the forearm, without rolling it
+            about its own axis, which a socket does not allow; of that one-parameter family over FE, the
+            plan with the least ``swing + plan_roll_weight * roll``, where roll is the turn about the
+            forearm that the rules below would still leave: PS beyond its limits, the right-hand fold of a
+            positive PS, the always-pinch PS = 0).
+        plan_fe_step_deg: FE grid step of the ``"forearm_swing"`` family, degrees.
+        plan_roll_weight: weight of the roll left against the swing (a user swings easily and barely
+            rolls).
+        plan_max_swing_deg: with ``"forearm_swing"``, a grasp whose best plan needs more swing than this is
+            not executable (:meth:`HannesHand.executable_mask`); the mapping still plans it.
+
     Desired camera orientation:
         grasp_correction_rz_deg, grasp_correction_ry_deg: ``R_des = R_cam^T R_grasp Rz(gamma) Ry(beta)``
             (paper: gamma = -90 deg, beta = -45 deg), so that desired camera y = grasp baseline and
@@ -221,6 +237,12 @@ class HannesConfig:
     executable_wps_tol_deg: float = 15.0
     executable_within_limits: bool = False
 
+    wrist_plan: str = "camera"
+    plan_fe_step_deg: float = 0.5
+    plan_roll_weight: float = 3.0
+    plan_max_swing_deg: float = 45.0
+    plan_fe_weight: float = 1.0
+
     grasp_correction_rz_deg: float = -90.0
     grasp_correction_ry_deg: float = -45.0
     try_flipped_alternative: bool = True
@@ -248,6 +270,10 @@ class HannesConfig:
             "L2_m",
             "narrow_grasp_width_m",
             "executable_wps_tol_deg",
+            "plan_fe_step_deg",
+            "plan_roll_weight",
+            "plan_max_swing_deg",
+            "plan_fe_weight",
             "grasp_correction_rz_deg",
             "grasp_correction_ry_deg",
             "ik_dt_s",
@@ -305,6 +331,19 @@ class HannesConfig:
         ):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"hand.hannes.{name}: expected a bool, got {getattr(self, name)!r}")
+        if self.wrist_plan not in WRIST_PLANS:
+            raise ConfigError(f"hand.hannes.wrist_plan: expected one of {WRIST_PLANS}, got {self.wrist_plan!r}")
+        if not 0.01 <= self.plan_fe_step_deg <= 10.0:
+            raise ConfigError(
+                f"hand.hannes.plan_fe_step_deg: expected in [0.01, 10] deg, got {self.plan_fe_step_deg}"
+            )
+        if self.plan_fe_weight < 0:
+            raise ConfigError(f"hand.hannes.plan_fe_weight: expected >= 0, got {self.plan_fe_weight}")
+        if self.plan_roll_weight < 0 or not 0 < self.plan_max_swing_deg <= 180:
+            raise ConfigError(
+                "hand.hannes.plan_roll_weight/plan_max_swing_deg: expected >= 0 and in (0, 180], got "
+                f"{self.plan_roll_weight}, {self.plan_max_swing_deg}"
+            )
         if self.alternative_rule not in ALTERNATIVE_RULES:
             raise ConfigError(
                 f"hand.hannes.alternative_rule: expected one of {ALTERNATIVE_RULES}, got {self.alternative_rule!r}"
@@ -521,6 +560,8 @@ class HannesMapping:
         alternative_costs: (cost of the original, cost of the flipped) under ``alternative_rule``
             (``inf`` for a candidate not considered).
         ik: the IK result of the chosen alternative (None when the input was invalid).
+        forearm_swing_rad: with ``wrist_plan = "forearm_swing"``, the swing of the forearm the plan needs
+            (nan with the camera plan).
     """
 
     command: HandCommand
@@ -531,6 +572,7 @@ class HannesMapping:
     flipped: bool = False
     alternative_costs: tuple[float, float] = (math.inf, math.inf)
     ik: OrientationIKResult | None = None
+    forearm_swing_rad: float = math.nan
 
 
 _RZ_PI = np.diag([-1.0, -1.0, 1.0])
@@ -768,6 +810,8 @@ class HannesHand:
                 command=cmd, valid_input=False, reason=why, q_start_rad=q_start, R_cam_target=np.eye(3)
             )
 
+        if c.wrist_plan == "forearm_swing":
+            return self._solve_forearm_swing(R_wc, R_wg, width, q_start)
         R_cam_des = R_wc.T @ R_wg @ self._R_corr
         candidates = [R_cam_des, R_cam_des @ _RZ_PI] if c.try_flipped_alternative else [R_cam_des]
         R_base_cam0 = self.kinematics.rotation_base_cam(q_start)
@@ -871,6 +915,8 @@ class HannesHand:
         """
         c = self.config
         n = len(grasps.widths_m)
+        if c.wrist_plan == "forearm_swing":
+            return self._forearm_executable(grasps, T_world_cam, q_current_rad)
         if (not c.right_hand_fold_wps and not c.executable_within_limits) or n == 0:
             return np.ones(n, dtype=bool)
         ps, inside = self._closed_form(grasps, T_world_cam, q_current_rad)
@@ -887,7 +933,6 @@ class HannesHand:
         self, grasps: GraspSet, T_world_cam: NDArray[np.float64], q_current_rad: ArrayLike | None
     ) -> tuple[F64, NDArray[np.bool_]]:
         """(PS degrees clipped to the limits (N,), whether both closed-form angles are inside the limits (N,))."""
-        c = self.config
         a = np.asarray(grasps.approaches, dtype=np.float64).reshape(-1, 3)
         b = np.asarray(grasps.baselines, dtype=np.float64).reshape(-1, 3)
         n = len(a)
@@ -895,12 +940,17 @@ class HannesHand:
         if n == 0 or R_wc is None:
             return np.full(n, np.nan), np.ones(n, dtype=bool)
         q_start = self._start_configuration(q_current_rad)
+        q = self._closed_form_q(_grasp_rotations(a, b), R_wc, q_start)
+        lo_q, hi_q = self.kinematics.q_limits_rad[:, 0], self.kinematics.q_limits_rad[:, 1]
+        inside = np.all((q >= lo_q - 1e-9) & (q <= hi_q + 1e-9), axis=1)
+        return np.degrees(np.clip(q[:, 0], lo_q[0], hi_q[0])), inside
+
+    def _closed_form_q(self, R_wg: F64, R_wc: F64, q_start: F64) -> F64:
+        """(N, 2) converged wrist angles of the camera plan for grasp rotations ``R_wg`` (N, 3, 3), radians
+        (FE before clipping to its limits, PS not clipped; see :meth:`_ps_fe_for_camera_y`)."""
+        c = self.config
         kin = self.kinematics
-        # grasp rotations [b_perp, a x b_perp, a] and the desired camera rotation in the current camera frame
-        a = a / np.linalg.norm(a, axis=1, keepdims=True)
-        b = b - np.einsum("ij,ij->i", a, b)[:, None] * a
-        b /= np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-12)
-        R_wg = np.stack([b, np.cross(a, b), a], axis=2)  # (N, 3, 3), columns
+        n = len(R_wg)
         R_des = np.einsum("ji,njk->nik", R_wc, R_wg) @ self._R_corr  # R_wc^T R_wg R_corr
         flip = np.zeros(n, dtype=bool)
         lo_q, hi_q = kin.q_limits_rad[:, 0], kin.q_limits_rad[:, 1]
@@ -922,9 +972,119 @@ class HannesHand:
                 cost1 = self._alternative_cost(R_des @ _RZ_PI)
                 flip = cost1 < cost0
         t = np.where(flip[:, None], -t0, t0)
-        q = self._ps_fe_for_camera_y(t, q_start)
-        inside = np.all((q >= lo_q - 1e-9) & (q <= hi_q + 1e-9), axis=1)
-        return np.degrees(np.clip(q[:, 0], lo_q[0], hi_q[0])), inside
+        return self._ps_fe_for_camera_y(t, q_start)
+
+    # ----------------------------------------------------------- forearm plan
+    def _R_ee_grasp(self) -> F64:
+        """(3, 3) the hand's grasp frame in the hand frame: the one the correction puts on the camera."""
+        return self.kinematics.R_ee_cam @ self._R_corr.T
+
+    def _ps_command_deg(self, ps_deg: F64, widths_m: F64) -> F64:
+        """PS the mapping rules command for an unfolded PS (degrees, broadcasting): limits, pinch, fold."""
+        c = self.config
+        out = np.clip(ps_deg, *c.wps_limits_deg)
+        if c.narrow_grasp_zero_wps:
+            out = np.where(widths_m < c.narrow_grasp_width_m, 0.0, out)
+        if c.right_hand_fold_wps:
+            out = -np.abs(out)
+        return out
+
+    def _forearm_choice(
+        self, R_wg: F64, R_wc: F64, q_start: F64, widths_m: F64
+    ) -> tuple[F64, F64, F64, F64, NDArray[np.intp]]:
+        """Best forearm-swing plan of each grasp -> (ps_deg, fe_deg, swing_rad, roll_rad, variant), each (N,).
+
+        ``ps_deg`` is the plan's PS before the rules, ``roll_rad`` the turn about the forearm the rules
+        leave (``|commanded PS - PS|``), ``variant`` 1 for the symmetric grasp. Ties go to the FE nearer
+        the start configuration.
+        """
+        from byogg.hand.forearm_plan import forearm_plans
+
+        c = self.config
+        kin = self.kinematics
+        lo, hi = (math.radians(v) for v in c.wfe_limits_deg)
+        step = math.radians(c.plan_fe_step_deg)
+        fe_grid = np.linspace(lo, hi, max(2, int(round((hi - lo) / step)) + 1))
+        R_wf = R_wc @ kin.rotation_base_cam(q_start).T
+        plans = forearm_plans(R_wg, R_wf, self._R_ee_grasp(), fe_grid)
+        ps_deg = np.degrees(plans.ps_rad)
+        w = np.asarray(widths_m, dtype=np.float64).reshape(-1, 1, 1)
+        roll = np.radians(np.abs(self._ps_command_deg(ps_deg, w) - ps_deg))
+        # the camera plan's FE (clipped): the plan stays near the forearm motion the authors' mapping asks for
+        fe_ref = np.clip(self._closed_form_q(R_wg, R_wc, q_start)[:, 1], lo, hi).reshape(-1, 1, 1)
+        cost = (
+            plans.swing_rad
+            + c.plan_roll_weight * roll
+            + c.plan_fe_weight * np.abs(fe_grid - fe_ref)
+            + 1e-6 * np.abs(fe_grid - q_start[1])
+        )
+        if not c.try_flipped_alternative:
+            cost[:, 1] = np.inf
+        n = len(R_wg)
+        k = np.argmin(cost.reshape(n, -1), axis=1)
+        v, f = np.unravel_index(k, cost.shape[1:])
+        rows = np.arange(n)
+        pick = lambda a: a[rows, v, f]  # noqa: E731
+        return pick(ps_deg), np.degrees(fe_grid[f]), pick(plans.swing_rad), pick(roll), v
+
+    def _solve_forearm_swing(self, R_wc: F64, R_wg: F64, width: float, q_start: F64) -> HannesMapping:
+        """:meth:`solve` with ``wrist_plan = "forearm_swing"`` (valid input)."""
+        c = self.config
+        ps, fe, swing, roll, v = self._forearm_choice(R_wg[None], R_wc, q_start, np.array([width]))
+        ps_deg, fe_deg = float(ps[0]), float(fe[0])
+        q = np.radians([ps_deg, fe_deg])
+        R_target = R_wg @ _RZ_PI if v[0] == 1 else R_wg
+        # what is left for the arm with the wrist at q and the forearm where it is now (swing, plus the roll)
+        R_hand_now = R_wc @ self.kinematics.rotation_base_cam(q_start).T @ self.kinematics.rotation_base_cam(q)
+        R_left = (R_hand_now @ self.kinematics.R_ee_cam.T @ self._R_ee_grasp()).T @ R_target
+        ik = OrientationIKResult(
+            q_rad=q,
+            success=True,
+            iterations=0,
+            residual=float(roll[0]),
+            reason=f"forearm_swing plan: swing {math.degrees(float(swing[0])):.1f} deg",
+            rotation_error_rad=float(np.linalg.norm(so3_log(R_left))),
+        )
+        cmd_ps = float(self._ps_command_deg(np.array(ps_deg), np.array(width))) + 0.0
+        cmd = self.clamp_command(
+            self._lin(cmd_ps, c.wps_limits_deg, c.wps_cmd_limits),
+            self._lin(fe_deg, c.wfe_limits_deg, c.wfe_cmd_limits),
+            self.fingers_cmd_from_width(width),
+            wps_deg=cmd_ps,
+            wfe_deg=fe_deg,
+            ik=ik,
+        )
+        return HannesMapping(
+            command=cmd,
+            valid_input=True,
+            reason="",
+            q_start_rad=q_start,
+            R_cam_target=R_wc.T @ R_target @ self._R_corr,
+            flipped=bool(v[0] == 1),
+            ik=ik,
+            forearm_swing_rad=float(swing[0]),
+        )
+
+    def _forearm_executable(
+        self, grasps: GraspSet, T_world_cam: NDArray[np.float64], q_current_rad: ArrayLike | None
+    ) -> NDArray[np.bool_]:
+        """:meth:`executable_mask` with ``wrist_plan = "forearm_swing"``: the best plan leaves at most
+        twice ``executable_wps_tol_deg`` of roll (the fold's error of a PS at the tolerance) and needs at
+        most ``plan_max_swing_deg`` of swing."""
+        c = self.config
+        a = np.asarray(grasps.approaches, dtype=np.float64).reshape(-1, 3)
+        n = len(a)
+        R_wc, _ = self._camera_rotation(np.asarray(T_world_cam, dtype=np.float64))
+        if n == 0 or R_wc is None:
+            return np.ones(n, dtype=bool)
+        R_wg = _grasp_rotations(a, np.asarray(grasps.baselines, dtype=np.float64).reshape(-1, 3))
+        q_start = self._start_configuration(q_current_rad)
+        _, _, swing, roll, _ = self._forearm_choice(
+            R_wg, R_wc, q_start, np.asarray(grasps.widths_m, dtype=np.float64)
+        )
+        return (roll <= math.radians(2.0 * c.executable_wps_tol_deg) + 1e-9) & (
+            swing <= math.radians(c.plan_max_swing_deg)
+        )
 
     def _alternative_cost(self, R: F64) -> F64:
         """``alternative_rule`` cost (N,) of rotations (N, 3, 3): the magnitudes of their axis-angle
@@ -1019,6 +1179,14 @@ class HannesHand:
         R[:, 1] = np.cross(a, b_perp)
         R[:, 2] = a
         return R, ""
+
+
+def _grasp_rotations(a: F64, b: F64) -> F64:
+    """(N, 3, 3) grasp rotations ``[b_perp, a x b_perp, a]`` (columns) of approaches and baselines (N, 3)."""
+    a = a / np.linalg.norm(a, axis=1, keepdims=True)
+    b = b - np.einsum("ij,ij->i", a, b)[:, None] * a
+    b = b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-12)
+    return np.stack([b, np.cross(a, b), a], axis=2)
 
 
 @HAND.register(

@@ -153,6 +153,10 @@ class TrialConfig:
         right_hand_fold_wps: the authors' right-hand rule in the Hannes mapping (WPS = -|WPS|, only half of
             the pronation-supination range is used; :class:`byogg.hand.hannes.HannesConfig`); False uses the
             whole range, for the byogg pipeline and the simulated hand alike.
+        wrist_plan: byogg: the Hannes mapping's wrist plan (:attr:`byogg.hand.hannes.HannesConfig.wrist_plan`):
+            ``"camera"``, the authors' IK for the forearm where it is at the trigger, or ``"forearm_swing"``,
+            planned for the forearm pose at the grasp (the user swings the forearm but does not roll it). The
+            SSC users set the wrist themselves and do not use it.
         prefer_executable: byogg: the selection prefers grasps the hand executes as planned (not mirrored
             by the right-hand rule; :attr:`byogg.selection.SelectionConfig.prefer_executable`); False: the
             nearest grasp whatever the rule does to it (the paper's selection).
@@ -186,6 +190,7 @@ class TrialConfig:
     max_forearm_turn_deg: float = 75.0
     max_forearm_twist_deg: float = 30.0
     right_hand_fold_wps: bool = True
+    wrist_plan: str = "camera"
     prefer_executable: bool = True
     close_raise_step_m: float = 0.0015
     close_raise_max_m: float = 0.04
@@ -232,6 +237,10 @@ class TrialConfig:
             raise ConfigError(f"creep_m: expected in [0, 0.06] m, got {self.creep_m!r}")
         if not 0.2 <= self.ssc_reach_fraction <= 1.0:
             raise ConfigError(f"ssc_reach_fraction: expected in [0.2, 1], got {self.ssc_reach_fraction}")
+        from byogg.hand.hannes import WRIST_PLANS
+
+        if self.wrist_plan not in WRIST_PLANS:
+            raise ConfigError(f"--wrist-plan: expected one of {list(WRIST_PLANS)}, got {self.wrist_plan!r}")
 
     def components(self) -> dict[str, str]:
         if self.method != "byogg":
@@ -812,6 +821,7 @@ def _pipeline(cfg: TrialConfig):
         cfg.odometry,
         cfg.trigger_distance_m,
         cfg.right_hand_fold_wps,
+        cfg.wrist_plan,
         cfg.prefer_executable,
     )
     if key not in _PIPELINES:
@@ -819,7 +829,9 @@ def _pipeline(cfg: TrialConfig):
             depth=StageSpec(cfg.depth),
             grasps=StageSpec(cfg.grasps),
             odometry=StageSpec(cfg.odometry),
-            hand=StageSpec("hannes", {"right_hand_fold_wps": cfg.right_hand_fold_wps}),
+            hand=StageSpec(
+                "hannes", {"right_hand_fold_wps": cfg.right_hand_fold_wps, "wrist_plan": cfg.wrist_plan}
+            ),
             selection=SelectionConfig(
                 trigger_distance_m=cfg.trigger_distance_m, prefer_executable=cfg.prefer_executable
             ),
