@@ -16,18 +16,20 @@ __all__ = ["atomic_path", "write_text_atomic"]
 
 
 @contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
+def atomic_path(path: str | Path, *, keep_suffix: bool = False) -> Iterator[Path]:
     """A temporary path to write ``path``'s content to; renamed to ``path`` when the block ends without error.
 
     Args:
         path: the target file (its folder must exist).
+        keep_suffix: the temporary name ends with the target's suffix (``.<stem>.partial.png``), for writers
+            that pick the format from the file name (matplotlib, OpenCV).
 
     Example:
         >>> # with atomic_path(out / "last.pt") as tmp:
         >>> #     torch.save(state, tmp)
     """
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.partial")
+    tmp = path.with_name(f".{path.stem}.partial{path.suffix}" if keep_suffix else f".{path.name}.partial")
     try:
         yield tmp
     except BaseException:

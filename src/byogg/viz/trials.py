@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from byogg.io.atomic import atomic_path
+
 __all__ = ["METHOD_COLOURS", "write_trials_figure", "write_trial_video"]
 
 METHOD_COLOURS = {"byogg": "#1f77b4", "cc-ssc": "#d62728", "b-ssc": "#2ca02c"}
@@ -93,10 +95,9 @@ def write_trials_figure(
         fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    with atomic_path(path, keep_suffix=True) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    tmp.replace(path)
     return path
 
 
@@ -117,17 +118,25 @@ def write_trial_video(
     if frames:
         h, w = frames[0].shape[:2]
         mp4 = out_dir / f"trial_{trial:04d}.mp4"
-        tmp = out_dir / f"trial_{trial:04d}.tmp.mp4"
-        vw = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-        for f in frames:
-            img = cv2.cvtColor(f, cv2.COLOR_RGB2BGR)
-            if title:
-                cv2.putText(
-                    img, title, (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA
-                )
-            vw.write(img)
-        vw.release()
-        tmp.replace(mp4)
+        with atomic_path(mp4, keep_suffix=True) as tmp:
+            vw = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+            try:
+                for f in frames:
+                    img = cv2.cvtColor(f, cv2.COLOR_RGB2BGR)
+                    if title:
+                        cv2.putText(
+                            img,
+                            title,
+                            (8, 18),
+                            cv2.FONT_HERSHEY_SIMPLEX,
+                            0.45,
+                            (255, 255, 255),
+                            1,
+                            cv2.LINE_AA,
+                        )
+                    vw.write(img)
+            finally:
+                vw.release()
         idx = np.linspace(0, len(frames) - 1, min(8, len(frames))).round().astype(int)
         row = np.concatenate([frames[i] for i in idx], axis=1)
         rows = [row]
@@ -138,5 +147,6 @@ def write_trial_video(
         strip = out_dir / f"trial_{trial:04d}_strip.png"
         img = cv2.cvtColor(np.concatenate(rows, axis=0), cv2.COLOR_RGB2BGR)
         small = cv2.resize(img, (img.shape[1] // 2, img.shape[0] // 2))
-        cv2.imwrite(str(strip), small)
+        with atomic_path(strip, keep_suffix=True) as tmp:
+            cv2.imwrite(str(tmp), small)
     return mp4, strip
