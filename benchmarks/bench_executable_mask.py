@@ -1,7 +1,8 @@
 """Speed of the Hannes executable mask (closed form) that the pipeline computes once, on the trigger frame.
 
-``HannesHand.executable_mask`` for N random grasps (approaches within about 60 deg of the optical axis).
-Run: ``python benchmarks/bench_executable_mask.py [--grasps 200] [--repeat 200]``.
+``HannesHand.executable_mask`` for N random grasps (approaches within about 60 deg of the optical axis), for
+each wrist plan (``camera``: the authors' mapping, closed form; ``forearm_swing``: the swing-twist family on
+the FE grid). Run: ``python benchmarks/bench_executable_mask.py [--grasps 200] [--repeat 200]``.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import stats_ms, write_result  # noqa: E402
 
-from byogg.hand.hannes import HannesHand  # noqa: E402
+from byogg.hand.hannes import WRIST_PLANS, HannesConfig, HannesHand  # noqa: E402
 from byogg.types import GraspSet  # noqa: E402
 
 
@@ -35,18 +36,21 @@ def main() -> None:
     b /= np.linalg.norm(b, axis=1, keepdims=True)
     gs = GraspSet(contacts_m=np.zeros((n, 3)), approaches=ap_, baselines=b, widths_m=np.full(n, 0.05),
                   scores=np.ones(n))
-    hand, T = HannesHand(), np.eye(4)
-    hand.executable_mask(gs, T)
-    times = []
-    for _ in range(a.repeat):
-        t0 = time.perf_counter()
+    T = np.eye(4)
+    result = {"grasps": n}
+    for plan in WRIST_PLANS:
+        hand = HannesHand(HannesConfig(wrist_plan=plan))
         hand.executable_mask(gs, T)
-        times.append(time.perf_counter() - t0)
-    st = stats_ms(times)
-    print(f"executable mask, {n} grasps: median {st['median_ms']:.3f} ms, IQR {st['iqr_ms']:.3f}, "
-          f"p95 {st['p95_ms']:.3f} over {st['n']}")
-    print(f"written: {write_result('bench_executable_mask', {'grasps': n, **st})}")
-
+        times = []
+        for _ in range(a.repeat):
+            t0 = time.perf_counter()
+            hand.executable_mask(gs, T)
+            times.append(time.perf_counter() - t0)
+        st = stats_ms(times)
+        result[plan] = st
+        print(f"executable mask, {plan} plan, {n} grasps: median {st['median_ms']:.3f} ms, "
+              f"IQR {st['iqr_ms']:.3f}, p95 {st['p95_ms']:.3f} over {st['n']}")
+    print(f"written: {write_result('bench_executable_mask', result)}")
 
 if __name__ == "__main__":
     main()

@@ -911,7 +911,8 @@ class HannesHand:
         is not executable either (whatever the rule).
 
         Cost: median 0.59 ms for 200 grasps on the 2-core CPU (vectorised, no IK loop;
-        `benchmarks/bench_executable_mask.py`); the pipeline computes it once, on the trigger frame.
+        `benchmarks/bench_executable_mask.py`); the pipeline computes it once, on the trigger frame. With
+        ``wrist_plan = "forearm_swing"`` it is :meth:`_forearm_executable` instead (4.2 ms for 200 grasps).
         """
         c = self.config
         n = len(grasps.widths_m)
