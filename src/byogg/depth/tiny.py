@@ -64,8 +64,8 @@ class TinyDepthConfig:
         warmup: run the network once when created, so the first frame (the trigger frame) is not slow.
         flip_average: also predict the horizontally mirrored frame (principal point mirrored, as the training
             flips) and average the two, in one batch of 2 (test-time augmentation). With the shipped weights:
-            delta1 0.746 -> 0.760 on 200 test images, simulated-trial GSR 0.13 -> 0.17, 6.1 -> 10.6 ms per
-            640x480 frame on 1 thread (docs/depth.md).
+            delta1 0.794 -> 0.803 on the 400 unseen-object test images; 9.3 ms per 640x480 frame on 2 threads,
+            of which 4.4 ms is one un-flipped pass (docs/depth.md).
     """
 
     weights: str | None = None

@@ -1,0 +1,29 @@
+"""Every training config of the shipped recipe loads, and the recipe chains the stages in order."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from byogg.training.config import load_train_config
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_recipe_configs_load_and_chain():
+    script = (ROOT / "scripts" / "tiny_depth_recipe.sh").read_text()
+    stages = re.findall(r"--config (configs/\S+\.toml) --out (runs/\S+)", script)
+    assert [c for c, _ in stages] == [
+        "configs/tiny_depth.toml",
+        "configs/tiny_depth_finetune.toml",
+        "configs/tiny_depth_stage3.toml",
+        "configs/tiny_depth_stage4.toml",
+    ]
+    assert sorted(p.name for p in (ROOT / "configs").glob("*.toml")) == sorted(Path(c).name for c, _ in stages)
+    for k, (cfg_path, _) in enumerate(stages):
+        cfg = load_train_config(ROOT / cfg_path)
+        assert cfg.model.name == "tiny"
+        if k:  # each later stage starts from the previous stage's best checkpoint
+            prev = f"{stages[k - 1][1]}/best.pt"
+            assert cfg.model.encoder_checkpoint == prev and cfg.model.decoder_checkpoint == prev
+    assert "tiny_depth_s4/best.pt --out src/byogg/depth/weights/tiny_depth.onnx" in script
