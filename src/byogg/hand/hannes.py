@@ -332,7 +332,9 @@ class HannesConfig:
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"hand.hannes.{name}: expected a bool, got {getattr(self, name)!r}")
         if self.wrist_plan not in WRIST_PLANS:
-            raise ConfigError(f"hand.hannes.wrist_plan: expected one of {WRIST_PLANS}, got {self.wrist_plan!r}")
+            raise ConfigError(
+                f"hand.hannes.wrist_plan: expected one of {WRIST_PLANS}, got {self.wrist_plan!r}"
+            )
         if not 0.01 <= self.plan_fe_step_deg <= 10.0:
             raise ConfigError(
                 f"hand.hannes.plan_fe_step_deg: expected in [0.01, 10] deg, got {self.plan_fe_step_deg}"
@@ -850,18 +852,7 @@ class HannesHand:
         assert ik is not None
 
         ps_deg, fe_deg = (float(v) for v in np.degrees(ik.q_rad))
-        if c.narrow_grasp_zero_wps and width < c.narrow_grasp_width_m:
-            ps_deg = 0.0
-        if c.right_hand_fold_wps:
-            ps_deg = -abs(ps_deg) + 0.0  # + 0.0: no negative zero
-        cmd = self.clamp_command(
-            self._lin(ps_deg, c.wps_limits_deg, c.wps_cmd_limits),
-            self._lin(fe_deg, c.wfe_limits_deg, c.wfe_cmd_limits),
-            self.fingers_cmd_from_width(width),
-            wps_deg=ps_deg,
-            wfe_deg=fe_deg,
-            ik=ik,
-        )
+        cmd = self._pre_shape(ps_deg, fe_deg, width, ik)
         return HannesMapping(
             command=cmd,
             valid_input=True,
@@ -990,6 +981,20 @@ class HannesHand:
             out = -np.abs(out)
         return out
 
+    def _pre_shape(self, ps_deg: float, fe_deg: float, width: float, ik: OrientationIKResult) -> HandCommand:
+        """The command of a solved wrist (PS before the rules): the rules, the maps, the limits."""
+        c = self.config
+        # + 0.0: no negative zero
+        ps_cmd = float(self._ps_command_deg(np.array(ps_deg), np.array(width))) + 0.0
+        return self.clamp_command(
+            self._lin(ps_cmd, c.wps_limits_deg, c.wps_cmd_limits),
+            self._lin(fe_deg, c.wfe_limits_deg, c.wfe_cmd_limits),
+            self.fingers_cmd_from_width(width),
+            wps_deg=ps_cmd,
+            wfe_deg=fe_deg,
+            ik=ik,
+        )
+
     def _forearm_choice(
         self, R_wg: F64, R_wc: F64, q_start: F64, widths_m: F64
     ) -> tuple[F64, F64, F64, F64, NDArray[np.intp]]:
@@ -1030,13 +1035,14 @@ class HannesHand:
 
     def _solve_forearm_swing(self, R_wc: F64, R_wg: F64, width: float, q_start: F64) -> HannesMapping:
         """:meth:`solve` with ``wrist_plan = "forearm_swing"`` (valid input)."""
-        c = self.config
         ps, fe, swing, roll, v = self._forearm_choice(R_wg[None], R_wc, q_start, np.array([width]))
         ps_deg, fe_deg = float(ps[0]), float(fe[0])
         q = np.radians([ps_deg, fe_deg])
         R_target = R_wg @ _RZ_PI if v[0] == 1 else R_wg
         # what is left for the arm with the wrist at q and the forearm where it is now (swing, plus the roll)
-        R_hand_now = R_wc @ self.kinematics.rotation_base_cam(q_start).T @ self.kinematics.rotation_base_cam(q)
+        R_hand_now = (
+            R_wc @ self.kinematics.rotation_base_cam(q_start).T @ self.kinematics.rotation_base_cam(q)
+        )
         R_left = (R_hand_now @ self.kinematics.R_ee_cam.T @ self._R_ee_grasp()).T @ R_target
         ik = OrientationIKResult(
             q_rad=q,
@@ -1046,15 +1052,7 @@ class HannesHand:
             reason=f"forearm_swing plan: swing {math.degrees(float(swing[0])):.1f} deg",
             rotation_error_rad=float(np.linalg.norm(so3_log(R_left))),
         )
-        cmd_ps = float(self._ps_command_deg(np.array(ps_deg), np.array(width))) + 0.0
-        cmd = self.clamp_command(
-            self._lin(cmd_ps, c.wps_limits_deg, c.wps_cmd_limits),
-            self._lin(fe_deg, c.wfe_limits_deg, c.wfe_cmd_limits),
-            self.fingers_cmd_from_width(width),
-            wps_deg=cmd_ps,
-            wfe_deg=fe_deg,
-            ik=ik,
-        )
+        cmd = self._pre_shape(ps_deg, fe_deg, width, ik)
         return HannesMapping(
             command=cmd,
             valid_input=True,
