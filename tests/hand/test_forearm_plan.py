@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from byogg.errors import ConfigError, ShapeError
 from byogg.geometry.se3 import rot_y, rot_z, so3_exp, so3_log
-from byogg.hand.forearm_plan import forearm_plans, quat_from_matrix
+from byogg.hand.forearm_plan import forearm_plans
 from byogg.hand.hannes import HannesConfig, HannesHand
 from byogg.types import Grasp, GraspSet
 
@@ -35,14 +35,6 @@ def swing_about(R_wf: np.ndarray, rng: np.random.Generator, max_deg: float) -> n
     return so3_exp(u * math.radians(rng.uniform(0.0, max_deg)))
 
 
-def test_quat_from_matrix_matches_scipy_scalar_first():
-    R = Rotation.random(5, random_state=1)
-    q = quat_from_matrix(R.as_matrix())
-    assert q.shape == (5, 4)
-    back = Rotation.from_quat(np.concatenate([q[:, 1:], q[:, :1]], axis=1)).as_matrix()
-    assert np.allclose(back, R.as_matrix(), atol=1e-12)
-
-
 def test_plan_recovers_a_known_wrist_and_swing():
     """Target = swing * forearm * wrist(q) * grasp frame: at q's FE the family returns q's PS and that swing."""
     rng = np.random.default_rng(0)
@@ -61,7 +53,6 @@ def test_plan_recovers_a_known_wrist_and_swing():
 def test_every_plan_is_a_pure_swing_onto_the_grasp():
     """For each (variant, FE) of the family, the forearm rotation left is about an axis across the forearm,
     of the reported angle, and it puts the hand's grasp frame exactly on the (symmetric) grasp."""
-    rng = np.random.default_rng(1)
     h = hand()
     R_eg = h._R_ee_grasp()
     fe = np.radians(np.linspace(-49, 33, 9))
@@ -77,7 +68,6 @@ def test_every_plan_is_a_pure_swing_onto_the_grasp():
                 w = so3_log(D)
                 assert abs(float(w @ R_wf[:, 1])) < 1e-7  # no roll about the forearm
                 assert np.linalg.norm(w) == pytest.approx(plans.swing_rad[n, v, j], abs=1e-7)
-    assert rng is not None
 
 
 def test_solve_finds_the_no_swing_plan_when_the_wrist_alone_reaches_the_grasp():

@@ -34,21 +34,10 @@ from numpy.typing import NDArray
 
 from byogg.errors import ShapeError
 
-__all__ = ["ForearmPlans", "forearm_plans", "quat_from_matrix"]
+__all__ = ["ForearmPlans", "forearm_plans"]
 
 F64 = NDArray[np.float64]
 _FLIP = np.diag([-1.0, -1.0, 1.0])  # the symmetric grasp: closing axis and binormal reversed, approach kept
-
-
-def quat_from_matrix(R: F64) -> F64:
-    """Unit quaternions ``(w, x, y, z)`` (..., 4) of rotation matrices (..., 3, 3) (scipy's, reordered)."""
-    from scipy.spatial.transform import Rotation
-
-    R = np.asarray(R, dtype=np.float64)
-    if R.shape[-2:] != (3, 3):
-        raise ShapeError(f"R: expected shape (..., 3, 3), got {R.shape}", expected=(3, 3), actual=R.shape)
-    q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat()  # (x, y, z, w)
-    return np.concatenate([q[:, 3:], q[:, :3]], axis=1).reshape(*R.shape[:-2], 4)
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,6 +69,8 @@ def forearm_plans(
     Returns:
         :class:`ForearmPlans`; variant 1 is the symmetric grasp ``R_world_grasp @ diag(-1, -1, 1)``.
     """
+    from scipy.spatial.transform import Rotation
+
     Rg = np.asarray(R_world_grasp, dtype=np.float64)
     if Rg.ndim != 3 or Rg.shape[1:] != (3, 3):
         raise ShapeError(
@@ -94,7 +85,10 @@ def forearm_plans(
     # A = R_wf^T R_wg R_eg^T for both variants: (N, 2, 3, 3); N(fe) = A Rz(fe)
     targets = np.stack([Rg, Rg @ _FLIP], axis=1)
     A = np.einsum("ji,nvjk->nvik", Rf, targets) @ Rh.T
-    w, x, y, z = np.moveaxis(quat_from_matrix(A), -1, 0)  # each (N, 2)
+    # quaternions (x, y, z, w), the order of byogg.geometry.se3: each (N, 2)
+    x, y, z, w = np.moveaxis(
+        Rotation.from_matrix(A.reshape(-1, 3, 3)).as_quat().reshape(*A.shape[:2], 4), -1, 0
+    )
     c, s = np.cos(fe / 2.0), np.sin(fe / 2.0)  # (F,)
     # Hamilton product q_A (w, x, y, z) * q_Rz(fe) (c, 0, 0, s): only w' and y' are needed
     w2 = w[..., None] * c - z[..., None] * s

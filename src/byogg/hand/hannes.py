@@ -1043,7 +1043,7 @@ class HannesHand:
         R_hand_now = (
             R_wc @ self.kinematics.rotation_base_cam(q_start).T @ self.kinematics.rotation_base_cam(q)
         )
-        R_left = (R_hand_now @ self.kinematics.R_ee_cam.T @ self._R_ee_grasp()).T @ R_target
+        R_left = (R_hand_now @ self._R_corr.T).T @ R_target  # hand grasp frame = camera R_corr^T
         ik = OrientationIKResult(
             q_rad=q,
             success=True,
