@@ -15,6 +15,7 @@ from pathlib import Path
 import click
 
 from byogg.cli.synth import _names
+from byogg.hand.hannes import WRIST_PLANS
 
 
 @click.group("sim")
@@ -65,7 +66,7 @@ def sim_group() -> None:
 )
 @click.option(
     "--wrist-plan",
-    type=click.Choice(["camera", "forearm_swing"]),
+    type=click.Choice(list(WRIST_PLANS)),
     default="camera",
     show_default=True,
     help="byogg: the Hannes wrist plan: the authors' IK for the forearm at the trigger (camera), or planned "
