@@ -296,3 +296,40 @@ def test_select_grasps_spreads_then_fills_by_score():
         ).size
         == 0
     )
+
+
+def _envelope_lowest_m(grasps: GraspSet, envelope) -> np.ndarray:
+    """(N,) height above the true table of the lowest corner of a hand envelope ``(hx, hy, z0, z1)`` about each
+    grasp centre (grasp frame: x = b, y = a x b, z = a)."""
+    from grasp_scenes import TABLE_HEIGHT_M
+
+    hx, hy, z0, z1 = envelope
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (0, 1)], dtype=np.float64)
+    local = np.column_stack([signs[:, 0] * hx, signs[:, 1] * hy, np.where(signs[:, 2] > 0, z1, z0)])  # (8, 3)
+    T = grasps.poses()
+    centre = T[:, :3, 3] + GRIPPER.base_to_contact_m * T[:, :3, 2]
+    pts = centre[:, None, :] + np.einsum("nij,kj->nki", T[:, :3, :3], local)
+    return (pts @ UP + TABLE_HEIGHT_M).min(axis=1)
+
+
+def test_hand_envelope_keeps_an_open_hand_off_the_table(box_scene, box_grasps):
+    """With the envelope of a wide open hand (the simulated Hannes: fingers fanned 13 cm from the grasp centre),
+    no grasp on the 5 cm box puts that hand into the table; many of the gripper-only grasps would."""
+    env = (0.13, 0.045, -0.061, 0.014)
+    inlier = AntipodalConfig().table_inlier_m
+    assert (_envelope_lowest_m(box_grasps, env) < 0.0).sum() >= 20
+    g = AntipodalGraspGenerator(AntipodalConfig(hand_envelope_m=env)).generate(
+        box_scene.cloud, rng=np.random.default_rng(0)
+    )
+    check_common(box_scene, g, min_count=10)
+    # the support plane is fitted to noisy points: allow its error (well under the 1 cm inlier threshold)
+    assert _envelope_lowest_m(g, env).min() >= inlier - 0.004
+
+
+@pytest.mark.parametrize(
+    "env",
+    [(0.1, 0.04, 0.02, 0.01), (0.0, 0.04, -0.05, 0.01), (0.1, 0.04, -0.05), (0.1, 0.04, -0.05, float("nan"))],
+)
+def test_hand_envelope_rejects_bad_values(env):
+    with pytest.raises(ConfigError, match="hand_envelope_m"):
+        AntipodalConfig(hand_envelope_m=env)

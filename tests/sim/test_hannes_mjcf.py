@@ -160,3 +160,62 @@ def test_open_fingers_do_not_stick_out_past_the_grasp_centre(world):
             tips.append(T_H_mj[:3, :3] @ p + T_H_mj[:3, 3])
     z = np.array(tips)[:, 2] + m.geom_size[m.geom("hannes_finger0_dist").id][0]
     assert z.max() < 0.01, z.max()
+
+
+def _hand_touches_slab(axis: int, sign: float, offset_m: float) -> bool:
+    """Whether the open hand (home pre-shape) touches a large thin slab whose near face lies at ``sign * offset_m``
+    along axis ``axis`` of the grasp frame H (the slab beyond it)."""
+    from byogg.sim.hannes_mjcf import SimHannes, _quat_wxyz, add_hannes
+
+    hand, hc = HannesHand(), HannesMjcfConfig()
+
+    def build(extra=None):
+        spec = mujoco.MjSpec()
+        add_hannes(spec, hand.config, hc, HANNES_640x480)
+        if extra is not None:
+            extra(spec)
+        m = spec.compile()
+        d = mujoco.MjData(m)
+        sim = SimHannes(m, d, hand, hc)
+        sim.set_thumb(hc.home_thumb)
+        sim.set_fingers_cmd(hand.config.home_fingers_cmd)
+        sim.reset_joints()
+        mujoco.mj_forward(m, d)
+        return m, d, sim
+
+    _, _, sim = build()
+    T = sim.T_mj_grasp()
+    half = np.full(3, 0.5)
+    half[axis] = 0.005
+    centre = np.zeros(3)
+    centre[axis] = sign * (offset_m + half[axis])
+
+    def add(spec):
+        spec.worldbody.add_geom(
+            name="slab",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=half.tolist(),
+            pos=(T[:3, 3] + T[:3, :3] @ centre).tolist(),
+            quat=_quat_wxyz(T[:3, :3]),
+        )
+
+    m, d, _ = build(add)
+    slab = m.geom("slab").id
+    return any(
+        slab in (d.contact[i].geom1, d.contact[i].geom2) and d.contact[i].dist < 0 for i in range(d.ncon)
+    )
+
+
+@pytest.mark.parametrize("axis,sign", [(0, 1.0), (0, -1.0), (1, 1.0), (2, 1.0), (2, -1.0)])
+def test_open_hand_envelope_holds_the_hand_tightly(axis, sign):
+    """The measured envelope holds the open hand: a slab 1 mm beyond a face is not touched, one 3 mm inside is (on
+    the fingers' side of x; the thumb side may be narrower, the envelope is symmetric)."""
+    from byogg.sim.hannes_mjcf import open_hand_envelope_m
+
+    hx, hy, z0, z1 = open_hand_envelope_m(HannesHand(), HannesMjcfConfig())
+    face = {(0, 1.0): hx, (0, -1.0): hx, (1, 1.0): hy, (2, 1.0): z1, (2, -1.0): -z0}[(axis, sign)]
+    assert not _hand_touches_slab(axis, sign, face + 0.001)
+    if (axis, sign) != (0, -1.0):
+        assert _hand_touches_slab(axis, sign, face - 0.003)
+    # the open fingers fan out far beyond a gripper's jaws (Panda: 4-5 cm from the centre)
+    assert hx > 0.1

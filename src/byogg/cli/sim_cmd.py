@@ -80,6 +80,14 @@ def sim_group() -> None:
     help="byogg: at the trigger, prefer a grasp on the same spot that the hand executes as planned (not mirrored by the right-hand rule).",
 )
 @click.option(
+    "--grasps-see-the-hand/--grasps-see-the-gripper",
+    "grasps_see_the_hand",
+    default=True,
+    show_default=True,
+    help="byogg with antipodal grasps: keep the simulated hand's open envelope off the table, or only the "
+    "generator's Panda box gripper (as Contact-GraspNet does).",
+)
+@click.option(
     "--seed", type=int, default=0, show_default=True, help="Study seed (scenes, subjects, reaches)."
 )
 @click.option(
@@ -103,6 +111,7 @@ def trials_cmd(
     right_hand_fold: bool,
     wrist_plan: str,
     prefer_executable: bool,
+    grasps_see_the_hand: bool,
     seed: int,
     out: Path,
     workers: int,
@@ -127,6 +136,7 @@ def trials_cmd(
         right_hand_fold_wps=right_hand_fold,
         wrist_plan=wrist_plan,
         prefer_executable=prefer_executable,
+        grasps_see_the_hand=grasps_see_the_hand,
     )
     if method == "byogg":
         from byogg.components import registries

@@ -229,6 +229,13 @@ class AntipodalConfig:
         collision_tolerance_points: cloud points tolerated inside the gripper boxes.
         table_inlier_m: RANSAC inlier threshold of the support plane; the gripper boxes must stay
             this far above it (and table inliers are then left out of the point collision checks).
+        hand_envelope_m: ``(half_x, half_y, z_from, z_to)``: the box that holds the hand which will
+            execute the grasp, open, in the grasp frame centred on the grasp centre (``x = b``,
+            ``y = a x b``, ``z = a``; ``|x| <= half_x``, ``|y| <= half_y``, ``z_from <= z <= z_to``),
+            checked against the support plane only (``table_inlier_m``), as the gripper boxes are. Empty
+            (the default): the gripper boxes alone. A prosthetic hand's open fingers fan out far wider
+            than a gripper's jaws: with its envelope, grasps whose closing axis tilts enough to put them
+            into the table are left out. Symmetric in ``x``: either side may be the fingers'.
         table_clearance_m: points closer than this to the plane (or beyond it) are not contacts.
         table_ransac_iterations: RANSAC hypotheses per plane (0: no support plane).
         plane_voxel_m: voxel of the subsample the planes are looked for in (even density, fast).
@@ -305,6 +312,7 @@ class AntipodalConfig:
     max_contact_curvature: float = 0.04
     collision_tolerance_points: int = 2
     table_inlier_m: float = 0.01
+    hand_envelope_m: tuple[float, ...] = ()
     table_clearance_m: float = 0.01
     table_ransac_iterations: int = 128
     plane_voxel_m: float = 0.01
@@ -429,6 +437,18 @@ class AntipodalConfig:
         check_range("contact_band_min_depth_m", 0.0, 0.1)
         check_range("contact_band_noise_factor", 0.0, 100.0)
         check_range("table_inlier_m", 0.0, 0.2, lo_open=True)
+        env = tuple(self.hand_envelope_m)
+        if env and not (
+            len(env) == 4
+            and all(isinstance(v, (int, float)) and math.isfinite(v) and abs(v) < 1.0 for v in env)
+            and env[0] > 0
+            and env[1] > 0
+            and env[2] < env[3]
+        ):
+            raise bad(
+                "hand_envelope_m", "() or (half_x > 0, half_y > 0, z_from < z_to) in metres, each |v| < 1"
+            )
+        object.__setattr__(self, "hand_envelope_m", tuple(float(v) for v in env))
         check_range("table_clearance_m", 0.0, 0.2)
         check_range("plane_voxel_m", 0.0, 0.05, lo_open=True)
         check_range("table_min_area_m2", 0.0, 100.0)
@@ -683,7 +703,7 @@ class AntipodalGraspGenerator:
             ) <= (cfg.friction_half_angle_rad)
         n_contour = int(ok.sum())
         if plane is not None:
-            ok &= _boxes_clear_of_plane(poses, widths, g, plane, cfg.table_inlier_m)
+            ok &= _boxes_clear_of_plane(poses, widths, g, plane, cfg.table_inlier_m, cfg.hand_envelope_m)
         if obstacle.shape[0] and ok.any():
             hits = count_collisions(
                 obstacle, poses[ok], widths[ok], g, tree=obstacle_tree, weights=obstacle_weight
@@ -1085,7 +1105,7 @@ class AntipodalGraspGenerator:
         valid &= q_view >= math.cos(cfg.max_approach_angle_rad)
         if plane is not None:
             poses = _poses(contact, a_f, b_f, width, g.base_to_contact_m)
-            valid &= _boxes_clear_of_plane(poses, width, g, plane, cfg.table_inlier_m)
+            valid &= _boxes_clear_of_plane(poses, width, g, plane, cfg.table_inlier_m, cfg.hand_envelope_m)
 
         # classify each contact
         alpha = cfg.friction_half_angle_rad
@@ -1546,7 +1566,12 @@ def _coarse_best_depth(
                 - g.palm_width_m / 2 * bn
                 - g.palm_depth_m / 2 * yn
             )
-            ok &= np.minimum(fingers, palm) >= cfg.table_inlier_m
+            low = np.minimum(fingers, palm)
+            if cfg.hand_envelope_m:  # the hand's envelope, centred between the run's ends
+                hx, hy, z0, z1 = cfg.hand_envelope_m
+                xc = np.abs(geo.x_lo + 0.5 * (r_end + 1 + l_end) * geo.bw)
+                low = np.minimum(low, h + d * an + np.minimum(z0 * an, z1 * an) - (hx + xc) * bn - hy * yn)
+            ok &= low >= cfg.table_inlier_m
         val = -np.maximum(0.0, -reach - 0.5 * cfg.max_contact_offset_m)
         better = ok & (val >= best_val)
         best[better] = j
@@ -1560,9 +1585,16 @@ def _boxes_clear_of_plane(
     gripper: ParallelJawGripper,
     plane: SupportPlane,
     clearance_m: float,
+    envelope_m: tuple[float, ...] = (),
 ) -> NDArray[np.bool_]:
-    """True where every corner of the finger and palm boxes is at least ``clearance_m`` on the camera side of the plane."""
+    """True where every corner of the finger and palm boxes (and of the hand envelope, ``hand_envelope_m``) is at
+    least ``clearance_m`` on the camera side of the plane."""
     boxes = gripper_boxes(gripper, widths)  # (N, 3, 2, 3)
+    if envelope_m:
+        hx, hy, z0, z1 = envelope_m
+        c = gripper.base_to_contact_m
+        env = np.broadcast_to(np.array([[-hx, -hy, c + z0], [hx, hy, c + z1]]), (boxes.shape[0], 1, 2, 3))
+        boxes = np.concatenate([boxes, env], axis=1)
     sel = np.array([[i, j, k] for i in range(2) for j in range(2) for k in range(2)])
     corners = np.stack(
         [boxes[:, :, sel[:, 0], 0], boxes[:, :, sel[:, 1], 1], boxes[:, :, sel[:, 2], 2]], axis=-1

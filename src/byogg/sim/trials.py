@@ -157,6 +157,11 @@ class TrialConfig:
             ``"camera"``, the authors' IK for the forearm where it is at the trigger, or ``"forearm_swing"``,
             planned for the forearm pose at the grasp (the user swings the forearm but does not roll it). The
             SSC users set the wrist themselves and do not use it.
+        grasps_see_the_hand: byogg with ``antipodal`` grasps: the generator keeps the simulated hand's open envelope
+            off the table (:attr:`byogg.grasp.AntipodalConfig.hand_envelope_m`, measured on the MJCF hand by
+            :func:`byogg.sim.hannes_mjcf.open_hand_envelope_m`), not only its Panda box gripper; False: the
+            Panda boxes alone (the generator as the authors' Contact-GraspNet sees the world). Other
+            generators are not told.
         prefer_executable: byogg: the selection prefers grasps the hand executes as planned (not mirrored
             by the right-hand rule; :attr:`byogg.selection.SelectionConfig.prefer_executable`); False: the
             nearest grasp whatever the rule does to it (the paper's selection).
@@ -192,6 +197,7 @@ class TrialConfig:
     right_hand_fold_wps: bool = True
     wrist_plan: str = "camera"
     prefer_executable: bool = True
+    grasps_see_the_hand: bool = True
     close_raise_step_m: float = 0.0015
     close_raise_max_m: float = 0.04
     wrap_backoff_m: float = 0.05
@@ -239,6 +245,8 @@ class TrialConfig:
             raise ConfigError(f"ssc_reach_fraction: expected in [0.2, 1], got {self.ssc_reach_fraction}")
         from byogg.hand.hannes import WRIST_PLANS
 
+        if not isinstance(self.grasps_see_the_hand, bool):
+            raise ConfigError(f"grasps_see_the_hand: expected a bool, got {self.grasps_see_the_hand!r}")
         if self.wrist_plan not in WRIST_PLANS:
             raise ConfigError(f"--wrist-plan: expected one of {list(WRIST_PLANS)}, got {self.wrist_plan!r}")
 
@@ -823,11 +831,20 @@ def _pipeline(cfg: TrialConfig):
         cfg.right_hand_fold_wps,
         cfg.wrist_plan,
         cfg.prefer_executable,
+        cfg.grasps_see_the_hand,
+        cfg.hand,
     )
     if key not in _PIPELINES:
+        grasp_params: dict[str, Any] = {}
+        if cfg.grasps == "antipodal" and cfg.grasps_see_the_hand:
+            from byogg.hand.hannes import HannesConfig, HannesHand
+            from byogg.sim.hannes_mjcf import open_hand_envelope_m
+
+            hand = HannesHand(HannesConfig(right_hand_fold_wps=cfg.right_hand_fold_wps))
+            grasp_params["hand_envelope_m"] = open_hand_envelope_m(hand, cfg.hand)
         pc = PipelineConfig(
             depth=StageSpec(cfg.depth),
-            grasps=StageSpec(cfg.grasps),
+            grasps=StageSpec(cfg.grasps, grasp_params),
             odometry=StageSpec(cfg.odometry),
             hand=StageSpec(
                 "hannes", {"right_hand_fold_wps": cfg.right_hand_fold_wps, "wrist_plan": cfg.wrist_plan}
