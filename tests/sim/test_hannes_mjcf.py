@@ -165,25 +165,10 @@ def test_open_fingers_do_not_stick_out_past_the_grasp_centre(world):
 def _hand_touches_slab(axis: int, sign: float, offset_m: float) -> bool:
     """Whether the open hand (home pre-shape) touches a large thin slab whose near face lies at ``sign * offset_m``
     along axis ``axis`` of the grasp frame H (the slab beyond it)."""
-    from byogg.sim.hannes_mjcf import SimHannes, _quat_wxyz, add_hannes
+    from byogg.sim.hannes_mjcf import _quat_wxyz, open_hand_model
 
     hand, hc = HannesHand(), HannesMjcfConfig()
-
-    def build(extra=None):
-        spec = mujoco.MjSpec()
-        add_hannes(spec, hand.config, hc, HANNES_640x480)
-        if extra is not None:
-            extra(spec)
-        m = spec.compile()
-        d = mujoco.MjData(m)
-        sim = SimHannes(m, d, hand, hc)
-        sim.set_thumb(hc.home_thumb)
-        sim.set_fingers_cmd(hand.config.home_fingers_cmd)
-        sim.reset_joints()
-        mujoco.mj_forward(m, d)
-        return m, d, sim
-
-    _, _, sim = build()
+    _, _, sim = open_hand_model(hand, hc)
     T = sim.T_mj_grasp()
     half = np.full(3, 0.5)
     half[axis] = 0.005
@@ -199,7 +184,7 @@ def _hand_touches_slab(axis: int, sign: float, offset_m: float) -> bool:
             quat=_quat_wxyz(T[:3, :3]),
         )
 
-    m, d, _ = build(add)
+    m, d, _ = open_hand_model(hand, hc, add)
     slab = m.geom("slab").id
     return any(
         slab in (d.contact[i].geom1, d.contact[i].geom2) and d.contact[i].dist < 0 for i in range(d.ncon)

@@ -71,6 +71,7 @@ __all__ = [
     "SimHannes",
     "grasp_frame_in_ee",
     "open_hand_envelope_m",
+    "open_hand_model",
     "R_MJCAM_CV",
 ]
 
@@ -692,6 +693,26 @@ class SimHannes:
         return tot
 
 
+def open_hand_model(hand: HannesHand, cfg: HannesMjcfConfig, extra=None):
+    """The hand alone, compiled and posed at its home pre-shape (fingers at ``home_fingers_cmd``, thumb at
+    ``home_thumb``), kinematics only: ``(model, data, SimHannes)``. ``extra(spec)`` may add to the world first."""
+    mj = _mj()
+    from byogg.geometry.camera import HANNES_640x480
+
+    spec = mj.MjSpec()
+    add_hannes(spec, hand.config, cfg, HANNES_640x480)
+    if extra is not None:
+        extra(spec)
+    model = spec.compile()
+    data = mj.MjData(model)
+    sim = SimHannes(model, data, hand, cfg)
+    sim.set_thumb(cfg.home_thumb)
+    sim.set_fingers_cmd(hand.config.home_fingers_cmd)
+    sim.reset_joints()
+    mj.mj_forward(model, data)
+    return model, data, sim
+
+
 def open_hand_envelope_m(hand: HannesHand, cfg: HannesMjcfConfig) -> tuple[float, float, float, float]:
     """The box that holds the open simulated hand, in its grasp frame: ``(half_x, half_y, z_from, z_to)``.
 
@@ -703,17 +724,7 @@ def open_hand_envelope_m(hand: HannesHand, cfg: HannesMjcfConfig) -> tuple[float
     grasp generator keeps this hand, not only its box gripper, off the table.
     """
     mj = _mj()
-    from byogg.geometry.camera import HANNES_640x480
-
-    spec = mj.MjSpec()
-    add_hannes(spec, hand.config, cfg, HANNES_640x480)
-    model = spec.compile()
-    data = mj.MjData(model)
-    sim = SimHannes(model, data, hand, cfg)
-    sim.set_thumb(cfg.home_thumb)
-    sim.set_fingers_cmd(hand.config.home_fingers_cmd)
-    sim.reset_joints()
-    mj.mj_forward(model, data)
+    model, data, sim = open_hand_model(hand, cfg)
     T = sim.T_mj_grasp()
     R, G = T[:3, :3], T[:3, 3]
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
