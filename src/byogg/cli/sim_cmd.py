@@ -82,9 +82,9 @@ def sim_group() -> None:
 @click.option(
     "--grasps-see-the-hand/--grasps-see-the-gripper",
     "grasps_see_the_hand",
-    default=True,
+    default=False,
     show_default=True,
-    help="byogg with antipodal grasps: keep the simulated hand's open envelope off the table, or only the "
+    help="byogg with antipodal grasps: also keep the simulated hand's open envelope off the table, or only the "
     "generator's Panda box gripper (as Contact-GraspNet does).",
 )
 @click.option(

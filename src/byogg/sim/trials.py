@@ -157,11 +157,11 @@ class TrialConfig:
             ``"camera"``, the authors' IK for the forearm where it is at the trigger, or ``"forearm_swing"``,
             planned for the forearm pose at the grasp (the user swings the forearm but does not roll it). The
             SSC users set the wrist themselves and do not use it.
-        grasps_see_the_hand: byogg with ``antipodal`` grasps: the generator keeps the simulated hand's open envelope
-            off the table (:attr:`byogg.grasp.AntipodalConfig.hand_envelope_m`, measured on the MJCF hand by
-            :func:`byogg.sim.hannes_mjcf.open_hand_envelope_m`), not only its Panda box gripper; False: the
-            Panda boxes alone (the generator as the authors' Contact-GraspNet sees the world). Other
-            generators are not told.
+        grasps_see_the_hand: byogg with ``antipodal`` grasps: True: the generator also keeps the simulated hand's
+            open envelope off the table (:attr:`byogg.grasp.AntipodalConfig.hand_envelope_m`, measured on the MJCF
+            hand by :func:`byogg.sim.hannes_mjcf.open_hand_envelope_m`); False (default): its Panda box gripper
+            alone, as the authors' Contact-GraspNet sees the world (measured: no clear gain, docs/trials.md).
+            Other generators are not told.
         prefer_executable: byogg: the selection prefers grasps the hand executes as planned (not mirrored
             by the right-hand rule; :attr:`byogg.selection.SelectionConfig.prefer_executable`); False: the
             nearest grasp whatever the rule does to it (the paper's selection).
@@ -197,7 +197,7 @@ class TrialConfig:
     right_hand_fold_wps: bool = True
     wrist_plan: str = "camera"
     prefer_executable: bool = True
-    grasps_see_the_hand: bool = True
+    grasps_see_the_hand: bool = False
     close_raise_step_m: float = 0.0015
     close_raise_max_m: float = 0.04
     wrap_backoff_m: float = 0.05
