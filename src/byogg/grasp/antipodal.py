@@ -104,8 +104,8 @@ faces are then inferred from visible edges). Thin objects lying flat (< ``table_
 tall) are taken as table; objects beyond the support's footprint (or in a scene without a
 support) are only obstacles. The collision model is three boxes with the Panda hand's 20 cm
 palm (configurable through ``gripper``); a hand that will execute the grasps and is larger than the
-gripper open (a prosthesis' fanned fingers) can be kept off the table with ``hand_envelope_m``. Flying pixels at depth discontinuities count as
-obstacles beyond the tolerance.
+gripper when open (a prosthesis' fanned fingers) can be kept off the table with ``hand_envelope_m``.
+Flying pixels at depth discontinuities count as obstacles beyond the tolerance.
 """
 
 from __future__ import annotations
