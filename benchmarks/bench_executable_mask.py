@@ -52,5 +52,6 @@ def main() -> None:
               f"IQR {st['iqr_ms']:.3f}, p95 {st['p95_ms']:.3f} over {st['n']}")
     print(f"written: {write_result('bench_executable_mask', result)}")
 
+
 if __name__ == "__main__":
     main()

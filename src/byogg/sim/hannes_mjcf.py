@@ -728,6 +728,7 @@ def open_hand_envelope_m(hand: HannesHand, cfg: HannesMjcfConfig) -> tuple[float
     T = sim.T_mj_grasp()
     R, G = T[:3, :3], T[:3, 3]
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
     for g in sim.geom_ids:
         Rg = data.geom_xmat[g].reshape(3, 3)
         size = model.geom_size[g]
@@ -740,9 +741,6 @@ def open_hand_envelope_m(hand: HannesHand, cfg: HannesMjcfConfig) -> tuple[float
             centre, half = np.zeros(3), size[:3]
         else:
             centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
-        signs = np.array(
-            [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64
-        )
         corners = data.geom_xpos[g] + (centre + signs * half) @ Rg.T
         loc = (corners - G) @ R
         lo, hi = np.minimum(lo, loc.min(0)), np.maximum(hi, loc.max(0))

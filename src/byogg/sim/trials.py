@@ -831,8 +831,7 @@ def _pipeline(cfg: TrialConfig):
         cfg.right_hand_fold_wps,
         cfg.wrist_plan,
         cfg.prefer_executable,
-        cfg.grasps_see_the_hand,
-        cfg.hand,
+        cfg.hand if cfg.grasps_see_the_hand else None,  # the envelope is measured on this hand
     )
     if key not in _PIPELINES:
         grasp_params: dict[str, Any] = {}
