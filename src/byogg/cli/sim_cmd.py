@@ -88,6 +88,14 @@ def sim_group() -> None:
     "generator's Panda box gripper (as Contact-GraspNet does).",
 )
 @click.option(
+    "--user-corrects-depth/--user-follows-the-grasp",
+    "user_corrects_depth",
+    default=True,
+    show_default=True,
+    help="byogg: the user wraps the hand onto the selected grasp as it lies on the real object they see (its "
+    "centre moved along its viewing ray to the true depth), or onto the grasp where the estimated depth put it.",
+)
+@click.option(
     "--seed", type=int, default=0, show_default=True, help="Study seed (scenes, subjects, reaches)."
 )
 @click.option(
@@ -112,6 +120,7 @@ def trials_cmd(
     wrist_plan: str,
     prefer_executable: bool,
     grasps_see_the_hand: bool,
+    user_corrects_depth: bool,
     seed: int,
     out: Path,
     workers: int,
@@ -137,6 +146,7 @@ def trials_cmd(
         wrist_plan=wrist_plan,
         prefer_executable=prefer_executable,
         grasps_see_the_hand=grasps_see_the_hand,
+        user_corrects_depth=user_corrects_depth,
     )
     if method == "byogg":
         from byogg.components import registries

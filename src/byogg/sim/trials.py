@@ -18,7 +18,8 @@ One trial (:func:`run_trial`):
    by co-contraction or button), wraps the hand around the target and closes it by EMG;
 4. the wrap (both): the user backs off, waits for the wrist, turns the forearm (swing across its axis,
    little roll) so that the hand's approach and closing axis match the grasp (byogg: the selected grasp,
-   located where it really is from the camera pose at the trigger; SSC: their ideal grasp), brings the
+   located where it really is from the camera pose at the trigger, on the real object the user sees:
+   ``user_corrects_depth``; SSC: their ideal grasp), brings the
    grasp centre in front of the grasp point and onto it along the hand's approach, at the subject's wrap
    speed; they stop pushing when the hand meets resistance, and keep the hand off the table while it
    closes;
@@ -62,6 +63,7 @@ from byogg.sim.objects import PAPER_OBJECTS
 from byogg.sim.scene import GROUP_OBJECT, GROUP_STRUCTURE, GROUP_TARGET, SceneConfig
 from byogg.sim.ssc import SSC_METHODS, SscConfig, SscUser
 from byogg.sim.users import EMG_RATE_HZ, EmgSynth, SubjectModel, Tremor, make_subject, session_order
+from byogg.types import DepthMap
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -74,6 +76,7 @@ __all__ = [
     "plan_trials",
     "run_trial",
     "run_trials",
+    "seen_grasp_centre",
     "write_trials_csv",
 ]
 
@@ -106,6 +109,7 @@ EXTRA_COLUMNS = (
     "grasp_error_m",
     "closing_axis_error_deg",
     "approach_error_deg",
+    "aim_shift_m",
     "attempts",
     "wall_s",
 )
@@ -162,6 +166,13 @@ class TrialConfig:
             hand by :func:`byogg.sim.hannes_mjcf.open_hand_envelope_m`); False (default): its Panda box gripper
             alone, as the authors' Contact-GraspNet sees the world (measured: no clear gain, docs/trials.md).
             Other generators are not told.
+        user_corrects_depth: byogg: where the user wraps the hand. True (default): onto the selected grasp as
+            it lies on the real object, which the user sees: its centre moved along its F0 viewing ray by the
+            difference of the true and the estimated depth there (median over 9x9 pixels;
+            :func:`seen_grasp_centre`). The grasp's orientation and width, the wrist and finger commands and the
+            distance trigger stay the pipeline's. False: onto the grasp where the pipeline put it (its centre
+            from D0, placed with the true camera pose at F0), so any error of the estimated depth moves the hand
+            off the object by as much (the earlier model). With ``sensor`` depth the two are the same.
         prefer_executable: byogg: the selection prefers grasps the hand executes as planned (not mirrored
             by the right-hand rule; :attr:`byogg.selection.SelectionConfig.prefer_executable`); False: the
             nearest grasp whatever the rule does to it (the paper's selection).
@@ -198,6 +209,7 @@ class TrialConfig:
     wrist_plan: str = "camera"
     prefer_executable: bool = True
     grasps_see_the_hand: bool = False
+    user_corrects_depth: bool = True
     close_raise_step_m: float = 0.0015
     close_raise_max_m: float = 0.04
     wrap_backoff_m: float = 0.05
@@ -245,8 +257,9 @@ class TrialConfig:
             raise ConfigError(f"ssc_reach_fraction: expected in [0.2, 1], got {self.ssc_reach_fraction}")
         from byogg.hand.hannes import WRIST_PLANS
 
-        if not isinstance(self.grasps_see_the_hand, bool):
-            raise ConfigError(f"grasps_see_the_hand: expected a bool, got {self.grasps_see_the_hand!r}")
+        for name in ("grasps_see_the_hand", "user_corrects_depth"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name}: expected a bool, got {getattr(self, name)!r}")
         if self.wrist_plan not in WRIST_PLANS:
             raise ConfigError(f"--wrist-plan: expected one of {list(WRIST_PLANS)}, got {self.wrist_plan!r}")
 
@@ -302,6 +315,7 @@ class TrialResult:
     grasp_error_m: float = float("nan")
     closing_axis_error_deg: float = float("nan")
     approach_error_deg: float = float("nan")
+    aim_shift_m: float = float("nan")
     attempts: int = 0
     wall_s: float = 0.0
 
@@ -1009,6 +1023,9 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     tick(w.t)
     q_final = w.sim.wrist_targets_rad(cmd)
     G_mj, R_H_des = _grasp_in_mj(state["grasp"], T_mj_F0)
+    if cfg.user_corrects_depth:
+        c_F0, res.aim_shift_m = seen_grasp_centre(state["grasp"], frame0.depth_sensor_m, ref.depth)
+        G_mj = T_mj_F0[:3, :3] @ c_F0 + T_mj_F0[:3, 3]
     info = w.wrap(q_final, G_mj, R_H_des, w.plan.approach_mj, w.subject.wrap_speed_mps, tick=tick)
     _note_wrap(res, info)
     TH = w.sim.T_mj_grasp()
@@ -1078,6 +1095,40 @@ def _grasp_in_mj(g, T_mj_F0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     G = R @ (g.contact_m + 0.5 * float(g.width_m) * T_g[:3, 0]) + T_mj_F0[:3, 3]
     # column by column (matrix-vector products: the float operations of the reference studies)
     return G, np.stack([R @ T_g[:3, k] for k in range(3)], 1)
+
+
+def seen_grasp_centre(g, depth_true_m: np.ndarray | None, depth0: DepthMap, half_window_px: int = 4):
+    """Where the user puts the selected grasp's centre when they see the real object (F0 frame).
+
+    The centre (the point between the finger contacts) is moved along its viewing ray in F0 by the median
+    difference of the true and the estimated depth over the ``2 * half_window_px + 1`` pixels square around its
+    projection (pixels valid in both). The grasp's other properties are the pipeline's.
+
+    Args:
+        g: the selected :class:`byogg.types.Grasp` (F0 frame).
+        depth_true_m: (H, W) true depth of F0 (metres, 0 = none), or None.
+        depth0: the pipeline's D0.
+
+    Returns:
+        ``(centre_F0 (3,), shift_m)``: the moved centre and the depth shift along z (0 where no pixel is valid).
+    """
+    c = np.asarray(g.contact_m, dtype=np.float64) + 0.5 * float(g.width_m) * np.asarray(g.T_grasp)[:3, 0]
+    if depth_true_m is None or c[2] <= 1e-6:
+        return c, 0.0
+    K = depth0.intrinsics
+    u, v = int(round(K.fx * c[0] / c[2] + K.cx)), int(round(K.fy * c[1] / c[2] + K.cy))
+    h, r = 2 * half_window_px + 1, half_window_px
+    if not (0 <= u < K.width_px and 0 <= v < K.height_px):
+        return c, 0.0
+    win = np.s_[max(0, v - r) : v - r + h, max(0, u - r) : u - r + h]
+    t, e, ok = np.asarray(depth_true_m)[win], depth0.depth_m[win], depth0.valid_mask[win]
+    ok = ok & (t > 0) & np.isfinite(t)
+    if not ok.any():
+        return c, 0.0
+    shift = float(np.median(t[ok].astype(np.float64) - e[ok].astype(np.float64)))
+    if shift == 0.0:
+        return c, 0.0
+    return c * (1.0 + shift / c[2]), shift
 
 
 def _ssc_target_rotation(w: _World) -> np.ndarray:
