@@ -1025,7 +1025,8 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     G_mj, R_H_des = _grasp_in_mj(state["grasp"], T_mj_F0)
     if cfg.user_corrects_depth:
         c_F0, res.aim_shift_m = seen_grasp_centre(state["grasp"], frame0.depth_sensor_m, ref.depth)
-        G_mj = T_mj_F0[:3, :3] @ c_F0 + T_mj_F0[:3, 3]
+        if res.aim_shift_m != 0.0:
+            G_mj = T_mj_F0[:3, :3] @ c_F0 + T_mj_F0[:3, 3]
     info = w.wrap(q_final, G_mj, R_H_des, w.plan.approach_mj, w.subject.wrap_speed_mps, tick=tick)
     _note_wrap(res, info)
     TH = w.sim.T_mj_grasp()
@@ -1097,7 +1098,9 @@ def _grasp_in_mj(g, T_mj_F0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return G, np.stack([R @ T_g[:3, k] for k in range(3)], 1)
 
 
-def seen_grasp_centre(g, depth_true_m: np.ndarray | None, depth0: DepthMap, half_window_px: int = 4):
+def seen_grasp_centre(
+    g, depth_true_m: np.ndarray | None, depth0: DepthMap, half_window_px: int = 4
+) -> tuple[np.ndarray, float]:
     """Where the user puts the selected grasp's centre when they see the real object (F0 frame).
 
     The centre (the point between the finger contacts) is moved along its viewing ray in F0 by the median
