@@ -1,9 +1,12 @@
-"""How a depth component holds up when the images look different: blur, gamma, JPEG, sharpening, less colour.
+"""How a depth component holds up when the images look different: blur, gamma, JPEG, sharpening, less colour,
+and a narrower field of view.
 
 Frames from another renderer or a real camera differ from the training renders in exactly these ways (optics,
-tone curve, compression, post-processing). For each perturbation the script runs the component on every
+tone curve, compression, post-processing, lens). For each perturbation the script runs the component on every
 sampled image of a depth dataset (``byogg synth depth-dataset`` layout) and prints delta1 and AbsRel over the
-valid band, pooled over the pixels as ``byogg eval depth`` does. docs/depth.md quotes its output.
+valid band, pooled over the pixels as ``byogg eval depth`` does, and the median over the images of the median
+``log(pred / gt)`` (the bias of the scale). The field of view is narrowed by a centre crop with the intrinsics
+cropped alike (a longer lens on the same sensor), the ground truth cropped with it. docs/depth.md quotes it.
 
     python scripts/depth_robustness.py data/depth/test --model tiny --limit 100
     python scripts/depth_robustness.py data/depth/test --model tiny --weights runs/tiny_depth_s6/model.onnx
@@ -19,6 +22,7 @@ import numpy as np
 
 from byogg.components import registries
 from byogg.eval.depth import DepthBand, aggregate_metrics, depth_metrics
+from byogg.geometry.camera import Intrinsics
 from byogg.io.sequence import open_depth_dataset
 from byogg.types import RgbFrame
 
@@ -71,6 +75,24 @@ PERTURBATIONS: dict[str, Perturbation] = {
 }
 
 
+def centre_crop(img: np.ndarray, gt: np.ndarray, K: Intrinsics, zoom: float):
+    """The centre ``1 / zoom`` of an image, its ground truth and its intrinsics (same focal length, in pixels)."""
+    h, w = gt.shape
+    cw, ch = int(round(w / zoom)), int(round(h / zoom))
+    x0, y0 = (w - cw) // 2, (h - ch) // 2
+    Kc = Intrinsics(fx=K.fx, fy=K.fy, cx=K.cx - x0, cy=K.cy - y0, width_px=cw, height_px=ch)
+    win = np.s_[y0 : y0 + ch, x0 : x0 + cw]
+    return np.ascontiguousarray(img[win]), np.ascontiguousarray(gt[win]), Kc
+
+
+ZOOMS = (1.15, 1.3, 1.6, 2.0)
+
+
+def _bias(pred: np.ndarray, gt: np.ndarray, band: DepthBand) -> float:
+    v = (gt > band.min_m) & (gt < band.max_m) & (pred > 0)
+    return float(np.median(np.log(pred[v] / gt[v]))) if v.any() else float("nan")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("data", help="depth dataset folder (rgb/, depth/, intrinsics.txt)")
@@ -84,22 +106,26 @@ def main() -> None:
     est = registries()["depth"].create(args.model, **({"weights": args.weights} if args.weights else {}))
     band = DepthBand(*args.band)
     idx = np.linspace(0, len(seq) - 1, min(args.limit, len(seq))).round().astype(int)
-    rows: dict[str, list] = {k: [] for k in PERTURBATIONS}
+    names = list(PERTURBATIONS) + [f"field of view 1/{z:g}" for z in ZOOMS]
+    rows: dict[str, list] = {k: [] for k in names}
+    bias: dict[str, list] = {k: [] for k in names}
     for i in idx:
         img, gt = seq.read(int(i))
-        for name, f in PERTURBATIONS.items():
+        cases = [(name, f(img), gt, seq.intrinsics) for name, f in PERTURBATIONS.items()]
+        for name, z in zip(names[len(PERTURBATIONS) :], ZOOMS, strict=True):
+            cases.append((name, *centre_crop(img, gt, seq.intrinsics, z)))
+        for name, im, g, K in cases:
             frame = RgbFrame(
-                image_rgb_u8=np.ascontiguousarray(f(img)),
-                intrinsics=seq.intrinsics,
-                timestamp_s=0.0,
-                index=int(i),
+                image_rgb_u8=np.ascontiguousarray(im), intrinsics=K, timestamp_s=0.0, index=int(i)
             )
-            rows[name].append(depth_metrics(est.predict(frame).depth_m, gt, band))
+            pred = est.predict(frame).depth_m
+            rows[name].append(depth_metrics(pred, g, band))
+            bias[name].append(_bias(pred, g, band))
     print(f"{args.model} on {len(idx)} images of {args.data}, band {band.min_m}-{band.max_m} m")
-    print(f"{'perturbation':18s} delta1  AbsRel")
-    for name, r in rows.items():
-        a = aggregate_metrics(r)
-        print(f"{name:18s} {a['delta1']:.3f}   {a['abs_rel']:.3f}")
+    print(f"{'perturbation':20s} delta1  AbsRel  median log(pred/gt)")
+    for name in names:
+        a = aggregate_metrics(rows[name])
+        print(f"{name:20s} {a['delta1']:.3f}   {a['abs_rel']:.3f}   {np.nanmedian(bias[name]):+.3f}")
 
 
 if __name__ == "__main__":

@@ -47,7 +47,19 @@ def test_script_prints_one_row_per_perturbation(script, tmp_path, monkeypatch, c
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0].startswith("tiny on 2 images")
     rows = lines[2:]
-    assert [r[:18].strip() for r in rows] == list(script.PERTURBATIONS)
+    fov = [f"field of view 1/{z:g}" for z in script.ZOOMS]
+    assert [r[:20].strip() for r in rows] == list(script.PERTURBATIONS) + fov
     for r in rows:
-        d1, absrel = (float(x) for x in r[18:].split())
-        assert 0.0 <= d1 <= 1.0 and absrel >= 0.0
+        d1, absrel, bias = (float(x) for x in r[20:].split())
+        assert 0.0 <= d1 <= 1.0 and absrel >= 0.0 and abs(bias) < 5.0
+
+
+def test_centre_crop_keeps_the_focal_length_and_the_pixels(script):
+    K = HANNES_640x480.scaled(128, 96)
+    img = np.zeros((96, 128, 3), dtype=np.uint8)
+    gt = np.arange(96 * 128, dtype=np.float32).reshape(96, 128)
+    im2, gt2, K2 = script.centre_crop(img, gt, K, 2.0)
+    assert gt2.shape == (48, 64) and im2.shape == (48, 64, 3) and K2.size_wh == (64, 48)
+    assert (K2.fx, K2.fy) == (K.fx, K.fy)
+    # the crop starts at (32, 24): the principal point and the pixels move with it
+    assert gt2[30, 40] == gt[30 + 24, 40 + 32] and K2.cx == K.cx - 32 and K2.cy == K.cy - 24
