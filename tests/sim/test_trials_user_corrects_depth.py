@@ -73,6 +73,9 @@ def test_nothing_moves_without_a_measure():
     ):
         moved, shift = seen_grasp_centre(_grasp(c), true, d0)
         assert shift == 0.0 and np.array_equal(moved, c)
+    behind = np.array([0.0, 0.0, -0.5])  # behind the camera
+    moved, shift = seen_grasp_centre(_grasp(behind), _plane(0.6), _d0(0.5))
+    assert shift == 0.0 and np.array_equal(moved, behind)
     far_off = np.array([5.0, 0.0, 0.5])  # projects outside the image
     moved, shift = seen_grasp_centre(_grasp(far_off), _plane(0.6), _d0(0.5))
     assert shift == 0.0 and np.array_equal(moved, far_off)

@@ -1093,9 +1093,14 @@ def _grasp_in_mj(g, T_mj_F0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rotation of ``Grasp.T_grasp`` (columns closing axis = baseline, approach x baseline, approach) turned by
     the camera pose at F0."""
     R, T_g = T_mj_F0[:3, :3], g.T_grasp
-    G = R @ (g.contact_m + 0.5 * float(g.width_m) * T_g[:3, 0]) + T_mj_F0[:3, 3]
+    G = R @ _grasp_centre_F0(g) + T_mj_F0[:3, 3]
     # column by column (matrix-vector products: the float operations of the reference studies)
     return G, np.stack([R @ T_g[:3, k] for k in range(3)], 1)
+
+
+def _grasp_centre_F0(g) -> np.ndarray:
+    """(3,) the point between a grasp's finger contacts, in its own (F0) frame."""
+    return g.contact_m + 0.5 * float(g.width_m) * g.T_grasp[:3, 0]
 
 
 def seen_grasp_centre(
@@ -1115,15 +1120,18 @@ def seen_grasp_centre(
     Returns:
         ``(centre_F0 (3,), shift_m)``: the moved centre and the depth shift along z (0 where no pixel is valid).
     """
-    c = np.asarray(g.contact_m, dtype=np.float64) + 0.5 * float(g.width_m) * np.asarray(g.T_grasp)[:3, 0]
-    if depth_true_m is None or c[2] <= 1e-6:
+    c = _grasp_centre_F0(g)
+    if depth_true_m is None:
         return c, 0.0
     K = depth0.intrinsics
-    u, v = int(round(K.fx * c[0] / c[2] + K.cx)), int(round(K.fy * c[1] / c[2] + K.cy))
-    h, r = 2 * half_window_px + 1, half_window_px
+    uv, _ = K.project(c[None])
+    if not np.isfinite(uv).all():  # behind the camera
+        return c, 0.0
+    u, v = (int(round(x)) for x in uv[0])
     if not (0 <= u < K.width_px and 0 <= v < K.height_px):
         return c, 0.0
-    win = np.s_[max(0, v - r) : v - r + h, max(0, u - r) : u - r + h]
+    r = half_window_px
+    win = np.s_[max(0, v - r) : v + r + 1, max(0, u - r) : u + r + 1]
     t, e, ok = np.asarray(depth_true_m)[win], depth0.depth_m[win], depth0.valid_mask[win]
     ok = ok & (t > 0) & np.isfinite(t)
     if not ok.any():
