@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from pathlib import Path
 
 import cv2
 import numpy as np
 
-from byogg.components import registries
+from byogg.cli.depth_cmd import make_estimator
 from byogg.eval.depth import DepthBand, aggregate_metrics, depth_metrics
 from byogg.geometry.camera import Intrinsics
 from byogg.io.sequence import open_depth_dataset
@@ -103,7 +104,7 @@ def main() -> None:
     args = ap.parse_args()
 
     seq = open_depth_dataset(args.data)
-    est = registries()["depth"].create(args.model, **({"weights": args.weights} if args.weights else {}))
+    est = make_estimator(args.model, Path(args.weights) if args.weights else None)
     band = DepthBand(*args.band)
     idx = np.linspace(0, len(seq) - 1, min(args.limit, len(seq))).round().astype(int)
     names = list(PERTURBATIONS) + [f"field of view 1/{z:g}" for z in ZOOMS]
