@@ -12,7 +12,10 @@ ONNX contract (what :func:`check_onnx_io` accepts):
 
 The frame is resized to ``input_size_wh`` (the intrinsics are scaled with it), the network predicts
 metric depth at that size (it is intrinsics-aware: the focal length rescales its output, so other
-cameras stay metric), and the prediction is resized back to the frame's size bilinearly. Pixels outside
+cameras stay metric), and the prediction is resized back to the frame's size bilinearly. Optionally
+(``guide_radius_px``) the resized depth is then refined with the guided filter
+(:func:`byogg.depth.guided.guided_filter`), the frame's grey image as the guide, so object edges follow the
+image's edges instead of ramping over the upsampling's pixels. Pixels outside
 ``[min_depth_m, max_depth_m]`` are invalid (0 in ``depth_m``).
 """
 
@@ -28,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.depth.base import DEPTH
+from byogg.depth.guided import grey_guide, guided_filter
 from byogg.depth.learned_common import check_image_rgb_u8
 from byogg.errors import ConfigError, InputError, WeightsError
 from byogg.geometry.camera import Intrinsics
@@ -66,6 +70,10 @@ class TinyDepthConfig:
             flips) and average the two, in one batch of 2 (test-time augmentation). With the shipped weights:
             delta1 0.794 -> 0.803 on the 400 unseen-object test images; 9.3 ms per 640x480 frame on 2 threads,
             of which 4.4 ms is one un-flipped pass (docs/depth.md).
+        guide_radius_px: refine the prediction resized to the frame with the guided filter, the frame's grey
+            image as the guide, in windows of ``2 r + 1`` pixels (0: no refinement, plain bilinear resizing).
+        guide_eps: the guided filter's regularisation (grey levels in [0, 1], squared): image contrasts well
+            below ``sqrt(guide_eps)`` are smoothed over, stronger edges are followed.
     """
 
     weights: str | None = None
@@ -75,6 +83,8 @@ class TinyDepthConfig:
     max_depth_m: float = 3.0
     warmup: bool = True
     flip_average: bool = True
+    guide_radius_px: int = 0
+    guide_eps: float = 1e-3
 
     def __post_init__(self) -> None:
         if self.input_size_wh is not None:
@@ -86,6 +96,10 @@ class TinyDepthConfig:
             object.__setattr__(self, "input_size_wh", wh)
         if self.threads < 0:
             raise ConfigError(f"depth.tiny.threads: expected >= 0, got {self.threads}")
+        if int(self.guide_radius_px) != self.guide_radius_px or self.guide_radius_px < 0:
+            raise ConfigError(f"depth.tiny.guide_radius_px: expected an integer >= 0, got {self.guide_radius_px}")
+        if not self.guide_eps > 0:
+            raise ConfigError(f"depth.tiny.guide_eps: expected > 0, got {self.guide_eps}")
         if not 0 <= self.min_depth_m < self.max_depth_m:
             raise ConfigError(
                 f"depth.tiny: expected 0 <= min_depth_m < max_depth_m, got {self.min_depth_m}, {self.max_depth_m}"
@@ -210,6 +224,8 @@ class TinyDepth:
             d = y.reshape(size[1], size[0])
         if (w, h) != size:
             d = cv2.resize(d, (w, h), interpolation=cv2.INTER_LINEAR)
+        if self.cfg.guide_radius_px:
+            d = guided_filter(grey_guide(img), d, int(self.cfg.guide_radius_px), self.cfg.guide_eps)
         return d
 
     def predict(self, frame: RgbFrame) -> DepthMap:
