@@ -120,3 +120,13 @@ def test_handcam_views_are_reach_starts():
     assert max(rolls) <= hc.roll_deg + hc.axis_jitter_deg + 1 and np.median(rolls) < 20
     # most views have an object near the optical axis at a reach-start distance
     assert np.median(dists) < hc.distance_m[1] + 0.1 and min(dists) > 0.1
+
+
+def test_known_and_procedural_split(tmp_path, cfg):
+    out = generate_depth_dataset(4, 2, tmp_path / "ds", cfg, split="known+procedural", workers=1, progress=False)
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["split"] == "known+procedural"
+    assert set(meta["objects"]) == set(object_names("known+procedural"))
+    placed = [o for f in sorted((out / "scenes").glob("*.json")) for o in json.loads(f.read_text())["objects"]]
+    assert placed and {o["split"] for o in placed} <= {"known", "procedural"}
+    assert len(list((out / "rgb").glob("*.png"))) == 4

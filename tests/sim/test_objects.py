@@ -30,7 +30,11 @@ def _weld(v: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 def test_paper_objects_and_split():
     assert set(PAPER_OBJECTS) == {"mustard_bottle", "baseball", "mug", "small_box", "spray_bottle"}
-    assert {n for n in PAPER_OBJECTS if CATALOGUE[n].split == "known"} == {"mustard_bottle", "baseball", "mug"}
+    assert {n for n in PAPER_OBJECTS if CATALOGUE[n].split == "known"} == {
+        "mustard_bottle",
+        "baseball",
+        "mug",
+    }
     assert {n for n in PAPER_OBJECTS if CATALOGUE[n].split == "unknown"} == {"small_box", "spray_bottle"}
     known, unknown = set(object_names("known")), set(object_names("unknown"))
     assert not known & unknown and known | unknown == set(CATALOGUE)
@@ -96,3 +100,51 @@ def test_primitives_volume():
     assert _volume(cyl.vertices_m, cyl.faces) == pytest.approx(np.pi * 0.05**2 * 0.1, rel=1e-3)
     tube = sweep(np.stack([np.linspace(0, 0.2, 20), np.zeros(20), np.zeros(20)], 1), 0.01, n_seg=64)
     assert _volume(tube.vertices_m, tube.faces) == pytest.approx(np.pi * 0.01**2 * 0.2, rel=0.02)
+
+
+def test_procedural_objects_are_separate_from_the_catalogue():
+    from byogg.sim.objects import N_PROCEDURAL, procedural_name
+
+    names = object_names("procedural")
+    assert len(names) == N_PROCEDURAL and names[0] == procedural_name(0) == "procedural_000"
+    assert not set(names) & set(CATALOGUE) and not set(names) & set(object_names("all"))
+    assert object_names("known+procedural") == object_names("known") + names
+    assert "unknown" not in {make_object(n).split for n in names}  # never in the test split
+    with pytest.raises(ConfigError, match="procedural"):
+        procedural_name(N_PROCEDURAL)
+    for bad in (f"procedural_{N_PROCEDURAL:03d}", "procedural_7", "procedural_x"):
+        with pytest.raises(ConfigError, match="object"):
+            make_object(bad)
+
+
+def test_procedural_objects_vary_and_are_deterministic():
+    from byogg.sim.objects import _procedural_info
+
+    objs = [make_object(n) for n in object_names("procedural")]
+    assert {o.category for o in objs} == {"box", "can", "bottle", "ball"}
+    dims = np.array([o.dims_m for o in objs])
+    assert dims.min() >= 0.015 and dims.max() <= 0.30
+    assert len({tuple(np.round(d, 6)) for d in dims}) == len(objs)  # no two alike
+    for cat in ("box", "can", "bottle", "ball"):  # sizes spread within a kind, not one size
+        h = dims[[o.category == cat for o in objs], 2]
+        assert h.max() > 1.8 * h.min(), cat
+    # built from the index alone: a fresh build is the same object
+    parts, _, _, _, mass = _procedural_info("procedural_005").builder()
+    np.testing.assert_allclose(
+        np.concatenate([p.mesh.vertices_m for p in parts]).max(0)
+        - np.concatenate([p.mesh.vertices_m for p in parts]).min(0),
+        objs[5].dims_m,
+    )
+    assert mass == pytest.approx(objs[5].mass_kg)
+
+
+@pytest.mark.parametrize("name", ["procedural_000", "procedural_001", "procedural_002", "procedural_003"])
+def test_procedural_parts_are_closed_outward_meshes(name):
+    o = make_object(name)
+    assert o.parts and o.rest_poses and o.mass_kg > 0
+    for p in o.parts:
+        assert (
+            _edges_closed(_weld(p.mesh.vertices_m, p.mesh.faces))
+            and _volume(p.mesh.vertices_m, p.mesh.faces) > 0
+        )
+        assert p.role in o.materials

@@ -64,8 +64,10 @@ def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distrac
 @click.option("--n", "n", type=click.IntRange(min=0), required=True, help="Number of RGB + depth pairs.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Base seed (scene s uses (seed, s)).")
 @click.option("--out", "out", type=click.Path(file_okay=False), required=True, help="Output directory.")
-@click.option("--split-objects", "split", type=click.Choice(["known", "unknown", "all"]), default="known",
-              show_default=True, help="Objects in the scenes: known (training), unknown (test), all.")
+@click.option("--split-objects", "split", type=click.Choice(["known", "unknown", "all", "known+procedural"]),
+              default="known", show_default=True,
+              help="Objects in the scenes: known (training), unknown (test), all, or known+procedural (the known "
+                   "objects and 64 random boxes, cans, bottles and balls, for training).")
 @click.option("--camera", default="hannes", show_default=True, help="hannes | d435 | an intrinsics file.")
 @click.option("--size", nargs=2, type=int, default=None, help="Image width and height (scales the camera).")
 @click.option("--views", type=click.Choice(["synv2", "handcam"]), default="synv2", show_default=True,

@@ -48,6 +48,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 __all__ = [
     "DepthDatasetConfig",
+    "DATASET_SPLITS",
     "VIEW_PRESETS",
     "sample_view",
     "generate_depth_dataset",
@@ -58,6 +59,8 @@ log = logging.getLogger(__name__)
 
 F64 = NDArray[np.float64]
 
+DATASET_SPLITS = ("known", "unknown", "all", "known+procedural")
+
 
 @dataclass(frozen=True)
 class DepthDatasetConfig:
@@ -67,7 +70,8 @@ class DepthDatasetConfig:
         camera: ``"hannes"``, ``"d435"`` or an intrinsics file.
         width_px: image width (None: the camera's own).
         height_px: image height (None: the camera's own).
-        split: objects drawn from ``"known"``, ``"unknown"`` or ``"all"``.
+        split: objects drawn from ``"known"``, ``"unknown"``, ``"all"`` or ``"known+procedural"`` (the known
+            objects and the random training shapes of :func:`byogg.sim.objects.object_names`).
         scene: the tabletops (its ``split``/``objects`` are overridden by ``split``).
         views_per_scene: images rendered per scene (new camera, lights and material jitter each).
         distance_m: range of the camera distance to its look-at point.
@@ -98,8 +102,8 @@ class DepthDatasetConfig:
     image_format: str = "png"
 
     def __post_init__(self) -> None:
-        if self.split not in ("known", "unknown", "all"):
-            raise ConfigError(f"split: expected 'known', 'unknown' or 'all', got {self.split!r}")
+        if self.split not in DATASET_SPLITS:
+            raise ConfigError(f"split: expected one of {', '.join(map(repr, DATASET_SPLITS))}, got {self.split!r}")
         if (self.width_px is None) != (self.height_px is None):
             raise ConfigError(
                 f"width_px/height_px: give both or neither, got {self.width_px}, {self.height_px}"

@@ -51,6 +51,9 @@ __all__ = [
     "ObjectInfo",
     "CATALOGUE",
     "PAPER_OBJECTS",
+    "N_PROCEDURAL",
+    "OBJECT_SPLITS",
+    "procedural_name",
     "object_names",
     "make_object",
     "revolve",
@@ -678,9 +681,64 @@ CATALOGUE: dict[str, ObjectInfo] = {
 
 PAPER_OBJECTS = ("mustard_bottle", "baseball", "mug", "small_box", "spray_bottle")
 
+# ---- procedural objects (depth training only) -----------------------------------------------------------
+#
+# Random boxes, cylinders, bottles and balls of random size, proportions and paint, never in the test split:
+# more shapes and sizes for the depth network to learn from, so that it cannot rely on the few sizes of the
+# known objects (the unseen test objects are boxes, bottles, cans and balls of other sizes). Each is built
+# from its index alone (``procedural_017`` is always the same object). They are not in :data:`CATALOGUE`
+# (its splits, the scenes' default draws and the trials stay as they were); ``object_names("procedural")``
+# and ``"known+procedural"`` name them.
+
+N_PROCEDURAL = 64
+_PROCEDURAL_PREFIX = "procedural_"
+_PROCEDURAL_KINDS = ("box", "can", "bottle", "ball")
+
+
+def procedural_name(index: int) -> str:
+    """Name of procedural object ``index`` (0 <= index < :data:`N_PROCEDURAL`)."""
+    if not 0 <= int(index) < N_PROCEDURAL:
+        raise ConfigError(f"procedural object: expected an index in [0, {N_PROCEDURAL}), got {index!r}")
+    return f"{_PROCEDURAL_PREFIX}{int(index):03d}"
+
+
+def _procedural_info(name: str) -> ObjectInfo | None:
+    if not name.startswith(_PROCEDURAL_PREFIX) or not name[len(_PROCEDURAL_PREFIX) :].isdigit():
+        return None
+    i = int(name[len(_PROCEDURAL_PREFIX) :])
+    if i >= N_PROCEDURAL or name != procedural_name(i):
+        return None
+    rng = np.random.default_rng(np.random.SeedSequence([0x0B1EC7, i]))
+    kind = _PROCEDURAL_KINDS[i % len(_PROCEDURAL_KINDS)]
+    paint = tuple(rng.choice(("label", "speckle", "wood", "fabric", "plaster"), size=2, replace=False).tolist())
+    hue = None if rng.random() < 0.5 else float(rng.random())
+    if kind == "box":
+        size = tuple(float(v) for v in rng.uniform(0.02, 0.20, 3))
+        mass = 600.0 * size[0] * size[1] * size[2] + 0.02
+        build = _box_obj(size, hue, mass, kinds=paint, upright_w=float(rng.uniform(0.5, 2.0)))
+    elif kind == "can":
+        r, h = float(rng.uniform(0.015, 0.06)), float(rng.uniform(0.03, 0.25))
+        build = _can_obj(r, h, hue, 500.0 * np.pi * r * r * h + 0.02)
+    elif kind == "bottle":
+        r = float(rng.uniform(0.02, 0.055))
+        h_body = float(rng.uniform(0.06, 0.20))
+        r_neck = float(rng.uniform(0.008, 0.5 * r))
+        build = _bottle(
+            r, h_body, r_neck, float(rng.uniform(0.02, 0.06)), hue, 400.0 * np.pi * r * r * h_body + 0.02,
+            exponent=float(rng.choice((2.0, 2.0, 3.0))), b_ratio=float(rng.uniform(0.6, 1.0)), kinds=paint,
+        )
+    else:
+        r = float(rng.uniform(0.02, 0.08))
+        build = _ball(r, hue, paint, 300.0 * r**3 + 0.01, squash=float(rng.choice((1.0, rng.uniform(0.7, 1.0)))))
+    return ObjectInfo(name, kind, "procedural", build)
+
+
+OBJECT_SPLITS = ("known", "unknown", "paper", "all", "procedural", "known+procedural")
+
 
 def object_names(split: str = "all") -> tuple[str, ...]:
-    """Catalogue names of a split: ``"known"``, ``"unknown"``, ``"paper"`` (the five test objects) or ``"all"``.
+    """Object names of a split: ``"known"``, ``"unknown"``, ``"paper"`` (the five test objects), ``"all"`` (the
+    catalogue), ``"procedural"`` (the random training shapes) or ``"known+procedural"``.
 
     Raises:
         ConfigError: unknown split.
@@ -691,7 +749,11 @@ def object_names(split: str = "all") -> tuple[str, ...]:
         return PAPER_OBJECTS
     if split in ("known", "unknown"):
         return tuple(n for n, i in CATALOGUE.items() if i.split == split)
-    raise ConfigError(f"split: expected 'known', 'unknown', 'paper' or 'all', got {split!r}")
+    if split == "procedural":
+        return tuple(procedural_name(i) for i in range(N_PROCEDURAL))
+    if split == "known+procedural":
+        return object_names("known") + object_names("procedural")
+    raise ConfigError(f"split: expected one of {', '.join(repr(v) for v in OBJECT_SPLITS)}, got {split!r}")
 
 
 @functools.lru_cache(maxsize=64)
@@ -701,9 +763,12 @@ def make_object(name: str) -> ObjectModel:
     Raises:
         ConfigError: ``name`` is not in :data:`CATALOGUE` (the message lists the names).
     """
-    info = CATALOGUE.get(name)
+    info = CATALOGUE.get(name) or _procedural_info(name)
     if info is None:
-        raise ConfigError(f"object: expected one of {sorted(CATALOGUE)}, got {name!r}")
+        raise ConfigError(
+            f"object: expected one of {sorted(CATALOGUE)} or procedural_000..{procedural_name(N_PROCEDURAL - 1)},"
+            f" got {name!r}"
+        )
     parts, mats, rest, aims, mass = info.builder()
     allv = np.concatenate([p.mesh.vertices_m for p in parts])
     lo, hi = allv.min(0), allv.max(0)
