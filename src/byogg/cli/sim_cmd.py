@@ -15,12 +15,46 @@ from pathlib import Path
 import click
 
 from byogg.cli.synth import _names
+from byogg.errors import ConfigError
 from byogg.hand.hannes import WRIST_PLANS
 
 
 @click.group("sim")
 def sim_group() -> None:
     """Closed-loop simulations with the Hannes hand in MuJoCo."""
+
+
+_TRIAL_STAGES = ("depth", "grasps", "odometry")
+
+
+def _trial_components(config_path: Path | None, names: dict[str, str | None]) -> dict:
+    """The byogg components of a study: the --config file's [depth]/[grasps]/[odometry] (name and params), the
+    command line's names over them (a name other than the file's drops the file's params), the defaults else.
+
+    Raises:
+        ConfigError: a missing or invalid file, or a section a study does not use (naming it).
+    """
+    from byogg.io.config import read_toml, run_config_from_dict
+    from byogg.pipeline import PipelineConfig, StageSpec
+
+    pc = PipelineConfig()
+    if config_path is not None:
+        data = read_toml(config_path)
+        other = sorted(set(data) - set(_TRIAL_STAGES))
+        if other:
+            raise ConfigError(
+                f"{config_path}: a study uses only the [depth], [grasps] and [odometry] tables, got {other}"
+            )
+        try:
+            pc = run_config_from_dict(data).pipeline
+        except ConfigError as exc:
+            raise ConfigError(f"{config_path}: {exc}") from None
+    out = {}
+    for stage in _TRIAL_STAGES:
+        spec: StageSpec = getattr(pc, stage)
+        name = names[stage]
+        out[stage] = spec if name is None or name == spec.name else StageSpec(name, {})
+    return out
 
 
 @sim_group.command("trials")
@@ -30,11 +64,17 @@ def sim_group() -> None:
     required=True,
     help="byogg (shared autonomy) or an EMG sequential-switching baseline.",
 )
+@click.option("--depth", default=None, help="byogg: depth estimator (`byogg list depth`); default: sensor.")
+@click.option("--grasps", default=None, help="byogg: grasp generator; default: antipodal.")
+@click.option("--odometry", default=None, help="byogg: odometry; default: anchored.")
 @click.option(
-    "--depth", default="sensor", show_default=True, help="byogg: depth estimator (`byogg list depth`)."
+    "--config",
+    "config_path",
+    default=None,
+    type=click.Path(path_type=Path),
+    help="byogg: TOML file with [depth], [grasps], [odometry] tables (name, params), as for `byogg run --config`: "
+    "e.g. your own tiny weights. --depth/--grasps/--odometry override the names.",
 )
-@click.option("--grasps", default="antipodal", show_default=True, help="byogg: grasp generator.")
-@click.option("--odometry", default="anchored", show_default=True, help="byogg: odometry.")
 @click.option("--subjects", type=click.IntRange(min=1), required=True, help="Simulated subjects.")
 @click.option(
     "--trials-per-object",
@@ -108,9 +148,10 @@ def sim_group() -> None:
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def trials_cmd(
     method: str,
-    depth: str,
-    grasps: str,
-    odometry: str,
+    depth: str | None,
+    grasps: str | None,
+    odometry: str | None,
+    config_path: Path | None,
     subjects: int,
     trials_per_object: int,
     objects: tuple[str, ...],
@@ -134,13 +175,17 @@ def trials_cmd(
     from byogg.sim.trials import TrialConfig, run_trials
 
     names = _names(objects) or PAPER_OBJECTS
+    stages = _trial_components(config_path, {"depth": depth, "grasps": grasps, "odometry": odometry})
     cfg = TrialConfig(
         method=method,
         objects=names,
         n_objects=clutter,
-        depth=depth,
-        grasps=grasps,
-        odometry=odometry,
+        depth=stages["depth"].name,
+        grasps=stages["grasps"].name,
+        odometry=stages["odometry"].name,
+        depth_params=dict(stages["depth"].params),
+        grasps_params=dict(stages["grasps"].params),
+        odometry_params=dict(stages["odometry"].params),
         max_attempts=max_attempts,
         right_hand_fold_wps=right_hand_fold,
         wrist_plan=wrist_plan,
@@ -152,8 +197,10 @@ def trials_cmd(
         from byogg.components import registries
 
         regs = registries()
-        for stage, name in (("depth", depth), ("grasps", grasps), ("odometry", odometry)):
-            regs[stage].create(name)  # unknown or unavailable names fail here, before any trial
+        for stage, spec in stages.items():
+            regs[stage].create(
+                spec.name, **spec.params
+            )  # unknown names, bad weights fail here, before any trial
     path, _ = run_trials(
         cfg,
         n_subjects=subjects,

@@ -125,6 +125,8 @@ class TrialConfig:
         objects: target objects (catalogue names).
         n_objects: objects on the table (1: the paper's single-object trials).
         depth, grasps, odometry: byogg's components (registry names).
+        depth_params, grasps_params, odometry_params: their parameters (the fields of each component's config,
+            e.g. ``{"weights": "runs/my_depth/model.onnx"}`` for ``tiny``; empty: the defaults). Checked here.
         camera: palm camera intrinsics (the pipeline's resolution).
         t_grasp_s: wrist command -> fingers close (paper: 2 s).
         trigger_distance_m: the end-of-approach distance (paper text: 5 cm; the authors' code: 8 cm, used here
@@ -191,6 +193,9 @@ class TrialConfig:
     depth: str = "sensor"
     grasps: str = "antipodal"
     odometry: str = "anchored"
+    depth_params: dict[str, Any] = field(default_factory=dict)
+    grasps_params: dict[str, Any] = field(default_factory=dict)
+    odometry_params: dict[str, Any] = field(default_factory=dict)
     camera: Intrinsics = HANNES_640x480
     t_grasp_s: float = 2.0
     trigger_distance_m: float = 0.08
@@ -262,6 +267,19 @@ class TrialConfig:
                 raise ConfigError(f"{name}: expected a bool, got {getattr(self, name)!r}")
         if self.wrist_plan not in WRIST_PLANS:
             raise ConfigError(f"--wrist-plan: expected one of {list(WRIST_PLANS)}, got {self.wrist_plan!r}")
+        if self.method == "byogg":
+            from byogg.components import registries
+
+            regs = registries()
+            for stage in ("depth", "grasps", "odometry"):
+                params = getattr(self, f"{stage}_params")
+                if not isinstance(params, dict):
+                    raise ConfigError(f"{stage}_params: expected a table of parameters, got {params!r}")
+                regs[stage].make_config(getattr(self, stage), params)  # unknown names and parameters fail here
+            if self.grasps_see_the_hand and "hand_envelope_m" in self.grasps_params:
+                raise ConfigError(
+                    "grasps_see_the_hand: sets hand_envelope_m itself; do not also give it in grasps_params"
+                )
 
     def components(self) -> dict[str, str]:
         if self.method != "byogg":
@@ -841,6 +859,7 @@ def _pipeline(cfg: TrialConfig):
         cfg.depth,
         cfg.grasps,
         cfg.odometry,
+        json.dumps([cfg.depth_params, cfg.grasps_params, cfg.odometry_params], sort_keys=True, default=str),
         cfg.trigger_distance_m,
         cfg.right_hand_fold_wps,
         cfg.wrist_plan,
@@ -848,7 +867,7 @@ def _pipeline(cfg: TrialConfig):
         cfg.hand if cfg.grasps_see_the_hand else None,  # the envelope is measured on this hand
     )
     if key not in _PIPELINES:
-        grasp_params: dict[str, Any] = {}
+        grasp_params: dict[str, Any] = dict(cfg.grasps_params)
         if cfg.grasps == "antipodal" and cfg.grasps_see_the_hand:
             from byogg.hand.hannes import HannesConfig, HannesHand
             from byogg.sim.hannes_mjcf import open_hand_envelope_m
@@ -856,9 +875,9 @@ def _pipeline(cfg: TrialConfig):
             hand = HannesHand(HannesConfig(right_hand_fold_wps=cfg.right_hand_fold_wps))
             grasp_params["hand_envelope_m"] = open_hand_envelope_m(hand, cfg.hand)
         pc = PipelineConfig(
-            depth=StageSpec(cfg.depth),
+            depth=StageSpec(cfg.depth, dict(cfg.depth_params)),
             grasps=StageSpec(cfg.grasps, grasp_params),
-            odometry=StageSpec(cfg.odometry),
+            odometry=StageSpec(cfg.odometry, dict(cfg.odometry_params)),
             hand=StageSpec(
                 "hannes", {"right_hand_fold_wps": cfg.right_hand_fold_wps, "wrist_plan": cfg.wrist_plan}
             ),
