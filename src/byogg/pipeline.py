@@ -4,7 +4,10 @@ It takes component *instances*, never names or paths (``Pipeline.from_config`` b
 from the registries). The stages it calls, per DESIGN.md §1:
 
 * on the trigger (reference frame F0): depth D0 -> point cloud -> grasp candidates, and the
-  odometry starts at F0 (world = F0 camera frame);
+  odometry starts at F0 (world = F0 camera frame); when the generator returns nothing, the cloud is
+  sampled from D0 anew and the generator runs again, at most ``grasp_attempts`` times in all (the cloud
+  is a random sample of D0, and on a noisy D0 whether a grasp is found depends on it; the authors
+  sample once);
 * on every later frame: odometry pose -> nearest grasp -> distance trigger; with
   ``selection.prefer_executable`` and a hand model that offers ``executable_mask(grasps,
   T_world_cam)`` (optional, not part of :class:`byogg.hand.base.HandModel`), the nearest grasp the
@@ -24,6 +27,7 @@ from numpy.typing import NDArray
 
 from byogg.components import registries
 from byogg.depth.base import DepthEstimator
+from byogg.errors import ConfigError
 from byogg.grasp.base import GraspGenerator
 from byogg.hand.base import HandModel
 from byogg.odometry.base import Odometry
@@ -53,6 +57,11 @@ class PipelineConfig:
     cloud: CloudConfig = field(default_factory=CloudConfig)
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     seed: int = 0
+    grasp_attempts: int = 3
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.grasp_attempts, int) and self.grasp_attempts >= 1):
+            raise ConfigError(f"grasp_attempts: expected an integer >= 1, got {self.grasp_attempts!r}")
 
 
 @dataclass(frozen=True)
@@ -65,7 +74,8 @@ class Reference:
         cloud: the sampled point cloud (F0 frame).
         grasps: the candidates (F0 frame = world).
         centres_m: (N, 3) grasp centres, cached for selection.
-        timings_ms: ``depth``, ``pointcloud``, ``grasps``.
+        timings_ms: ``depth``, ``pointcloud``, ``grasps`` (the last two summed over the attempts).
+        grasp_attempts: clouds sampled and given to the generator (1 unless the first gave no grasp).
     """
 
     frame: RgbFrame
@@ -74,6 +84,7 @@ class Reference:
     grasps: GraspSet
     centres_m: NDArray[np.float64]
     timings_ms: dict[str, float]
+    grasp_attempts: int = 1
 
 
 @dataclass(frozen=True)
@@ -99,6 +110,7 @@ class Pipeline:
         selection: SelectionConfig | None = None,
         seed: int = 0,
         names: Mapping[str, str] | None = None,
+        grasp_attempts: int = 3,
     ) -> None:
         self.depth = depth
         self.grasps = grasps
@@ -107,6 +119,9 @@ class Pipeline:
         self.cloud_cfg = cloud or CloudConfig()
         self.selection_cfg = selection or SelectionConfig()
         self.seed = int(seed)
+        if not (isinstance(grasp_attempts, int) and grasp_attempts >= 1):
+            raise ConfigError(f"grasp_attempts: expected an integer >= 1, got {grasp_attempts!r}")
+        self.grasp_attempts = grasp_attempts
         self.names = dict(names or {})
         self.reference: Reference | None = None
 
@@ -128,6 +143,7 @@ class Pipeline:
             cloud=cfg.cloud,
             selection=cfg.selection,
             seed=cfg.seed,
+            grasp_attempts=cfg.grasp_attempts,
             names={
                 "depth": cfg.depth.name,
                 "grasps": cfg.grasps.name,
@@ -142,10 +158,17 @@ class Pipeline:
         t0 = time.perf_counter()
         depth0 = self.depth.predict(frame0)
         t1 = time.perf_counter()
-        cloud = depth_to_cloud(depth0, frame0.image_rgb_u8, cfg=self.cloud_cfg, rng=rng)
-        t2 = time.perf_counter()
-        grasps = self.grasps.generate(cloud, rng=rng)
-        t3 = time.perf_counter()
+        t_cloud = t_grasps = 0.0
+        attempts = 0
+        while True:  # a new sample of D0 while nothing is found
+            attempts += 1
+            ta = time.perf_counter()
+            cloud = depth_to_cloud(depth0, frame0.image_rgb_u8, cfg=self.cloud_cfg, rng=rng)
+            tb = time.perf_counter()
+            grasps = self.grasps.generate(cloud, rng=rng)
+            t_cloud, t_grasps = t_cloud + (tb - ta), t_grasps + (time.perf_counter() - tb)
+            if len(grasps) or attempts >= self.grasp_attempts:
+                break
         self.odometry.start(frame0, depth0)
         self.reference = Reference(
             frame=frame0,
@@ -153,7 +176,8 @@ class Pipeline:
             cloud=cloud,
             grasps=grasps,
             centres_m=grasps.centres_m(),
-            timings_ms={"depth": 1e3 * (t1 - t0), "pointcloud": 1e3 * (t2 - t1), "grasps": 1e3 * (t3 - t2)},
+            timings_ms={"depth": 1e3 * (t1 - t0), "pointcloud": 1e3 * t_cloud, "grasps": 1e3 * t_grasps},
+            grasp_attempts=attempts,
         )
         return self.reference
 

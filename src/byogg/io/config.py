@@ -2,6 +2,7 @@
 
 ```toml
 seed = 0
+grasp_attempts = 3      # clouds sampled from D0 until the generator finds a grasp (the authors: 1)
 [depth]                 # any stage: name + params of its config dataclass
 name = "sensor"
 params = { max_depth_m = 2.0 }
@@ -85,7 +86,7 @@ def _spec(data: Any, where: str, default: StageSpec) -> StageSpec:
 
 def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
     """Build a :class:`RunConfig` from a parsed TOML document (unknown keys are errors)."""
-    valid = set(_STAGES) | {"cloud", "selection", "controller", "trigger", "seed"}
+    valid = set(_STAGES) | {"cloud", "selection", "controller", "trigger", "seed", "grasp_attempts"}
     unknown = sorted(set(data) - valid)
     if unknown:
         raise ConfigError(f"config: unknown section(s) {unknown}; valid: {sorted(valid)}")
@@ -102,6 +103,8 @@ def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
         if not isinstance(data["seed"], int):
             raise ConfigError(f"seed: expected an integer, got {data['seed']!r}")
         kw["seed"] = data["seed"]
+    if "grasp_attempts" in data:
+        kw["grasp_attempts"] = data["grasp_attempts"]  # PipelineConfig checks it
     ctl = dataclass_from_table(ControllerConfig, data["controller"], "controller") if "controller" in data else ControllerConfig()
     trig = _spec(data["trigger"], "trigger", StageSpec("cocontraction")) if "trigger" in data else StageSpec("cocontraction")
     return RunConfig(pipeline=PipelineConfig(**kw), controller=ctl, trigger=trig)

@@ -321,6 +321,7 @@ class TrialResult:
     approach_s: float = float("nan")
     n_frames: int = 0
     n_grasps: int = 0
+    cloud_samples: int = 0
     wps_deg: float = float("nan")
     wfe_deg: float = float("nan")
     fingers_cmd: int = 0
@@ -966,6 +967,7 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         ctl.abort(w.t)
         return _fail(res, f"pipeline: {type(exc).__name__}", w.t)
     res.n_grasps = len(ref.grasps)
+    res.cloud_samples = int(ref.grasp_attempts)
     ctl.grasps_ready(w.t, len(ref.grasps))
     if ctl.state is not ControllerState.APPROACH:
         return _fail(res, "no_grasps", w.t)
