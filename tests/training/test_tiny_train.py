@@ -1,6 +1,7 @@
 """Training loop (2 steps on a handful of small images), checkpoints, resume, export; data and config."""
 
 import csv
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -126,7 +127,10 @@ def test_bf16_channels_last_training_tracks_fp32(planes, tmp_path):
     """bf16 autocast + NHWC: the same run within bf16 rounding of fp32, exported as a float32 ONNX."""
     a = train_depth(small_cfg(planes), tmp_path / "fp32", data=planes, progress=False)
     b = train_depth(
-        small_cfg(planes, precision="bf16", channels_last=True), tmp_path / "bf16", data=planes, progress=False
+        small_cfg(planes, precision="bf16", channels_last=True),
+        tmp_path / "bf16",
+        data=planes,
+        progress=False,
     )
     la = float(next(csv.DictReader((tmp_path / "fp32" / "metrics.csv").open()))["train_loss"])
     lb = float(next(csv.DictReader((tmp_path / "bf16" / "metrics.csv").open()))["train_loss"])
@@ -256,3 +260,30 @@ def test_lr_schedule():
     assert lr_at(10, 100, o) == pytest.approx(1.0)
     assert lr_at(100, 100, o) == pytest.approx(0.1)
     assert lr_at(55, 100, o) == pytest.approx(0.55)
+
+
+def test_several_training_folders(planes, tmp_path):
+    """--data A --data B: the folders' images in that order; one camera only; the config records both."""
+    other = write_planes(tmp_path / "other", n=3, seed=5)
+    both = DepthFolder([planes, other], (32, 24))
+    a, b = DepthFolder(planes, (32, 24)), DepthFolder(other, (32, 24))
+    assert len(both) == 9 and both.intrinsics == a.intrinsics
+    np.testing.assert_array_equal(both.depth_mm, np.concatenate([a.depth_mm, b.depth_mm]))
+    assert DepthFolder([planes, other], (32, 24), limit=7).depth_mm.shape[0] == 7
+    cam = write_planes(tmp_path / "cam", n=2, size=(64, 48))
+    write_intrinsics(
+        cam / "intrinsics.txt", Intrinsics(fx=80.0, fy=80.0, cx=31.5, cy=23.5, width_px=64, height_px=48)
+    )
+    with pytest.raises(InputError, match="another camera"):
+        DepthFolder([planes, cam], (32, 24))
+    cfg = replace(small_cfg(planes), data=replace(small_cfg(planes).data, limit_train=0))
+    out = tmp_path / "run"
+    res = train_depth(cfg, out, data=[planes, other], progress=False)  # 9 images / batch 2 = 4 steps
+    assert res["epochs_done"] == 1
+    assert json.loads((out / "config.json").read_text())["data"]["train"] == [str(planes), str(other)]
+    rows = list(csv.DictReader((out / "metrics.csv").open()))
+    assert rows[0]["step"] == "4"
+    assert train_config_from_dict({"data": {"train": ["x", "y"]}}).data.train == ("x", "y")
+    assert train_config_from_dict({"data": {"train": ["x"]}}).data.train == "x"
+    with pytest.raises(ConfigError, match="data.train"):
+        train_config_from_dict({"data": {"train": []}})

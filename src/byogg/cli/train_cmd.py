@@ -17,8 +17,10 @@ def train_group() -> None:
     "--data",
     "data",
     required=True,
+    multiple=True,
     type=click.Path(path_type=Path),
-    help="Training folder (byogg synth depth-dataset layout: rgb/, depth/, intrinsics.txt).",
+    help="Training folder (byogg synth depth-dataset layout: rgb/, depth/, intrinsics.txt); repeat it to "
+    "train on several folders of one camera, read in the order given.",
 )
 @click.option(
     "--config", "config_path", required=True, type=click.Path(path_type=Path), help="Training recipe (TOML)."
@@ -42,7 +44,7 @@ def train_group() -> None:
 )
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def train_depth_cmd(
-    data: Path,
+    data: tuple[Path, ...],
     config_path: Path,
     out: Path,
     val: Path | None,
@@ -65,13 +67,14 @@ def train_depth_cmd(
         cfg = replace(cfg, data=replace(cfg.data, val=str(val)))
     if cfg.data.val:
         list_pairs(cfg.data.val)
-    list_pairs(data)
+    for folder in data:
+        list_pairs(folder)
     if epochs is not None or device is not None:
         cfg = replace(
             cfg,
             train=replace(cfg.train, epochs=epochs or cfg.train.epochs, device=device or cfg.train.device),
         )
-    res = train_depth(cfg, out, data=data, progress=False if no_progress else None)
+    res = train_depth(cfg, out, data=list(data), progress=False if no_progress else None)
     b = res["best"]
     click.echo(
         f"trained {res['epochs_done']} epochs; best epoch {b.get('epoch')} ({b.get('by')} {b.get('score', float('nan')):.4f})"
@@ -79,6 +82,11 @@ def train_depth_cmd(
     if res["onnx"]:
         click.echo(f"onnx: {res['onnx']}")
     click.echo(f"run: {out}/ (last.pt, best.pt, metrics.csv, config.json)")
+
+
+def _folders(train: str | list[str]) -> list[str]:
+    """The training folders a run's config records (one string, or a list)."""
+    return [train] if isinstance(train, str) else list(train)
 
 
 def _data_command(folder: str, role: str) -> dict:
@@ -168,7 +176,7 @@ def train_export_cmd(
         "config": saved,
         "seeds": {"train": saved.get("train", {}).get("seed")},
         "data": [
-            _data_command(saved["data"].get("train", ""), "train"),
+            *(_data_command(f, "train") for f in _folders(saved["data"].get("train", ""))),
             _data_command(saved["data"].get("val", ""), "val"),
         ],
         "train_command": "byogg train depth --data DATA/train --val DATA/val --config CONFIG --out RUN "

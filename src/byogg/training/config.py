@@ -61,20 +61,26 @@ class DataSpec:
     """Data folders (``byogg synth depth-dataset`` layout) and the training input size.
 
     Attributes:
-        train: training folder (``--data`` on the command line overrides it).
+        train: training folder, or a list of folders of one camera, read in that order (``--data`` on the
+            command line, repeatable, overrides it).
         val: validation folder (empty: no validation; best.pt then follows the training loss).
         input_size_wh: network input (width, height); images are resized to it.
         limit_train: use at most this many training images (0 = all).
         limit_val: at most this many validation images (0 = all).
     """
 
-    train: str = ""
+    train: str | tuple[str, ...] = ""
     val: str = ""
     input_size_wh: tuple[int, int] = (160, 120)
     limit_train: int = 0
     limit_val: int = 0
 
     def __post_init__(self) -> None:
+        if not isinstance(self.train, str):
+            folders = tuple(self.train)
+            if not folders or not all(isinstance(f, str) and f for f in folders):
+                raise ConfigError(f"data.train: expected a folder or a list of folders, got {self.train!r}")
+            object.__setattr__(self, "train", folders[0] if len(folders) == 1 else folders)
         wh = tuple(int(v) for v in self.input_size_wh)
         if len(wh) != 2 or min(wh) < 32:
             raise ConfigError(f"data.input_size_wh: expected (width, height) >= 32, got {self.input_size_wh}")

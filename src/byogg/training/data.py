@@ -9,6 +9,7 @@ Images are resized once to the training size with the same function the ``tiny``
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,7 +17,7 @@ import cv2
 import numpy as np
 
 from byogg.depth.tiny import resize_rgb
-from byogg.errors import ConfigError
+from byogg.errors import ConfigError, InputError
 from byogg.geometry.camera import Intrinsics
 from byogg.io.sequence import open_depth_dataset
 
@@ -35,32 +36,51 @@ def list_pairs(root: str | Path) -> list[tuple[Path, Path]]:
 
 
 class DepthFolder:
-    """All pairs of a dataset folder at ``size_wh``, in memory.
+    """All pairs of one or more dataset folders at ``size_wh``, in memory (the folders in the given order).
 
     Attributes:
         rgb_u8: (N, h, w, 3) uint8.
         depth_mm: (N, h, w) uint16 millimetres (0 = no value).
         intrinsics: camera of the resized images.
         names: file stems.
+
+    Raises:
+        InputError: a folder :func:`byogg.io.sequence.open_depth_dataset` rejects, or folders of different
+            cameras (their intrinsics at ``size_wh`` differ).
     """
 
     def __init__(
-        self, root: str | Path, size_wh: tuple[int, int], limit: int | None = None, progress: bool = False
+        self,
+        root: str | Path | Sequence[str | Path],
+        size_wh: tuple[int, int],
+        limit: int | None = None,
+        progress: bool = False,
     ) -> None:
         from tqdm import tqdm
 
-        seq = open_depth_dataset(root)
-        n = min(len(seq), limit) if limit else len(seq)
+        roots = [root] if isinstance(root, (str, Path)) else list(root)
+        if not roots:
+            raise InputError("depth dataset: no folder given")
+        seqs = [open_depth_dataset(r) for r in roots]
         w, h = size_wh
-        self.intrinsics: Intrinsics = seq.intrinsics.scaled(w, h)
+        self.intrinsics: Intrinsics = seqs[0].intrinsics.scaled(w, h)
+        for r, seq in zip(roots[1:], seqs[1:], strict=True):
+            if seq.intrinsics.scaled(w, h) != self.intrinsics:
+                raise InputError(
+                    f"{r}: another camera than {roots[0]} (intrinsics.txt differ); train on one camera's images"
+                )
+        items = [(seq, i) for seq in seqs for i in range(len(seq))]
+        n = min(len(items), limit) if limit else len(items)
         self.rgb_u8 = np.empty((n, h, w, 3), np.uint8)
         self.depth_mm = np.empty((n, h, w), np.uint16)
-        self.names = [p.stem for p in seq.rgb_paths[:n]]
-        for i in tqdm(range(n), desc=f"loading {Path(root).name}", disable=not progress, unit="img"):
+        self.names = [seq.rgb_paths[i].stem for seq, i in items[:n]]
+        desc = "loading " + "+".join(Path(r).name for r in roots)
+        for k in tqdm(range(n), desc=desc, disable=not progress, unit="img"):
+            seq, i = items[k]
             rgb, depth = seq.read(i)  # depth/ is required; sizes checked, errors name the file
-            self.rgb_u8[i] = resize_rgb(rgb, size_wh)
+            self.rgb_u8[k] = resize_rgb(rgb, size_wh)
             mm = np.round(depth * 1000.0).astype(np.uint16)
-            self.depth_mm[i] = (
+            self.depth_mm[k] = (
                 cv2.resize(mm, size_wh, interpolation=cv2.INTER_NEAREST)
                 if (w, h) != (mm.shape[1], mm.shape[0])
                 else mm

@@ -15,6 +15,7 @@ import logging
 import math
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -106,22 +107,26 @@ def _save(path: Path, obj: dict[str, Any]) -> None:
         torch.save(obj, tmp)
 
 
-def _config_doc(cfg: TrainConfig, desc: dict[str, Any], train_dir: str) -> dict[str, Any]:
+def _config_doc(cfg: TrainConfig, desc: dict[str, Any], train_dir: str | tuple[str, ...]) -> dict[str, Any]:
     d = cfg.to_dict()
-    d["data"]["train"] = train_dir
+    d["data"]["train"] = train_dir if isinstance(train_dir, str) else list(train_dir)
     d["model_description"] = desc
     return json.loads(json.dumps(d, default=list))
 
 
 def train_depth(
-    cfg: TrainConfig, out: str | Path, *, data: str | Path | None = None, progress: bool | None = None
+    cfg: TrainConfig,
+    out: str | Path,
+    *,
+    data: str | Path | Sequence[str | Path] | None = None,
+    progress: bool | None = None,
 ) -> dict[str, Any]:
     """Train (or resume training) the network of ``cfg`` into ``out``.
 
     Args:
         cfg: the recipe.
         out: run folder (created; an existing last.pt there is resumed).
-        data: training folder (overrides ``cfg.data.train``).
+        data: training folder, or folders (overrides ``cfg.data.train``).
         progress: tqdm bar (default: when stderr is a terminal).
 
     Returns:
@@ -132,9 +137,11 @@ def train_depth(
     """
     from tqdm import tqdm
 
-    train_dir = str(data or cfg.data.train)
-    if not train_dir:
+    given = data if data else cfg.data.train
+    folders = [str(given)] if isinstance(given, (str, Path)) else [str(f) for f in given]
+    if not any(folders):
         raise ConfigError("training data: give --data DIR or data.train in the config")
+    train_dir: str | tuple[str, ...] = folders[0] if len(folders) == 1 else tuple(folders)
     cfg = replace(cfg, data=replace(cfg.data, train=train_dir))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -164,7 +171,7 @@ def train_depth(
     (out / "config.json").write_text(json.dumps(doc, indent=1) + "\n")
 
     train = DepthFolder(
-        train_dir, cfg.data.input_size_wh, limit=cfg.data.limit_train or None, progress=progress
+        folders, cfg.data.input_size_wh, limit=cfg.data.limit_train or None, progress=progress
     )
     val = (
         DepthFolder(cfg.data.val, cfg.data.input_size_wh, limit=cfg.data.limit_val or None, progress=progress)
@@ -172,7 +179,7 @@ def train_depth(
         else None
     )
     if len(train) < o.batch_size:
-        raise InputError(f"{train_dir}: {len(train)} images, fewer than one batch ({o.batch_size})")
+        raise InputError(f"{'+'.join(folders)}: {len(train)} images, fewer than one batch ({o.batch_size})")
 
     frozen = cfg.model.encoder == "frozen"
     if frozen:
