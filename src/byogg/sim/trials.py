@@ -97,6 +97,7 @@ EXTRA_COLUMNS = (
     "approach_s",
     "n_frames",
     "n_grasps",
+    "cloud_samples",
     "wps_deg",
     "wfe_deg",
     "fingers_cmd",
