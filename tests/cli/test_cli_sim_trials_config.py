@@ -80,3 +80,14 @@ def test_a_study_with_ones_own_depth_weights(tmp_path):
     rows = list(csv.DictReader((out / "trials.csv").open()))
     assert len(rows) == 1 and rows[0]["depth"] == "tiny" and rows[0]["outcome"] in ("success", "fail")
     assert json.loads((out / "config.json").read_text())["config"]["depth_params"] == {"weights": str(w)}
+
+
+def test_grasp_attempts_reach_the_pipeline(tmp_path):
+    assert _pipeline(TrialConfig()).grasp_attempts == 3
+    assert _pipeline(TrialConfig(grasp_attempts=1)).grasp_attempts == 1
+    with pytest.raises(ConfigError, match="grasp-attempts"):
+        TrialConfig(grasp_attempts=0)
+    r = CliRunner().invoke(cli, ["sim", "trials", "--help"])
+    assert "--grasp-attempts" in r.output
+    r = CliRunner().invoke(cli, BASE + ["--grasp-attempts", "0", "--out", str(tmp_path / "run")])
+    assert r.exit_code == 2 and "--grasp-attempts" in r.output

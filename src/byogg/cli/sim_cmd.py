@@ -98,6 +98,13 @@ def _trial_components(config_path: Path | None, names: dict[str, str | None]) ->
     help="Grasp attempts per trial (every method): after a failed lift the user opens, re-wraps, closes again.",
 )
 @click.option(
+    "--grasp-attempts",
+    type=click.IntRange(min=1),
+    default=3,
+    show_default=True,
+    help="byogg: clouds sampled from D0 at the trigger until the generator finds a grasp (1: the authors' one).",
+)
+@click.option(
     "--right-hand-fold/--no-right-hand-fold",
     "right_hand_fold",
     default=True,
@@ -157,6 +164,7 @@ def trials_cmd(
     objects: tuple[str, ...],
     clutter: int,
     max_attempts: int,
+    grasp_attempts: int,
     right_hand_fold: bool,
     wrist_plan: str,
     prefer_executable: bool,
@@ -187,6 +195,7 @@ def trials_cmd(
         grasps_params=dict(stages["grasps"].params),
         odometry_params=dict(stages["odometry"].params),
         max_attempts=max_attempts,
+        grasp_attempts=grasp_attempts,
         right_hand_fold_wps=right_hand_fold,
         wrist_plan=wrist_plan,
         prefer_executable=prefer_executable,

@@ -126,6 +126,8 @@ class TrialConfig:
         objects: target objects (catalogue names).
         n_objects: objects on the table (1: the paper's single-object trials).
         depth, grasps, odometry: byogg's components (registry names).
+        grasp_attempts: byogg: clouds the pipeline samples from D0 until the generator finds a grasp
+            (:attr:`byogg.pipeline.PipelineConfig.grasp_attempts`; 1: the authors' single sample).
         depth_params, grasps_params, odometry_params: their parameters (the fields of each component's config,
             e.g. ``{"weights": "runs/my_depth/model.onnx"}`` for ``tiny``; empty: the defaults). Checked here.
         camera: palm camera intrinsics (the pipeline's resolution).
@@ -197,6 +199,7 @@ class TrialConfig:
     depth_params: dict[str, Any] = field(default_factory=dict)
     grasps_params: dict[str, Any] = field(default_factory=dict)
     odometry_params: dict[str, Any] = field(default_factory=dict)
+    grasp_attempts: int = 3
     camera: Intrinsics = HANNES_640x480
     t_grasp_s: float = 2.0
     trigger_distance_m: float = 0.08
@@ -255,6 +258,8 @@ class TrialConfig:
             raise ConfigError(f"max_attempts: expected an integer in 1..5, got {self.max_attempts!r}")
         if not 1.0 <= self.retry_clearance <= 3.0:
             raise ConfigError(f"retry_clearance: expected in [1, 3], got {self.retry_clearance!r}")
+        if not (isinstance(self.grasp_attempts, int) and self.grasp_attempts >= 1):
+            raise ConfigError(f"--grasp-attempts: expected an integer >= 1, got {self.grasp_attempts!r}")
         if not (isinstance(self.max_reach_draws, int) and self.max_reach_draws >= 1):
             raise ConfigError(f"max_reach_draws: expected an integer >= 1, got {self.max_reach_draws!r}")
         if not 0.0 <= self.creep_m <= 0.06:
@@ -862,6 +867,7 @@ def _pipeline(cfg: TrialConfig):
         cfg.grasps,
         cfg.odometry,
         json.dumps([cfg.depth_params, cfg.grasps_params, cfg.odometry_params], sort_keys=True, default=str),
+        cfg.grasp_attempts,
         cfg.trigger_distance_m,
         cfg.right_hand_fold_wps,
         cfg.wrist_plan,
@@ -886,6 +892,7 @@ def _pipeline(cfg: TrialConfig):
             selection=SelectionConfig(
                 trigger_distance_m=cfg.trigger_distance_m, prefer_executable=cfg.prefer_executable
             ),
+            grasp_attempts=cfg.grasp_attempts,
         )
         _PIPELINES[key] = Pipeline.from_config(pc)
     return _PIPELINES[key]
