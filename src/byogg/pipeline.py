@@ -46,6 +46,12 @@ class StageSpec:
     params: Mapping[str, Any] = field(default_factory=dict)
 
 
+def _check_grasp_attempts(n: Any) -> int:
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f"grasp_attempts: expected an integer >= 1, got {n!r}")
+    return n
+
+
 @dataclass(frozen=True)
 class PipelineConfig:
     """Everything that defines a pipeline (loaded from TOML in :mod:`byogg.io.config`)."""
@@ -60,8 +66,7 @@ class PipelineConfig:
     grasp_attempts: int = 3
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.grasp_attempts, int) and self.grasp_attempts >= 1):
-            raise ConfigError(f"grasp_attempts: expected an integer >= 1, got {self.grasp_attempts!r}")
+        _check_grasp_attempts(self.grasp_attempts)
 
 
 @dataclass(frozen=True)
@@ -119,9 +124,7 @@ class Pipeline:
         self.cloud_cfg = cloud or CloudConfig()
         self.selection_cfg = selection or SelectionConfig()
         self.seed = int(seed)
-        if not (isinstance(grasp_attempts, int) and grasp_attempts >= 1):
-            raise ConfigError(f"grasp_attempts: expected an integer >= 1, got {grasp_attempts!r}")
-        self.grasp_attempts = grasp_attempts
+        self.grasp_attempts = _check_grasp_attempts(grasp_attempts)
         self.names = dict(names or {})
         self.reference: Reference | None = None
 
