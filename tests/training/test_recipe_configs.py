@@ -28,3 +28,12 @@ def test_recipe_configs_load_and_chain():
             prev = f"{stages[k - 1][1]}/best.pt"
             assert cfg.model.encoder_checkpoint == prev and cfg.model.decoder_checkpoint == prev
     assert "tiny_depth_s5/best.pt --out src/byogg/depth/weights/tiny_depth.onnx" in script
+
+
+def test_experiment_configs_load():
+    """configs/experiments/: stages trained and measured but not shipped (docs/depth.md); each starts from stage 5."""
+    paths = sorted((ROOT / "configs" / "experiments").glob("*.toml"))
+    assert paths
+    for p in paths:
+        cfg = load_train_config(p)
+        assert cfg.model.name == "tiny" and cfg.model.encoder_checkpoint == "runs/tiny_depth_s5/best.pt"
