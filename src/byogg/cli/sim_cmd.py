@@ -34,27 +34,17 @@ def _trial_components(config_path: Path | None, names: dict[str, str | None]) ->
     Raises:
         ConfigError: a missing or invalid file, or a section a study does not use (naming it).
     """
-    from byogg.io.config import read_toml, run_config_from_dict
-    from byogg.pipeline import PipelineConfig, StageSpec
+    from byogg.cli.run_cmd import build_run_config
+    from byogg.io.config import read_toml
 
-    pc = PipelineConfig()
     if config_path is not None:
-        data = read_toml(config_path)
-        other = sorted(set(data) - set(_TRIAL_STAGES))
+        other = sorted(set(read_toml(config_path)) - set(_TRIAL_STAGES))
         if other:
             raise ConfigError(
                 f"{config_path}: a study uses only the [depth], [grasps] and [odometry] tables, got {other}"
             )
-        try:
-            pc = run_config_from_dict(data).pipeline
-        except ConfigError as exc:
-            raise ConfigError(f"{config_path}: {exc}") from None
-    out = {}
-    for stage in _TRIAL_STAGES:
-        spec: StageSpec = getattr(pc, stage)
-        name = names[stage]
-        out[stage] = spec if name is None or name == spec.name else StageSpec(name, {})
-    return out
+    pc = build_run_config(config_path, names["depth"], names["grasps"], names["odometry"], None).pipeline
+    return {stage: getattr(pc, stage) for stage in _TRIAL_STAGES}
 
 
 @sim_group.command("trials")
