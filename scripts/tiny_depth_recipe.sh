@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The whole recipe of the shipped `tiny` depth weights (docs/depth.md): data, five training stages,
+# The whole recipe of the shipped `tiny` depth weights (docs/depth.md): data, seven training stages,
 # the test evaluation on unseen objects and, with EXPORT=1, the export into the package.
 # Run from the repository root:
 #
@@ -8,12 +8,15 @@
 # Environment (defaults = the shipped recipe):
 #   WORKERS=2      generator processes
 #   DEVICE=        override train.device: cpu | cuda (default: auto)
-#   EXPORT=0       1: overwrite src/byogg/depth/weights/tiny_depth.onnx + .json with stage 5
+#   EXPORT=0       1: overwrite src/byogg/depth/weights/tiny_depth.onnx + .json with stage 9
 # Layout: data/depth/{train,val,test}, runs/tiny_depth (stage 1), runs/tiny_depth_ft (stage 2, from
 # runs/tiny_depth/best.pt), runs/tiny_depth_s3 (stage 3, from runs/tiny_depth_ft/best.pt, in bf16 autocast:
 # 2.1x faster steps on this project's AMX-BF16 CPU; elsewhere set precision = "fp32" in its config if it
 # is slower), runs/tiny_depth_s4 (stage 4, from runs/tiny_depth_s3/best.pt, at 160x120 input), runs/tiny_depth_s5
-# (stage 5, from runs/tiny_depth_s4/best.pt: the same input, a fresh learning-rate schedule).
+# (stage 5, from runs/tiny_depth_s4/best.pt: the same input, a fresh learning-rate schedule), runs/tiny_depth_s8
+# (stage 8, from runs/tiny_depth_s5/best.pt, on data/depth/train + data/depth/train_proc: scenes that also hold the
+# 64 procedural objects), runs/tiny_depth_s9 (stage 9, from runs/tiny_depth_s8/best.pt, the same data). Stages 6 and 7
+# were experiments outside the chain (docs/depth.md; stage 7's config is in configs/experiments/).
 # Every step resumes: existing images and runs are kept.
 set -euo pipefail
 WORKERS=${WORKERS:-2}
@@ -30,8 +33,11 @@ train --data data/depth/train --config configs/tiny_depth_finetune.toml --out ru
 train --data data/depth/train --config configs/tiny_depth_stage3.toml --out runs/tiny_depth_s3     # stage 3: long, bf16
 train --data data/depth/train --config configs/tiny_depth_stage4.toml --out runs/tiny_depth_s4     # stage 4: 160x120
 train --data data/depth/train --config configs/tiny_depth_stage5.toml --out runs/tiny_depth_s5     # stage 5: 20000 more steps
-byogg eval depth --model tiny --weights runs/tiny_depth_s5/model.onnx --data data/depth/test --out runs/tiny_depth_s5/test_eval
+gen --n 8000 --seed 31 --split-objects known+procedural --out data/depth/train_proc              # + procedural objects
+train --data data/depth/train --data data/depth/train_proc --config configs/tiny_depth_stage8.toml --out runs/tiny_depth_s8  # stage 8
+train --data data/depth/train --data data/depth/train_proc --config configs/tiny_depth_stage9.toml --out runs/tiny_depth_s9  # stage 9
+byogg eval depth --model tiny --weights runs/tiny_depth_s9/model.onnx --data data/depth/test --out runs/tiny_depth_s9/test_eval
 if [[ "${EXPORT:-0}" == 1 ]]; then
-    byogg train export runs/tiny_depth_s5/best.pt --out src/byogg/depth/weights/tiny_depth.onnx \
-        --test-metrics runs/tiny_depth_s5/test_eval/metrics.json
+    byogg train export runs/tiny_depth_s9/best.pt --out src/byogg/depth/weights/tiny_depth.onnx \
+        --test-metrics runs/tiny_depth_s9/test_eval/metrics.json
 fi

@@ -19,6 +19,8 @@ def test_recipe_configs_load_and_chain():
         "configs/tiny_depth_stage3.toml",
         "configs/tiny_depth_stage4.toml",
         "configs/tiny_depth_stage5.toml",
+        "configs/tiny_depth_stage8.toml",
+        "configs/tiny_depth_stage9.toml",
     ]
     assert sorted(p.name for p in (ROOT / "configs").glob("*.toml")) == sorted(Path(c).name for c, _ in stages)
     for k, (cfg_path, _) in enumerate(stages):
@@ -27,7 +29,7 @@ def test_recipe_configs_load_and_chain():
         if k:  # each later stage starts from the previous stage's best checkpoint
             prev = f"{stages[k - 1][1]}/best.pt"
             assert cfg.model.encoder_checkpoint == prev and cfg.model.decoder_checkpoint == prev
-    assert "tiny_depth_s5/best.pt --out src/byogg/depth/weights/tiny_depth.onnx" in script
+    assert f"{stages[-1][1]}/best.pt --out src/byogg/depth/weights/tiny_depth.onnx" in script
 
 
 def test_experiment_configs_load():
