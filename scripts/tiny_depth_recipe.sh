@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The whole recipe of the shipped `tiny` depth weights (docs/depth.md): data, seven training stages,
+# The whole recipe of the shipped `tiny` depth weights (docs/depth.md): data, nine training stages,
 # the test evaluation on unseen objects and, with EXPORT=1, the export into the package.
 # Run from the repository root:
 #
@@ -8,15 +8,17 @@
 # Environment (defaults = the shipped recipe):
 #   WORKERS=2      generator processes
 #   DEVICE=        override train.device: cpu | cuda (default: auto)
-#   EXPORT=0       1: overwrite src/byogg/depth/weights/tiny_depth.onnx + .json with stage 9
+#   EXPORT=0       1: overwrite src/byogg/depth/weights/tiny_depth.onnx + .json with stage 11
 # Layout: data/depth/{train,val,test}, runs/tiny_depth (stage 1), runs/tiny_depth_ft (stage 2, from
 # runs/tiny_depth/best.pt), runs/tiny_depth_s3 (stage 3, from runs/tiny_depth_ft/best.pt, in bf16 autocast:
 # 2.1x faster steps on this project's AMX-BF16 CPU; elsewhere set precision = "fp32" in its config if it
 # is slower), runs/tiny_depth_s4 (stage 4, from runs/tiny_depth_s3/best.pt, at 160x120 input), runs/tiny_depth_s5
 # (stage 5, from runs/tiny_depth_s4/best.pt: the same input, a fresh learning-rate schedule), runs/tiny_depth_s8
 # (stage 8, from runs/tiny_depth_s5/best.pt, on data/depth/train + data/depth/train_proc: scenes that also hold the
-# 64 procedural objects), runs/tiny_depth_s9 (stage 9, from runs/tiny_depth_s8/best.pt, the same data). Stages 6 and 7
-# were experiments outside the chain (docs/depth.md; stage 7's config is in configs/experiments/).
+# 64 procedural objects), runs/tiny_depth_s9 (stage 9, from runs/tiny_depth_s8/best.pt, the same data),
+# runs/tiny_depth_s10 (stage 10, from runs/tiny_depth_s9/best.pt, + data/depth/train_proc2), runs/tiny_depth_s11
+# (stage 11, from runs/tiny_depth_s10/best.pt, + data/depth/train_proc3). Stages 6 and 7 were experiments outside the
+# chain (docs/depth.md; stage 7's config is in configs/experiments/).
 # Every step resumes: existing images and runs are kept.
 set -euo pipefail
 WORKERS=${WORKERS:-2}
@@ -36,8 +38,14 @@ train --data data/depth/train --config configs/tiny_depth_stage5.toml --out runs
 gen --n 8000 --seed 31 --split-objects known+procedural --out data/depth/train_proc              # + procedural objects
 train --data data/depth/train --data data/depth/train_proc --config configs/tiny_depth_stage8.toml --out runs/tiny_depth_s8  # stage 8
 train --data data/depth/train --data data/depth/train_proc --config configs/tiny_depth_stage9.toml --out runs/tiny_depth_s9  # stage 9
-byogg eval depth --model tiny --weights runs/tiny_depth_s9/model.onnx --data data/depth/test --out runs/tiny_depth_s9/test_eval
+gen --n 10000 --seed 32 --split-objects known+procedural --out data/depth/train_proc2             # more scenes
+train --data data/depth/train --data data/depth/train_proc --data data/depth/train_proc2 \
+    --config configs/tiny_depth_stage10.toml --out runs/tiny_depth_s10                                  # stage 10
+gen --n 12000 --seed 33 --split-objects known+procedural --out data/depth/train_proc3             # more scenes
+train --data data/depth/train --data data/depth/train_proc --data data/depth/train_proc2 --data data/depth/train_proc3 \
+    --config configs/tiny_depth_stage11.toml --out runs/tiny_depth_s11                                  # stage 11
+byogg eval depth --model tiny --weights runs/tiny_depth_s11/model.onnx --data data/depth/test --out runs/tiny_depth_s11/test_eval
 if [[ "${EXPORT:-0}" == 1 ]]; then
-    byogg train export runs/tiny_depth_s9/best.pt --out src/byogg/depth/weights/tiny_depth.onnx \
-        --test-metrics runs/tiny_depth_s9/test_eval/metrics.json
+    byogg train export runs/tiny_depth_s11/best.pt --out src/byogg/depth/weights/tiny_depth.onnx \
+        --test-metrics runs/tiny_depth_s11/test_eval/metrics.json
 fi
