@@ -34,7 +34,7 @@ def scale_gap(weights: str, folder: str, limit: int, band_m: tuple[float, float]
     for i in range(min(limit, len(seq))):
         rgb, gt = seq.read(i)
         pred = est.predict_array(rgb, seq.intrinsics)
-        valid = (gt > band_m[0]) & (gt < band_m[1]) & (pred > 0)
+        valid = np.isfinite(gt) & (gt > band.min_m) & (gt < band.max_m) & (pred > 0)  # depth_metrics' band
         if not valid.any():
             continue  # nothing in the band: no metric, as byogg eval depth
         r = float(np.median(gt[valid] / pred[valid]))

@@ -24,7 +24,9 @@ def test_recipe_configs_load_and_chain():
         "configs/tiny_depth_stage10.toml",
         "configs/tiny_depth_stage11.toml",
     ]
-    assert sorted(p.name for p in (ROOT / "configs").glob("*.toml")) == sorted(Path(c).name for c, _ in stages)
+    assert sorted(p.name for p in (ROOT / "configs").glob("*.toml")) == sorted(
+        Path(c).name for c, _ in stages
+    )
     for k, (cfg_path, _) in enumerate(stages):
         cfg = load_train_config(ROOT / cfg_path)
         assert cfg.model.name == "tiny"
@@ -38,18 +40,19 @@ def test_experiment_configs_load():
     """configs/experiments/: stages trained and measured but not shipped (docs/depth.md). Each names its command in
     its header, and starts from a run of the shipped recipe or of another experiment."""
     script = (ROOT / "scripts" / "tiny_depth_recipe.sh").read_text()
-    runs = {f"{out}/best.pt" for _, out in re.findall(r"--config (configs/\S+\.toml) --out (runs/\S+)", script)}
+    runs = {
+        f"{out}/best.pt" for _, out in re.findall(r"--config (configs/\S+\.toml) --out (runs/\S+)", script)
+    }
     paths = sorted((ROOT / "configs" / "experiments").glob("*.toml"))
     assert paths
-    heads = {}
+    own_run = {}  # each experiment's output checkpoint, from the command in its header
     for p in paths:
         rel = p.relative_to(ROOT).as_posix()
         m = re.search(rf"--config {re.escape(rel)} --out (runs/\S+)", p.read_text())
         assert m, f"{rel}: no command with --config {rel} --out RUN in its header"
-        heads[rel] = f"{m.group(1)}/best.pt"
+        own_run[p] = f"{m.group(1)}/best.pt"
     for p in paths:
         cfg = load_train_config(p)
-        assert cfg.model.name == "tiny"
-        assert cfg.model.encoder_checkpoint == cfg.model.decoder_checkpoint
-        assert cfg.model.encoder_checkpoint in runs | set(heads.values()), (p.name, cfg.model.encoder_checkpoint)
-        assert cfg.model.encoder_checkpoint != heads[p.relative_to(ROOT).as_posix()]  # not from its own run
+        init = cfg.model.encoder_checkpoint
+        assert cfg.model.name == "tiny" and cfg.model.decoder_checkpoint == init
+        assert init in runs | set(own_run.values()) and init != own_run[p], (p.name, init)
