@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from byogg.geometry.camera import HANNES_640x480
-from byogg.io.images import write_depth_png
 from byogg.io.sequence import SequenceWriter
 
 
@@ -62,3 +61,17 @@ def small_seq(tmp_path):
     return tmp_path / "seq"
 
 
+@pytest.fixture(scope="session")
+def load_script():
+    """``load_script("name")``: the module ``scripts/name.py`` of the repository, imported from its file."""
+    import importlib.util
+    from pathlib import Path
+
+    def load(name: str):
+        path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        return mod
+
+    return load

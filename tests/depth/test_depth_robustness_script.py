@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,15 +11,10 @@ from byogg.geometry.camera import HANNES_640x480
 from byogg.io.calibration import write_intrinsics
 from byogg.io.images import write_depth_png, write_rgb
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "depth_robustness.py"
-
 
 @pytest.fixture(scope="module")
-def script():
-    spec = importlib.util.spec_from_file_location("depth_robustness", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def script(load_script):
+    return load_script("depth_robustness")
 
 
 def test_perturbations_keep_size_and_type_and_change_the_image(script):

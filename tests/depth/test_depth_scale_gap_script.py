@@ -3,10 +3,8 @@ image's median scale is corrected, and the scale error (log 1.3, predicted too f
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,15 +13,10 @@ from byogg.geometry.camera import HANNES_640x480
 from byogg.io.calibration import write_intrinsics
 from byogg.io.images import write_depth_png, write_rgb
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "depth_scale_gap.py"
-
 
 @pytest.fixture(scope="module")
-def script():
-    spec = importlib.util.spec_from_file_location("depth_scale_gap", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def script(load_script):
+    return load_script("depth_scale_gap")
 
 
 @pytest.fixture()
