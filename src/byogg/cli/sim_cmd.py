@@ -85,7 +85,16 @@ def _trial_components(config_path: Path | None, names: dict[str, str | None]) ->
     type=click.IntRange(1, 5),
     default=2,
     show_default=True,
-    help="Grasp attempts per trial (every method): after a failed lift the user opens, re-wraps, closes again.",
+    help="Grasp attempts per trial (every method): after a failed lift the user tries again (byogg: as "
+    "--byogg-retry says; SSC: opens, re-wraps, closes again).",
+)
+@click.option(
+    "--byogg-retry",
+    type=click.Choice(["retrigger", "rewrap"]),
+    default="retrigger",
+    show_default=True,
+    help="byogg: a further attempt triggers the pipeline again from a new reach after any failed attempt (the "
+    "controller first takes the hand home), or re-wraps the same wrist after a failed lift (as the SSC users).",
 )
 @click.option(
     "--grasp-attempts",
@@ -154,6 +163,7 @@ def trials_cmd(
     objects: tuple[str, ...],
     clutter: int,
     max_attempts: int,
+    byogg_retry: str,
     grasp_attempts: int,
     right_hand_fold: bool,
     wrist_plan: str,
@@ -185,6 +195,7 @@ def trials_cmd(
         grasps_params=dict(stages["grasps"].params),
         odometry_params=dict(stages["odometry"].params),
         max_attempts=max_attempts,
+        byogg_retry=byogg_retry,
         grasp_attempts=grasp_attempts,
         right_hand_fold_wps=right_hand_fold,
         wrist_plan=wrist_plan,

@@ -44,7 +44,7 @@ import logging
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +69,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 __all__ = [
     "METHODS",
+    "BYOGG_RETRIES",
     "CSV_COLUMNS",
     "TrialConfig",
     "TrialSpec",
@@ -112,9 +113,12 @@ EXTRA_COLUMNS = (
     "approach_error_deg",
     "aim_shift_m",
     "attempts",
+    "attempt_failures",
     "wall_s",
 )
 _RENDER_GROUPS = (GROUP_STRUCTURE, GROUP_OBJECT, GROUP_TARGET)
+#: What a byogg user's further attempt is (:attr:`TrialConfig.byogg_retry`).
+BYOGG_RETRIES = ("retrigger", "rewrap")
 
 
 @dataclass(frozen=True)
@@ -159,6 +163,15 @@ class TrialConfig:
             pushed) and closes again; the time counts in the trial (1: no second attempt).
         retry_clearance: a further attempt backs off and turns the hand this many times further from the
             object than the one before.
+        byogg_retry: what a byogg user's further attempt is. ``"retrigger"``: after any attempt that did not
+            hold the object (no grasps, no distance trigger, not lifted) the controller ends its run (fingers
+            open and wrist home after its hold time, as the authors' controller does after its reset time), the
+            user lifts the open hand ``retrigger_lift_m``, takes it to the start of a new reach (drawn where the
+            target is now) and co-contracts again: a new reference frame, new grasps, a new approach.
+            ``"rewrap"``: only after a failed lift, the user opens the hand by EMG and re-wraps it onto the same
+            grasp with the wrist unchanged, as the SSC users do (the controller's run is not used). ``attempts``
+            counts either kind; ``attempt_failures`` in ``trials.csv`` lists why the earlier ones failed.
+        retrigger_lift_m: how far the user lifts the open hand before the new reach (``"retrigger"``).
         right_hand_fold_wps: the authors' right-hand rule in the Hannes mapping (WPS = -|WPS|, only half of
             the pronation-supination range is used; :class:`byogg.hand.hannes.HannesConfig`); False uses the
             whole range, for the byogg pipeline and the simulated hand alike.
@@ -225,6 +238,8 @@ class TrialConfig:
     ssc_reach_fraction: float = 0.7
     max_attempts: int = 2
     retry_clearance: float = 1.5
+    byogg_retry: str = "retrigger"
+    retrigger_lift_m: float = 0.10
     scene: SceneConfig = field(
         default_factory=lambda: SceneConfig(texture_px=128, structure_texture_px=256, shadow_px=512)
     )
@@ -258,6 +273,12 @@ class TrialConfig:
             raise ConfigError(f"max_attempts: expected an integer in 1..5, got {self.max_attempts!r}")
         if not 1.0 <= self.retry_clearance <= 3.0:
             raise ConfigError(f"retry_clearance: expected in [1, 3], got {self.retry_clearance!r}")
+        if self.byogg_retry not in BYOGG_RETRIES:
+            raise ConfigError(
+                f"--byogg-retry: expected one of {list(BYOGG_RETRIES)}, got {self.byogg_retry!r}"
+            )
+        if not 0.0 <= self.retrigger_lift_m <= 0.3:
+            raise ConfigError(f"retrigger_lift_m: expected in [0, 0.3] m, got {self.retrigger_lift_m!r}")
         if not (isinstance(self.grasp_attempts, int) and self.grasp_attempts >= 1):
             raise ConfigError(f"--grasp-attempts: expected an integer >= 1, got {self.grasp_attempts!r}")
         if not (isinstance(self.max_reach_draws, int) and self.max_reach_draws >= 1):
@@ -281,7 +302,8 @@ class TrialConfig:
                 params = getattr(self, f"{stage}_params")
                 if not isinstance(params, dict):
                     raise ConfigError(f"{stage}_params: expected a table of parameters, got {params!r}")
-                regs[stage].make_config(getattr(self, stage), params)  # unknown names and parameters fail here
+                # unknown names and parameters fail here
+                regs[stage].make_config(getattr(self, stage), params)
             if self.grasps_see_the_hand and "hand_envelope_m" in self.grasps_params:
                 raise ConfigError(
                     "grasps_see_the_hand: sets hand_envelope_m itself; do not also give it in grasps_params"
@@ -342,6 +364,7 @@ class TrialResult:
     approach_error_deg: float = float("nan")
     aim_shift_m: float = float("nan")
     attempts: int = 0
+    attempt_failures: str = ""
     wall_s: float = 0.0
 
     def row(self) -> dict[str, Any]:
@@ -407,17 +430,8 @@ class _World:
             tremor_pos_m=(0.5 * self.subject.tremor_m, self.subject.tremor_m),
         )
         self.q_home = self.hand.q_home_rad.copy()
-        # the user's reach keeps the hand itself clear of everything (people see their hand): a reach whose
-        # hand (wrist at home) would touch the table or an object is drawn again
-        for _ in range(cfg.max_reach_draws):
-            self.plan = plan_approach(self.scene, acfg, self.rng_world, table_margin_m=0.04)
-            self.forearm_path = np.array(
-                [self.sim.forearm_for_camera(T, self.q_home) for T in self.plan.T_mj_cam]
-            )
-            if self._path_clear(self.forearm_path):
-                break
-        else:
-            raise ConfigError("trial: no reach keeps the hand clear of the scene")
+        self.acfg = acfg
+        self.plan, self.forearm_path = self.draw_reach()
         self.tremor = Tremor.draw(self.subject.tremor_m, self.rng_user)
         self.target = self.scene.target
         self.t0_phys = float(self.scene.data.time)
@@ -435,11 +449,30 @@ class _World:
         self._steps = 0
         self._R_F_wrap0: np.ndarray | None = None
 
+    def draw_reach(self) -> tuple[Any, np.ndarray]:
+        """A reach to the target where the scene's objects are now: ``(plan, forearm path (n, 4, 4))``.
+
+        The user's reach keeps the hand itself clear of everything (people see their hand): a reach whose hand
+        (wrist at home) would touch the table or an object is drawn again, ``max_reach_draws`` times at most.
+        The checks place the hand without physics and put everything back as it was.
+
+        Raises:
+            ConfigError: no reach keeps the hand clear of the scene.
+        """
+        for _ in range(self.cfg.max_reach_draws):
+            plan = plan_approach(self.scene, self.acfg, self.rng_world, table_margin_m=0.04)
+            path = np.array([self.sim.forearm_for_camera(T, self.q_home) for T in plan.T_mj_cam])
+            if self._path_clear(path):
+                return plan, path
+        raise ConfigError("trial: no reach keeps the hand clear of the scene")
+
     def _path_clear(self, path: np.ndarray) -> bool:
         import mujoco
 
         m, d = self.scene.model, self.scene.data
-        qpos = d.qpos.copy()
+        qpos, qvel, ctrl = d.qpos.copy(), d.qvel.copy(), d.ctrl.copy()
+        mocap_pos, mocap_quat = d.mocap_pos.copy(), d.mocap_quat.copy()
+        ramps = {n: r.ctrl for n, r in self.sim._ramps.items()}
         ok = True
         for T in path[:: max(1, len(path) // 30)].tolist() + [path[-1]]:
             self.sim.place_forearm(np.asarray(T))
@@ -452,9 +485,24 @@ class _World:
             ):
                 ok = False
                 break
-        d.qpos[:] = qpos
+        d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, ctrl
+        d.mocap_pos[:], d.mocap_quat[:] = mocap_pos, mocap_quat
+        for n, c in ramps.items():
+            self.sim._ramps[n].ctrl = c
         mujoco.mj_forward(m, d)
         return ok
+
+    def resettle(self) -> None:
+        """Take the objects' poses now as where they rest (after an attempt pushed or knocked them over): the
+        reach planner, the judge's lift reference and :meth:`follow_target` use them from here on."""
+        d = self.scene.data
+        for o in self.scene.objects:
+            R = np.asarray(d.xmat[o.body_id], dtype=np.float64).reshape(3, 3)
+            if float((R @ o.T_mj_obj[:3, :3].T)[2, 2]) < math.cos(math.radians(20.0)):
+                o.rest_pose = "moved"  # tipped over: no longer its drawn rest pose
+            o.T_mj_obj = make_T(R, d.xpos[o.body_id])
+        self.rest_com_z = float(d.xipos[self.target.body_id][2])
+        self.T_obj_rest = self.target_pose()
 
     def target_pose(self) -> np.ndarray:
         """(4, 4) the target body's pose now (MuJoCo world)."""
@@ -918,13 +966,18 @@ def _finish(res: TrialResult, w: _World, j: JudgeResult) -> TrialResult:
 
 
 def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
+    """A byogg trial: trigger, reference frame and grasps, approach, wrap, the controller's close, the judge.
+
+    Further attempts (``max_attempts``) as ``cfg.byogg_retry`` says: ``"retrigger"``, after any attempt that
+    did not hold the object (no grasps, no distance trigger, not lifted) the user lets the controller end its
+    run (hand home), takes the hand back for a new reach and triggers again (:func:`_byogg_restart`);
+    ``"rewrap"``, only after a failed lift, the same wrist re-wrapped (:meth:`_World.retry`).
+    """
     from byogg.control import Controller, ControllerConfig, RequestGrasps
     from byogg.control.emg import CoContractionDetector
-    from byogg.types import ControllerState
 
     cfg = w.cfg
     pipe = _pipeline(cfg)
-    pipe.reset()
     requested: list[Any] = []
     ccfg = ControllerConfig(
         t_grasp_s=cfg.t_grasp_s,
@@ -939,6 +992,95 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         on_action=lambda a: requested.append(a) if isinstance(a, RequestGrasps) else None,
     )
     emg = EmgSynth(w.subject, w.rng_user, spec.session_index)
+    failures: list[str] = []
+    n = 0
+    while True:
+        n += 1
+        if n > 1:
+            _clear_attempt_columns(res)
+        pipe.reset()
+        requested.clear()
+        out = _byogg_attempt(w, spec, res, pipe, ctl, emg, requested, first=n == 1)
+        if cfg.byogg_retry == "rewrap":
+            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
+        res.attempts = n
+        if isinstance(out, JudgeResult) and out.success:
+            return _finish(res, w, out)
+        reason = ("judge: " + out.reason) if isinstance(out, JudgeResult) else out
+        last_try = n >= cfg.max_attempts or reason in ("no_trigger", "timeout") or w.t > cfg.max_trial_s
+        if last_try or not _byogg_restart(w, ctl):
+            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
+        failures.append(reason)
+        res.attempt_failures = ";".join(failures)
+
+
+#: The columns of ``trials.csv`` that describe one attempt (cleared before a new trigger, so that they describe
+#: the last attempt only).
+_ATTEMPT_COLUMNS = (
+    "approach_s", "n_frames", "n_grasps", "cloud_samples", "wps_deg", "wfe_deg", "fingers_cmd", "lift_m",
+    "contacts", "wrap_stop", "grasp_error_m", "closing_axis_error_deg", "approach_error_deg", "aim_shift_m",
+)  # fmt: skip
+
+
+def _clear_attempt_columns(res: TrialResult) -> None:
+    defaults = {f.name: f.default for f in fields(TrialResult)}
+    for name in _ATTEMPT_COLUMNS:
+        setattr(res, name, defaults[name])
+
+
+def _byogg_restart(w: _World, ctl) -> bool:
+    """Between two byogg attempts: the user sees the attempt failed, the controller ends its run (the hand
+    opens and the wrist goes home after its hold time, as the authors' controller does after its reset
+    time), the user lifts the open hand ``retrigger_lift_m`` clear and takes it to the start of a new reach,
+    drawn where the target is now (it may have been pushed or knocked over). Returns False when that is not
+    possible (the controller is not idle in time, no reach is clear, the trial's time is up)."""
+    from byogg.types import ControllerState
+
+    cfg = w.cfg
+    w.table_guard = False
+    w.step_time(w.subject.reaction_s(w.rng_user))
+    ctl.tick(w.t)
+    t_limit = w.t + ctl.config.hold_s + ctl.config.release_s + 1.0
+    while ctl.state is not ControllerState.IDLE:
+        if w.t > min(t_limit, cfg.max_trial_s):
+            return False
+        w.step_time(0.02)
+        ctl.tick(w.t)
+    w.wait_fingers()
+    speed = w.subject.reach_speed_mps
+    T_up = w.sim.forearm()
+    T_up[2, 3] += cfg.retrigger_lift_m
+    move_forearm(w.sim, T_up, max(0.3, cfg.retrigger_lift_m / speed), tremor=w.tremor, on_step=w._record)
+    w.resettle()
+    try:
+        w.plan, w.forearm_path = w.draw_reach()
+    except ConfigError:
+        return False
+    start = w.forearm_path[0]
+    dist_m = float(np.linalg.norm(start[:3, 3] - T_up[:3, 3]))
+    move_forearm(w.sim, start, max(0.5, dist_m / speed), tremor=w.tremor, on_step=w._record)
+    w._R_F_wrap0 = None  # a new reach: the forearm's limits count from its new pose
+    w._raised_m = 0.0
+    return w.t < cfg.max_trial_s
+
+
+def _byogg_attempt(
+    w: _World,
+    spec: TrialSpec,
+    res: TrialResult,
+    pipe,
+    ctl,
+    emg: EmgSynth,
+    requested: list[Any],
+    *,
+    first: bool,
+) -> JudgeResult | str:
+    """One byogg attempt from the user's co-contraction to the judge; the judge's result, or why the attempt
+    ended before it (a failure reason of ``trials.csv``). The trial's start and trigger times are the first
+    attempt's. With ``byogg_retry = "rewrap"`` the re-wraps after a failed lift are made here."""
+    from byogg.types import ControllerState
+
+    cfg = w.cfg
     dt_emg = 1.0 / EMG_RATE_HZ
     # 1. co-contraction until the trigger fires (misses are repeated after a pause)
     w.step_time(w.subject.reaction_s(w.rng_user))
@@ -959,12 +1101,15 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
             e_o, e_c = emg.sample(0.0, 0.0)
             ctl.update_emg(w.t, e_o, e_c)
             w.step_time(dt_emg)
-    res.t_first_emg_s = float(t_first) if t_first is not None else float("nan")
+    if first:
+        res.t_first_emg_s = float(t_first) if t_first is not None else float("nan")
     if not requested:
-        res.start_s = res.t_first_emg_s
-        return _fail(res, "no_trigger", w.t)
+        if first:
+            res.start_s = res.t_first_emg_s
+        return "no_trigger"
     t_trig = w.t
-    res.t_trigger_s = res.start_s = float(t_trig)
+    if first:
+        res.t_trigger_s = res.start_s = float(t_trig)
     # 2. the reference frame and the grasps
     frame0 = w.render_frame(0)
     T_mj_F0 = w.sim.T_mj_cam()  # where the reference frame really is (the user sees the object, not F0)
@@ -973,12 +1118,12 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     except Exception as exc:  # a component failing on this frame is a failed trial, not a crash
         log.warning("trial %d: pipeline failed at the trigger: %s", spec.trial, exc)
         ctl.abort(w.t)
-        return _fail(res, f"pipeline: {type(exc).__name__}", w.t)
+        return f"pipeline: {type(exc).__name__}"
     res.n_grasps = len(ref.grasps)
     res.cloud_samples = int(ref.grasp_attempts)
     ctl.grasps_ready(w.t, len(ref.grasps))
     if ctl.state is not ControllerState.APPROACH:
-        return _fail(res, "no_grasps", w.t)
+        return "no_grasps"
     # 3. the approach: render, track, select, until the distance trigger
     w.step_time(0.15)  # the user starts moving
     state = {"frames": 1, "cmd": None}
@@ -1044,7 +1189,7 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         if ctl.state is ControllerState.APPROACH:
             ctl.abort(w.t)
         status = str(ctl.status) if ctl.status is not None else "not_reached"
-        return _fail(res, "approach: " + (status if status != "aborted" else "no distance trigger"), w.t)
+        return "approach: " + (status if status != "aborted" else "no distance trigger")
     res.wps_deg, res.wfe_deg, res.fingers_cmd = float(cmd.wps_deg), float(cmd.wfe_deg), int(cmd.fingers_cmd)
     # 4. the user wraps the hand around the target while the controller runs its timers
     tick = ctl.tick
@@ -1073,7 +1218,7 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         w.step_time(0.01)
         tick(w.t)
         if w.t > cfg.max_trial_s:
-            return _fail(res, "timeout", w.t)
+            return "timeout"
     w.wait_fingers(tick=tick)
     log.debug("trial %d: closed, contacts %s", spec.trial, w.sim.contacts_with(w.target.body_id))
     w.step_time(w.subject.reaction_s(w.rng_user))  # the user sees the hand closed
@@ -1095,8 +1240,9 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         w.sim.close_fingers(int(cmd.fingers_cmd), thumb="pinch")
         w.wait_fingers()
 
-    j, res.attempts = w.retry(j, again, max_attempts=cfg.max_attempts)
-    return _finish(res, w, j)
+    if cfg.byogg_retry == "rewrap":
+        j, res.attempts = w.retry(j, again, max_attempts=cfg.max_attempts)
+    return j
 
 
 def _n_clear(attempt: int, cfg: TrialConfig) -> float:
