@@ -249,7 +249,10 @@ def analyze_trials_cmd(csvs: tuple[Path, ...], out: Path, method: str | None, pl
     """GSR and AGT per object, per subject and per method (the paper's Fig. 3/4 and Table II) from byogg's
     trials.csv files or the authors' trial-logger CSVs (Trial,Subject,Object,Outcome,Total Time,Start,Stop,Folder).
 
-    Writes OUT/summary.md, summary.csv, per_object.csv, per_subject.csv and trials_gsr_agt.png.
+    Writes OUT/summary.md, summary.csv, per_object.csv, per_subject.csv and trials_gsr_agt.png. Runs of the same
+    seed and trial plan (simulated studies) are also compared trial by trial: paired.csv and a table in
+    summary.md (trials only one of them held, exact McNemar p, time difference). Runs that would share a label
+    keep apart by their folder name.
     """
     from byogg.eval.trials import analyze_trials
 

@@ -9,6 +9,15 @@ Two input formats are read into the same :class:`Trial` records:
   (no method column: the method is given by the caller, default ``"unknown"``). ``Total Time`` is used
   when it is a number, else ``Stop - Start`` when both are numbers.
 
+Labels (:func:`label_runs`, used by :func:`analyze_trials`): a byogg label also names the grasp generator and the
+odometry when they differ between the runs analysed together, and runs that would still share a label (two
+weights files of one model, two seeds, another user setting) keep apart with their folder's name in brackets.
+
+Paired comparison (:func:`paired_comparison`): the simulated studies draw scenes, subjects and reaches from the
+seed alone, so two runs with the same seed and trial plan met the same situations trial by trial. For each such
+pair of labels it counts the trials only one of them held and tests the difference with the exact McNemar test
+(a two-sided binomial test of the discordant trials); the time difference is over the trials both held.
+
 Definitions (stated in the outputs):
 
 * GSR of a group = successes / trials of the group;
@@ -23,7 +32,7 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +47,8 @@ __all__ = [
     "group_stats",
     "summary_table",
     "analyze_trials",
+    "label_runs",
+    "paired_comparison",
     "TrialsAnalysis",
 ]
 
@@ -59,6 +70,8 @@ class Trial:
     success: bool
     total_time_s: float
     source: str
+    seed: str = ""
+    components: tuple[str, str, str] = ("", "", "")
 
 
 def _num(v: str | None) -> float:
@@ -102,6 +115,11 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
     if all(c in header for c in TRIALS_CSV_COLUMNS):
         ix = {c: header.index(c) for c in TRIALS_CSV_COLUMNS}
         i_depth = header.index("depth") if "depth" in header else None
+        opt = {c: header.index(c) for c in ("seed", "depth", "grasps", "odometry") if c in header}
+
+        def col(r: list[str], c: str) -> str:
+            return r[opt[c]].strip() if c in opt and opt[c] < len(r) else ""
+
         for k, r in enumerate(rows[1:], start=2):
             if not any(x.strip() for x in r):
                 continue
@@ -119,6 +137,8 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
                     success=_outcome(r[ix["outcome"]], f"{path}:{k}"),
                     total_time_s=_num(r[ix["total_time_s"]]),
                     source=str(path),
+                    seed=col(r, "seed"),
+                    components=(col(r, "depth"), col(r, "grasps"), col(r, "odometry")),
                 )
             )
         return out
@@ -209,6 +229,95 @@ def summary_table(trials: Sequence[Trial]) -> list[dict]:
     return out
 
 
+def _run_name(source: str) -> str:
+    p = Path(source)
+    return p.parent.name if p.name == "trials.csv" and p.parent.name else p.stem
+
+
+def label_runs(trials: Sequence[Trial]) -> list[Trial]:
+    """The trials relabelled so that different runs never share a label.
+
+    A byogg label ``"<method> (<depth>)"`` also gets the grasp generator and the odometry when these differ
+    between the byogg trials given (``"byogg (sensor, my_grasps, anchored)"``). A label that still comes from more
+    than one file gets each file's run name in brackets (the folder of a ``trials.csv``, else the file's stem;
+    the whole path where those coincide).
+    """
+    from dataclasses import replace
+
+    byogg = [t for t in trials if any(t.components)]
+    extra = [k for k in (1, 2) if len({t.components[k] for t in byogg}) > 1]
+
+    def base(t: Trial) -> str:
+        if not any(t.components) or not extra:
+            return t.method
+        raw = t.method.split(" (", 1)[0]
+        return f"{raw} ({', '.join([t.components[0]] + [t.components[k] for k in extra])})"
+
+    labels = [base(t) for t in trials]
+    sources: dict[str, list[str]] = {}
+    for t, lab in zip(trials, labels, strict=True):
+        sources.setdefault(lab, [])
+        if t.source not in sources[lab]:
+            sources[lab].append(t.source)
+    out = []
+    for t, lab in zip(trials, labels, strict=True):
+        src = sources[lab]
+        if len(src) > 1:
+            names = [_run_name(x) for x in src]
+            lab = f"{lab} [{_run_name(t.source) if len(set(names)) == len(names) else t.source}]"
+        out.append(replace(t, method=lab))
+    return out
+
+
+def paired_comparison(trials: Sequence[Trial]) -> list[dict]:
+    """Paired comparison of every two labels that ran the same trials (the same seed and the same
+    ``(trial, subject, object)`` plan, each trial once): successes of each, the trials only one of them held, the
+    exact McNemar p-value (two-sided binomial test of those discordant trials against 1/2) and the median
+    per-trial time difference (second minus first) over the trials both held. Labels without a seed (the
+    authors' logs) are not paired.
+    """
+    from scipy.stats import binomtest
+
+    runs: dict[str, dict[tuple[str, str, str], Trial]] = {}
+    seeds: dict[str, set[str]] = {}
+    ok: dict[str, bool] = {}
+    for t in trials:
+        k = (t.trial, t.subject, t.object)
+        r = runs.setdefault(t.method, {})
+        ok[t.method] = ok.get(t.method, True) and k not in r
+        r[k] = t
+        seeds.setdefault(t.method, set()).add(t.seed)
+    labels = [m for m in runs if ok[m] and len(seeds[m]) == 1 and "" not in seeds[m]]
+    out = []
+    for i, a in enumerate(labels):
+        for b in labels[i + 1 :]:
+            A, B = runs[a], runs[b]
+            if seeds[a] != seeds[b] or A.keys() != B.keys():
+                continue
+            only_a = sum(A[k].success and not B[k].success for k in A)
+            only_b = sum(B[k].success and not A[k].success for k in A)
+            both = [k for k in A if A[k].success and B[k].success]
+            dt = [B[k].total_time_s - A[k].total_time_s for k in both]
+            dt = [d for d in dt if math.isfinite(d)]
+            n = only_a + only_b
+            out.append(
+                {
+                    "a": a,
+                    "b": b,
+                    "seed": next(iter(seeds[a])),
+                    "n_trials": len(A),
+                    "a_successes": sum(t.success for t in A.values()),
+                    "b_successes": sum(t.success for t in B.values()),
+                    "only_a": only_a,
+                    "only_b": only_b,
+                    "mcnemar_p": float(binomtest(min(only_a, only_b), n, 0.5).pvalue) if n else 1.0,
+                    "n_both": len(both),
+                    "agt_diff_median_s": float(np.median(dt)) if dt else math.nan,
+                }
+            )
+    return out
+
+
 @dataclass(frozen=True)
 class TrialsAnalysis:
     """What :func:`analyze_trials` wrote."""
@@ -216,6 +325,7 @@ class TrialsAnalysis:
     trials: list[Trial]
     summary: list[dict]
     files: dict[str, Path]
+    paired: list[dict] = field(default_factory=list)
 
 
 def _natural(s: str) -> tuple:
@@ -238,6 +348,8 @@ def analyze_trials(
         trials += read_trials(p, method=method)
     if not trials:
         raise InputError("analyze trials: no trials in " + ", ".join(str(p) for p in paths))
+    trials = label_runs(trials)
+    paired = paired_comparison(trials)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summ = summary_table(trials)
@@ -292,6 +404,22 @@ def analyze_trials(
             f"| {r['method']} | {r['n_trials']} | {fmt(r['gsr_mean'])} +- {fmt(r['gsr_std'])} "
             f"(overall {fmt(r['gsr_overall'])}) | {fmt(r['agt_mean_s'])} +- {fmt(r['agt_std_s'])} |"
         )
+    if paired:
+        pk = list(paired[0])
+        files["paired_csv"] = write_csv("paired.csv", pk, [[r[k] for k in pk] for r in paired])
+        md += [
+            "",
+            "Paired (the same seed and trials; McNemar: exact two-sided test of the trials only one held; "
+            "time: median of B - A over the trials both held):",
+            "",
+            "| A | B | Trials | successes A / B | only A / only B | McNemar p | time B - A [s] |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for r in paired:
+            md.append(
+                f"| {r['a']} | {r['b']} | {r['n_trials']} | {r['a_successes']} / {r['b_successes']} | "
+                f"{r['only_a']} / {r['only_b']} | {r['mcnemar_p']:.3g} | {fmt(r['agt_diff_median_s'])} |"
+            )
     p = out / "summary.md"
     p.write_text("\n".join(md) + "\n")
     files["summary_md"] = p
@@ -310,4 +438,4 @@ def analyze_trials(
             methods,
             title="GSR and AGT per object and per subject",
         )
-    return TrialsAnalysis(trials=trials, summary=summ, files=files)
+    return TrialsAnalysis(trials=trials, summary=summ, files=files, paired=paired)
