@@ -33,16 +33,20 @@ def test_right_hand_fold_reaches_the_pipelines_hand():
 def test_byogg_retry_option_reaches_the_study_config(tmp_path):
     import json
 
-    from byogg.sim.trials import BYOGG_RETRIES
+    from byogg.sim.trials import BYOGG_RETRIES, SSC_RETRIES
 
     r = CliRunner().invoke(cli, ["sim", "trials", "--help"])
     assert "--byogg-retry" in r.output and "[default: retrigger]" in " ".join(r.output.split())
-    assert f"[{'|'.join(BYOGG_RETRIES)}]" in r.output  # the choices are the trial module's
+    assert "--ssc-retry" in r.output and "[default: rereach]" in " ".join(r.output.split())
+    for choices in (BYOGG_RETRIES, SSC_RETRIES):
+        assert f"[{'|'.join(choices)}]" in r.output  # the choices are the trial module's
     base = ["sim", "trials", "--method", "b-ssc", "--subjects", "1", "--trials-per-object", "1"]
     base += ["--objects", "baseball", "--workers", "1", "--no-progress"]
     r = CliRunner().invoke(cli, base + ["--byogg-retry", "again", "--out", str(tmp_path / "bad")])
     assert r.exit_code == 2 and "--byogg-retry" in r.output and not (tmp_path / "bad").exists()
-    r = CliRunner().invoke(cli, base + ["--byogg-retry", "rewrap", "--out", str(tmp_path / "run")])
+    r = CliRunner().invoke(
+        cli, base + ["--byogg-retry", "rewrap", "--ssc-retry", "rewrap", "--out", str(tmp_path / "run")]
+    )
     assert r.exit_code == 0, r.output
     cfg = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
-    assert cfg["byogg_retry"] == "rewrap" and cfg["retrigger_lift_m"] == 0.10
+    assert cfg["byogg_retry"] == "rewrap" and cfg["ssc_retry"] == "rewrap" and cfg["retry_lift_m"] == 0.10

@@ -1,5 +1,6 @@
-"""The byogg user's further attempt by a new trigger (``byogg_retry = "retrigger"``): the controller ends its run,
-the user takes the hand back for a new reach drawn where the target is now, and the pipeline starts again."""
+"""Further attempts by a new reach: the byogg user's new trigger (``byogg_retry = "retrigger"``: the controller
+ends its run, the user takes the hand back for a new reach drawn where the target is now, and the pipeline starts
+again) and the SSC user's re-reach (``ssc_retry = "rereach"``: the wrist set again for the new reach)."""
 
 from __future__ import annotations
 
@@ -22,7 +23,14 @@ K_SMALL = HANNES_640x480.scaled(320, 240)
 
 def test_retry_settings_are_validated():
     assert TrialConfig().byogg_retry in ("retrigger", "rewrap")
-    for bad in ({"byogg_retry": "again"}, {"retrigger_lift_m": -0.01}, {"retrigger_lift_m": 0.5}):
+    assert TrialConfig().ssc_retry in ("rereach", "rewrap")
+    bad_settings = (
+        {"byogg_retry": "again"},
+        {"ssc_retry": "retrigger"},
+        {"retry_lift_m": -0.01},
+        {"retry_lift_m": 0.5},
+    )
+    for bad in bad_settings:
         with pytest.raises(ConfigError, match=next(iter(bad)).replace("_", "[-_]")):
             TrialConfig(**bad)
 
@@ -78,3 +86,17 @@ def test_a_failed_lift_is_followed_by_a_new_trigger():
     once_rw = run_trial(spec, TrialConfig(method="byogg", byogg_retry="rewrap", max_attempts=1))
     assert once.failure_reason == once_rw.failure_reason == "judge: not_lifted"
     assert once.total_time_s == once_rw.total_time_s and once.attempt_failures == ""
+
+
+@pytest.mark.slow
+def test_an_ssc_user_reaches_again_and_sets_the_wrist_again():
+    """Trial 18 of the seed-0 study (baseball, CC-SSC): both of the re-wrap's attempts fail; a new reach, with the
+    wrist set again for it, holds the ball, on the same trial clock."""
+    spec = plan_trials(5, 6, TrialConfig().objects, 0)[17]
+    assert spec.trial == 18 and spec.object == "baseball"
+    rewrap = run_trial(spec, TrialConfig(method="cc-ssc", ssc_retry="rewrap"))
+    assert rewrap.failure_reason == "judge: not_lifted" and rewrap.attempts == 2, rewrap
+    again = run_trial(spec, TrialConfig(method="cc-ssc", ssc_retry="rereach"))
+    assert again.outcome == "success" and again.attempts == 2, again
+    assert again.attempt_failures == "judge: not_lifted" and again.start_s == rewrap.start_s
+    assert again.total_time_s > rewrap.total_time_s  # a new reach and the switches take longer than a re-wrap

@@ -97,6 +97,14 @@ def _trial_components(config_path: Path | None, names: dict[str, str | None]) ->
     "controller first takes the hand home), or re-wraps the same wrist after a failed lift (as the SSC users).",
 )
 @click.option(
+    "--ssc-retry",
+    type=click.Choice(["rereach", "rewrap"]),
+    default="rereach",
+    show_default=True,
+    help="SSC: after any failed attempt the user takes the hand back for a new reach and sets the wrist again (as "
+    "byogg's new trigger starts a new reach), or, after a failed lift, re-wraps it with the wrist left where it is.",
+)
+@click.option(
     "--grasp-attempts",
     type=click.IntRange(min=1),
     default=3,
@@ -164,6 +172,7 @@ def trials_cmd(
     clutter: int,
     max_attempts: int,
     byogg_retry: str,
+    ssc_retry: str,
     grasp_attempts: int,
     right_hand_fold: bool,
     wrist_plan: str,
@@ -196,6 +205,7 @@ def trials_cmd(
         odometry_params=dict(stages["odometry"].params),
         max_attempts=max_attempts,
         byogg_retry=byogg_retry,
+        ssc_retry=ssc_retry,
         grasp_attempts=grasp_attempts,
         right_hand_fold_wps=right_hand_fold,
         wrist_plan=wrist_plan,

@@ -70,6 +70,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 __all__ = [
     "METHODS",
     "BYOGG_RETRIES",
+    "SSC_RETRIES",
     "CSV_COLUMNS",
     "TrialConfig",
     "TrialSpec",
@@ -119,6 +120,8 @@ EXTRA_COLUMNS = (
 _RENDER_GROUPS = (GROUP_STRUCTURE, GROUP_OBJECT, GROUP_TARGET)
 #: What a byogg user's further attempt is (:attr:`TrialConfig.byogg_retry`).
 BYOGG_RETRIES = ("retrigger", "rewrap")
+#: What an SSC user's further attempt is (:attr:`TrialConfig.ssc_retry`).
+SSC_RETRIES = ("rereach", "rewrap")
 
 
 @dataclass(frozen=True)
@@ -166,12 +169,16 @@ class TrialConfig:
         byogg_retry: what a byogg user's further attempt is. ``"retrigger"``: after any attempt that did not
             hold the object (no grasps, no distance trigger, not lifted) the controller ends its run (fingers
             open and wrist home after its hold time, as the authors' controller does after its reset time), the
-            user lifts the open hand ``retrigger_lift_m``, takes it to the start of a new reach (drawn where the
+            user lifts the open hand ``retry_lift_m``, takes it to the start of a new reach (drawn where the
             target is now) and co-contracts again: a new reference frame, new grasps, a new approach.
             ``"rewrap"``: only after a failed lift, the user opens the hand by EMG and re-wraps it onto the same
             grasp with the wrist unchanged, as the SSC users do (the controller's run is not used). ``attempts``
             counts either kind; ``attempt_failures`` in ``trials.csv`` lists why the earlier ones failed.
-        retrigger_lift_m: how far the user lifts the open hand before the new reach (``"retrigger"``).
+        ssc_retry: what an SSC user's further attempt is. ``"rewrap"``: after a failed lift, open the hand by EMG
+            and re-wrap it with the wrist left where it is. ``"rereach"``: after any failed attempt, open the hand,
+            take it back for a new reach (as the byogg user's new trigger does, drawn where the target is now) and
+            set the wrist again for that reach, DoF by DoF, with the switches it costs.
+        retry_lift_m: how far the user lifts the open hand before a new reach (``"retrigger"``, ``"rereach"``).
         right_hand_fold_wps: the authors' right-hand rule in the Hannes mapping (WPS = -|WPS|, only half of
             the pronation-supination range is used; :class:`byogg.hand.hannes.HannesConfig`); False uses the
             whole range, for the byogg pipeline and the simulated hand alike.
@@ -239,7 +246,8 @@ class TrialConfig:
     max_attempts: int = 2
     retry_clearance: float = 1.5
     byogg_retry: str = "retrigger"
-    retrigger_lift_m: float = 0.10
+    ssc_retry: str = "rereach"
+    retry_lift_m: float = 0.10
     scene: SceneConfig = field(
         default_factory=lambda: SceneConfig(texture_px=128, structure_texture_px=256, shadow_px=512)
     )
@@ -277,8 +285,10 @@ class TrialConfig:
             raise ConfigError(
                 f"--byogg-retry: expected one of {list(BYOGG_RETRIES)}, got {self.byogg_retry!r}"
             )
-        if not 0.0 <= self.retrigger_lift_m <= 0.3:
-            raise ConfigError(f"retrigger_lift_m: expected in [0, 0.3] m, got {self.retrigger_lift_m!r}")
+        if self.ssc_retry not in SSC_RETRIES:
+            raise ConfigError(f"--ssc-retry: expected one of {list(SSC_RETRIES)}, got {self.ssc_retry!r}")
+        if not 0.0 <= self.retry_lift_m <= 0.3:
+            raise ConfigError(f"retry_lift_m: expected in [0, 0.3] m, got {self.retry_lift_m!r}")
         if not (isinstance(self.grasp_attempts, int) and self.grasp_attempts >= 1):
             raise ConfigError(f"--grasp-attempts: expected an integer >= 1, got {self.grasp_attempts!r}")
         if not (isinstance(self.max_reach_draws, int) and self.max_reach_draws >= 1):
@@ -491,6 +501,28 @@ class _World:
             self.sim._ramps[n].ctrl = c
         mujoco.mj_forward(m, d)
         return ok
+
+    def new_reach(self) -> bool:
+        """A further attempt's start: the user lifts the open hand ``retry_lift_m`` clear and takes it to the
+        start of a new reach, drawn where the objects lie now (an attempt may have pushed or knocked them over:
+        :meth:`resettle`). Returns False when no reach keeps the hand clear or the trial's time is up."""
+        speed = self.subject.reach_speed_mps
+        T_up = self.sim.forearm()
+        T_up[2, 3] += self.cfg.retry_lift_m
+        move_forearm(
+            self.sim, T_up, max(0.3, self.cfg.retry_lift_m / speed), tremor=self.tremor, on_step=self._record
+        )
+        self.resettle()
+        try:
+            self.plan, self.forearm_path = self.draw_reach()
+        except ConfigError:
+            return False
+        start = self.forearm_path[0]
+        dist_m = float(np.linalg.norm(start[:3, 3] - T_up[:3, 3]))
+        move_forearm(self.sim, start, max(0.5, dist_m / speed), tremor=self.tremor, on_step=self._record)
+        self._R_F_wrap0 = None  # a new reach: the forearm's limits count from its new pose
+        self._raised_m = 0.0
+        return self.t < self.cfg.max_trial_s
 
     def resettle(self) -> None:
         """Take the objects' poses now as where they rest (after an attempt pushed or knocked them over): the
@@ -1031,7 +1063,7 @@ def _clear_attempt_columns(res: TrialResult) -> None:
 def _byogg_restart(w: _World, ctl) -> bool:
     """Between two byogg attempts: the user sees the attempt failed, the controller ends its run (the hand
     opens and the wrist goes home after its hold time, as the authors' controller does after its reset
-    time), the user lifts the open hand ``retrigger_lift_m`` clear and takes it to the start of a new reach,
+    time), the user lifts the open hand ``retry_lift_m`` clear and takes it to the start of a new reach,
     drawn where the target is now (it may have been pushed or knocked over). Returns False when that is not
     possible (the controller is not idle in time, no reach is clear, the trial's time is up)."""
     from byogg.types import ControllerState
@@ -1047,21 +1079,7 @@ def _byogg_restart(w: _World, ctl) -> bool:
         w.step_time(0.02)
         ctl.tick(w.t)
     w.wait_fingers()
-    speed = w.subject.reach_speed_mps
-    T_up = w.sim.forearm()
-    T_up[2, 3] += cfg.retrigger_lift_m
-    move_forearm(w.sim, T_up, max(0.3, cfg.retrigger_lift_m / speed), tremor=w.tremor, on_step=w._record)
-    w.resettle()
-    try:
-        w.plan, w.forearm_path = w.draw_reach()
-    except ConfigError:
-        return False
-    start = w.forearm_path[0]
-    dist_m = float(np.linalg.norm(start[:3, 3] - T_up[:3, 3]))
-    move_forearm(w.sim, start, max(0.5, dist_m / speed), tremor=w.tremor, on_step=w._record)
-    w._R_F_wrap0 = None  # a new reach: the forearm's limits count from its new pose
-    w._raised_m = 0.0
-    return w.t < cfg.max_trial_s
+    return w.new_reach()
 
 
 def _byogg_attempt(
@@ -1345,6 +1363,12 @@ def _ssc_target_q(w: _World) -> np.ndarray:
 
 
 def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
+    """An SSC trial: part of the reach, the wrist DoF by DoF, the wrap, the close by EMG, the judge.
+
+    Further attempts (``max_attempts``) as ``cfg.ssc_retry`` says: ``"rewrap"``, the hand opened and re-wrapped
+    with the wrist left where it is (:meth:`_World.retry`); ``"rereach"``, after any failed attempt the hand
+    opened, taken back for a new reach (:meth:`_World.new_reach`) and the wrist set again for it.
+    """
     cfg = w.cfg
     scfg = replace(cfg.ssc, switch=SSC_METHODS[cfg.method])
     sim = w.sim
@@ -1369,6 +1393,37 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         lims,
         cocontraction=cfg.cocontraction,
     )
+    failures: list[str] = []
+    n = 0
+    while True:
+        n += 1
+        if n > 1:
+            _clear_attempt_columns(res)
+        out = _ssc_attempt(w, spec, res, user, first=n == 1)
+        if cfg.ssc_retry == "rewrap":
+            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
+        res.attempts = n
+        if isinstance(out, JudgeResult) and out.success:
+            return _finish(res, w, out)
+        reason = ("judge: " + out.reason) if isinstance(out, JudgeResult) else out
+        if n >= cfg.max_attempts or reason == "timeout" or w.t > cfg.max_trial_s:
+            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
+        user.react()  # the user sees the attempt failed
+        user.open_hand()
+        if not w.new_reach():
+            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
+        failures.append(reason)
+        res.attempt_failures = ";".join(failures)
+
+
+def _ssc_attempt(
+    w: _World, spec: TrialSpec, res: TrialResult, user: SscUser, *, first: bool
+) -> JudgeResult | str:
+    """One SSC attempt along the world's reach; the judge's result or why it ended before (``"timeout"``). The
+    trial's start (the first EMG) is the first attempt's. With ``ssc_retry = "rewrap"`` the re-wraps after a
+    failed lift are made here."""
+    cfg = w.cfg
+    sim = w.sim
     # 1. the reach (wrist at home), stopping short of the target
     user.react()
     n = max(2, int(round(cfg.ssc_reach_fraction * len(w.forearm_path))))
@@ -1384,7 +1439,10 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         if w.t > cfg.max_trial_s:
             break
     user.switch_to("hand")
-    res.start_s = res.t_first_emg_s = float(user.log.first_emg_s if user.log.first_emg_s is not None else w.t)
+    if first:
+        res.start_s = res.t_first_emg_s = float(
+            user.log.first_emg_s if user.log.first_emg_s is not None else w.t
+        )
     res.switches, res.missed_switches, res.false_switches = (
         user.log.switches,
         user.log.missed_switches,
@@ -1393,7 +1451,7 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     q = sim.wrist_q()
     res.wps_deg, res.wfe_deg = float(np.degrees(q[0])), float(np.degrees(q[1]))
     if w.t > cfg.max_trial_s:
-        return _fail(res, "timeout", w.t)
+        return "timeout"
     # 3. wrap, close by EMG, judge
     user.react()
     info = w.wrap(q, w.plan.aim_mj, _ssc_target_rotation(w), w.plan.approach_mj, w.subject.wrap_speed_mps)
@@ -1404,11 +1462,13 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
     res.fingers_cmd = int(round(user.fingers))
     w.step_time(w.subject.reaction_s(w.rng_user))
     if w.t > cfg.max_trial_s:
-        return _fail(res, "timeout", w.t)
+        return "timeout"
     j = w.judge()
+    if cfg.ssc_retry != "rewrap":
+        return j
 
     def again(_n: int) -> None:
-        # the same second attempt as the byogg user's: open (EMG), re-wrap (wrist unchanged), close (EMG)
+        # open (EMG), re-wrap (wrist unchanged), close (EMG)
         user.open_hand()
         G2, R2 = w.follow_target(w.plan.aim_mj, _ssc_target_rotation(w))
         user.react()
@@ -1419,7 +1479,7 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         user.close_hand()
 
     j, res.attempts = w.retry(j, again, max_attempts=cfg.max_attempts)
-    return _finish(res, w, j)
+    return j
 
 
 def run_trial(spec: TrialSpec, cfg: TrialConfig, *, video_dir: str | Path | None = None) -> TrialResult:
