@@ -85,8 +85,8 @@ def _trial_components(config_path: Path | None, names: dict[str, str | None]) ->
     type=click.IntRange(1, 5),
     default=2,
     show_default=True,
-    help="Grasp attempts per trial (every method): after a failed lift the user tries again (byogg: as "
-    "--byogg-retry says; SSC: opens, re-wraps, closes again).",
+    help="Attempts per trial (every method): after a failed attempt the user tries again, as --byogg-retry and "
+    "--ssc-retry say.",
 )
 @click.option(
     "--byogg-retry",

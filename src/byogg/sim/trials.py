@@ -161,18 +161,18 @@ class TrialConfig:
             whenever it presses on the table (or anything but the target), at most the max in all.
         ssc_reach_fraction: SSC users stop the reach at this fraction of the path (wrist adjustments
             happen clear of the object).
-        max_attempts: grasp attempts per trial (every method): when the object did not come up with the
-            hand, the user opens the hand, re-wraps it onto the same grasp (moved with the object if it was
-            pushed) and closes again; the time counts in the trial (1: no second attempt).
-        retry_clearance: a further attempt backs off and turns the hand this many times further from the
-            object than the one before.
+        max_attempts: attempts per trial (every method): when an attempt did not hold the object the user tries
+            again, as ``byogg_retry`` / ``ssc_retry`` say; the time counts in the trial (1: no second attempt).
+        retry_clearance: a further re-wrap (``"rewrap"``) backs off and turns the hand this many times further
+            from the object than the one before.
         byogg_retry: what a byogg user's further attempt is. ``"retrigger"``: after any attempt that did not
             hold the object (no grasps, no distance trigger, not lifted) the controller ends its run (fingers
             open and wrist home after its hold time, as the authors' controller does after its reset time), the
             user lifts the open hand ``retry_lift_m``, takes it to the start of a new reach (drawn where the
             target is now) and co-contracts again: a new reference frame, new grasps, a new approach.
-            ``"rewrap"``: only after a failed lift, the user opens the hand by EMG and re-wraps it onto the same
-            grasp with the wrist unchanged, as the SSC users do (the controller's run is not used). ``attempts``
+            ``"rewrap"`` (the model before the tenth session): only after a failed lift, the user opens the hand
+            by EMG and re-wraps it onto the same grasp with the wrist unchanged, past the controller (which the
+            authors' controller does not allow). ``attempts``
             counts either kind; ``attempt_failures`` in ``trials.csv`` lists why the earlier ones failed.
         ssc_retry: what an SSC user's further attempt is. ``"rewrap"``: after a failed lift, open the hand by EMG
             and re-wrap it with the wrist left where it is. ``"rereach"``: after any failed attempt, open the hand,
@@ -1024,26 +1024,43 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         on_action=lambda a: requested.append(a) if isinstance(a, RequestGrasps) else None,
     )
     emg = EmgSynth(w.subject, w.rng_user, spec.session_index)
+
+    def attempt(n: int) -> JudgeResult | str:
+        pipe.reset()
+        requested.clear()
+        return _byogg_attempt(w, spec, res, pipe, ctl, emg, requested, first=n == 1)
+
+    return _attempts(w, res, attempt, lambda: _byogg_restart(w, ctl), rewrap=cfg.byogg_retry == "rewrap")
+
+
+def _attempts(w: _World, res: TrialResult, attempt, restart, *, rewrap: bool) -> TrialResult:
+    """The attempts of one trial, every method alike.
+
+    ``attempt(n)`` (n = 1, 2, ...) runs one and returns the judge's result or why it ended before. After a failed
+    one, while ``max_attempts`` and the trial's time allow, ``restart()`` takes the user to the next one's start
+    (False: not possible). With ``rewrap`` the method's attempt makes its own re-wraps and there is one call.
+    Fills in ``attempts`` and ``attempt_failures``; returns the finished row.
+    """
+    cfg = w.cfg
     failures: list[str] = []
     n = 0
     while True:
         n += 1
         if n > 1:
             _clear_attempt_columns(res)
-        pipe.reset()
-        requested.clear()
-        out = _byogg_attempt(w, spec, res, pipe, ctl, emg, requested, first=n == 1)
-        if cfg.byogg_retry == "rewrap":
-            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
-        res.attempts = n
-        if isinstance(out, JudgeResult) and out.success:
-            return _finish(res, w, out)
+        out = attempt(n)
+        if not rewrap:
+            res.attempts = n
+        if rewrap or (isinstance(out, JudgeResult) and out.success):
+            break
         reason = ("judge: " + out.reason) if isinstance(out, JudgeResult) else out
-        last_try = n >= cfg.max_attempts or reason in ("no_trigger", "timeout") or w.t > cfg.max_trial_s
-        if last_try or not _byogg_restart(w, ctl):
-            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
+        if n >= cfg.max_attempts or reason in ("no_trigger", "timeout") or w.t > cfg.max_trial_s:
+            break
+        if not restart():
+            break
         failures.append(reason)
         res.attempt_failures = ";".join(failures)
+    return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
 
 
 #: The columns of ``trials.csv`` that describe one attempt (cleared before a new trigger, so that they describe
@@ -1393,27 +1410,19 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         lims,
         cocontraction=cfg.cocontraction,
     )
-    failures: list[str] = []
-    n = 0
-    while True:
-        n += 1
-        if n > 1:
-            _clear_attempt_columns(res)
-        out = _ssc_attempt(w, spec, res, user, first=n == 1)
-        if cfg.ssc_retry == "rewrap":
-            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
-        res.attempts = n
-        if isinstance(out, JudgeResult) and out.success:
-            return _finish(res, w, out)
-        reason = ("judge: " + out.reason) if isinstance(out, JudgeResult) else out
-        if n >= cfg.max_attempts or reason == "timeout" or w.t > cfg.max_trial_s:
-            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
+
+    def restart() -> bool:
         user.react()  # the user sees the attempt failed
         user.open_hand()
-        if not w.new_reach():
-            return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
-        failures.append(reason)
-        res.attempt_failures = ";".join(failures)
+        return w.new_reach()
+
+    return _attempts(
+        w,
+        res,
+        lambda n: _ssc_attempt(w, spec, res, user, first=n == 1),
+        restart,
+        rewrap=cfg.ssc_retry == "rewrap",
+    )
 
 
 def _ssc_attempt(
