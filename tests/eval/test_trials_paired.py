@@ -15,14 +15,17 @@ from byogg.eval.trials import analyze_trials, label_runs, paired_comparison, rea
 OBJECTS = ("mug", "baseball", "small_box")
 
 
-def _run(path, *, seed=0, method="byogg", depth="sensor", grasps="antipodal", held=(), times=None, n=12):
-    """A byogg-format trials.csv of ``n`` trials (the same plan for a seed); trials in ``held`` succeed."""
+def _run(
+    path, *, seed=0, method="byogg", depth="sensor", grasps="antipodal", held=(), times=None, n=12, second=()
+):
+    """A byogg-format trials.csv of ``n`` trials (the same plan for a seed); trials in ``held`` succeed, those in
+    ``second`` with their second attempt."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(
             ["trial", "subject", "object", "method", "outcome", "total_time_s", "start_s", "stop_s"]
-            + ["failure_reason", "depth", "grasps", "odometry", "seed"]
+            + ["failure_reason", "depth", "grasps", "odometry", "seed", "attempts"]
         )
         for k in range(1, n + 1):
             ok = k in held
@@ -31,7 +34,7 @@ def _run(path, *, seed=0, method="byogg", depth="sensor", grasps="antipodal", he
             comps = (depth, grasps, "anchored") if method == "byogg" else ("", "", "")
             w.writerow(
                 [k, subj, obj, method, "success" if ok else "fail", t, 0.5, 0.5 + t, "" if ok else "judge"]
-                + [*comps, seed]
+                + [*comps, seed, 2 if (k in second or not ok) else 1]
             )
     return path
 
@@ -82,3 +85,17 @@ def test_cli_writes_the_paired_table(tmp_path):
     assert len(rows) == 1 and float(rows[0]["mcnemar_p"]) == pytest.approx(2 / 128, abs=1e-4)
     res = analyze_trials([a], tmp_path / "one", plot=False)
     assert res.paired == [] and "paired_csv" not in res.files and math.isfinite(res.summary[0]["gsr_mean"])
+
+
+def test_summary_gives_the_first_attempts_gsr(tmp_path):
+    a = _run(tmp_path / "a" / "trials.csv", held=range(1, 10), second=(2, 3, 4))  # 9 of 12 held, 6 at once
+    res = analyze_trials([a], tmp_path / "an", plot=False)
+    (row,) = res.summary
+    assert row["gsr_overall"] == pytest.approx(9 / 12) and row["gsr_first_attempt"] == pytest.approx(6 / 12)
+    assert "| GSR, first attempt |" in (tmp_path / "an" / "summary.md").read_text()
+    logger = tmp_path / "log.csv"
+    logger.write_text(
+        "Trial,Subject,Object,Outcome,Total Time,Start,Stop,Folder\n1,A1,mug,success,20.5,0,20.5,r\n"
+    )
+    (row,) = analyze_trials([logger], tmp_path / "an2", method="B-SSC", plot=False).summary
+    assert math.isnan(row["gsr_first_attempt"])  # the trial logger does not say

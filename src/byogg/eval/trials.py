@@ -24,7 +24,8 @@ Definitions (stated in the outputs):
 * AGT of a group = mean +- std (ddof 0) of ``total_time_s`` over its *successful* trials (a failed
   trial has no grasp time);
 * summary table (Table II): per method, GSR = mean +- std over the (subject, object) cells of the
-  method, AGT = mean +- std over all successful trials of the method.
+  method, AGT = mean +- std over all successful trials of the method; where the CSV has byogg's ``attempts``
+  column, also the GSR of the first attempt alone (successes with ``attempts`` <= 1, over all trials).
 """
 
 from __future__ import annotations
@@ -72,6 +73,7 @@ class Trial:
     source: str
     seed: str = ""
     components: tuple[str, str, str] = ("", "", "")
+    attempts: int | None = None
 
 
 def _num(v: str | None) -> float:
@@ -115,7 +117,7 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
     if all(c in header for c in TRIALS_CSV_COLUMNS):
         ix = {c: header.index(c) for c in TRIALS_CSV_COLUMNS}
         i_depth = header.index("depth") if "depth" in header else None
-        opt = {c: header.index(c) for c in ("seed", "depth", "grasps", "odometry") if c in header}
+        opt = {c: header.index(c) for c in ("seed", "depth", "grasps", "odometry", "attempts") if c in header}
 
         def col(r: list[str], c: str) -> str:
             return r[opt[c]].strip() if c in opt and opt[c] < len(r) else ""
@@ -139,6 +141,9 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
                     source=str(path),
                     seed=col(r, "seed"),
                     components=(col(r, "depth"), col(r, "grasps"), col(r, "odometry")),
+                    attempts=int(_num(col(r, "attempts")))
+                    if math.isfinite(_num(col(r, "attempts")))
+                    else None,
                 )
             )
         return out
@@ -214,6 +219,8 @@ def summary_table(trials: Sequence[Trial]) -> list[dict]:
         )
         g = np.array([c["gsr"] for c in cells.values()])
         s = _stats(tm)
+        known = all(t.attempts is not None for t in tm)
+        first = sum(t.success and t.attempts is not None and t.attempts <= 1 for t in tm) / len(tm)
         out.append(
             {
                 "method": m,
@@ -224,6 +231,7 @@ def summary_table(trials: Sequence[Trial]) -> list[dict]:
                 "gsr_std": float(g.std()),
                 "agt_mean_s": s["agt_mean"],
                 "agt_std_s": s["agt_std"],
+                "gsr_first_attempt": first if known else math.nan,
             }
         )
     return out
@@ -384,6 +392,7 @@ def analyze_trials(
         "gsr_std",
         "agt_mean_s",
         "agt_std_s",
+        "gsr_first_attempt",
     ]
     files["summary_csv"] = write_csv("summary.csv", keys, [[r[k] for k in keys] for r in summ])
     for name, st, col in (("per_object.csv", po, "object"), ("per_subject.csv", ps, "subject")):
@@ -396,13 +405,15 @@ def analyze_trials(
         )
     fmt = lambda v: "-" if not math.isfinite(v) else f"{v:.2f}"  # noqa: E731
     md = [
-        "| Method | Trials | GSR (mean +- std over subject x object) | AGT [s] (mean +- std, successes) |",
-        "|---|---|---|---|",
+        "| Method | Trials | GSR (mean +- std over subject x object) | AGT [s] (mean +- std, successes) "
+        "| GSR, first attempt |",
+        "|---|---|---|---|---|",
     ]
     for r in summ:
         md.append(
             f"| {r['method']} | {r['n_trials']} | {fmt(r['gsr_mean'])} +- {fmt(r['gsr_std'])} "
-            f"(overall {fmt(r['gsr_overall'])}) | {fmt(r['agt_mean_s'])} +- {fmt(r['agt_std_s'])} |"
+            f"(overall {fmt(r['gsr_overall'])}) | {fmt(r['agt_mean_s'])} +- {fmt(r['agt_std_s'])} "
+            f"| {fmt(r['gsr_first_attempt'])} |"
         )
     if paired:
         pk = list(paired[0])
