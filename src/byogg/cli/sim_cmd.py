@@ -94,7 +94,7 @@ def _trial_components(config_path: Path | None, names: dict[str, str | None]) ->
     default="retrigger",
     show_default=True,
     help="byogg: a further attempt triggers the pipeline again from a new reach after any failed attempt (the "
-    "controller first takes the hand home), or re-wraps the same wrist after a failed lift (as the SSC users).",
+    "controller first takes the hand home), or re-wraps the same wrist after a failed lift (the earlier model).",
 )
 @click.option(
     "--ssc-retry",
