@@ -230,7 +230,7 @@ def replay_sequence(
 def run_to_dir(
     seq_path: str | Path,
     out: str | Path,
-    cfg: "RunConfig | None" = None,
+    cfg: RunConfig | None = None,
     *,
     trigger: str = "frame",
     trigger_frame: int = 0,

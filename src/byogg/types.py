@@ -35,7 +35,7 @@ def _check(arr: np.ndarray, name: str, shape: tuple, dtype: type | tuple | None 
     """Validate ``arr`` (None entries in ``shape`` match any size) and freeze it."""
     if not isinstance(arr, np.ndarray):
         raise ShapeError(f"{name}: expected a numpy array, got {type(arr).__name__}")
-    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)):
         exp = tuple("*" if s is None else s for s in shape)
         raise ShapeError(f"{name}: expected shape {exp}, got {arr.shape}", expected=exp, actual=arr.shape)
     if dtype is not None:
@@ -106,7 +106,7 @@ class DepthMap:
         _freeze(self, "valid_mask", m)
 
     @classmethod
-    def from_raw(cls, depth_m: np.ndarray, intrinsics: Intrinsics, *, min_m: float = 1e-3, max_m: float = np.inf) -> "DepthMap":
+    def from_raw(cls, depth_m: np.ndarray, intrinsics: Intrinsics, *, min_m: float = 1e-3, max_m: float = np.inf) -> DepthMap:
         """Build from a raw array where 0, NaN, inf or out-of-band values mean "no value"."""
         d = np.asarray(depth_m, dtype=np.float32)
         valid = np.isfinite(d) & (d > min_m) & (d <= max_m)
@@ -237,7 +237,7 @@ class GraspSet:
             _freeze(self, name, arr)
 
     @classmethod
-    def empty(cls, frame: str = "cam") -> "GraspSet":
+    def empty(cls, frame: str = "cam") -> GraspSet:
         z3 = np.zeros((0, 3))
         return cls(contacts_m=z3, approaches=z3.copy(), baselines=z3.copy(), widths_m=np.zeros(0), scores=np.zeros(0), frame=frame)
 
@@ -270,7 +270,7 @@ class GraspSet:
         off = 0.5 * self.widths_m[:, None] * self.baselines
         return self.contacts_m + off + (self.convention.base_to_centre_m - self.convention.base_to_contact_m) * self.approaches
 
-    def subset(self, idx: NDArray[np.int64]) -> "GraspSet":
+    def subset(self, idx: NDArray[np.int64]) -> GraspSet:
         idx = np.asarray(idx, dtype=np.int64)
         return GraspSet(
             contacts_m=self.contacts_m[idx].copy(),

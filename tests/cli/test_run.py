@@ -9,8 +9,8 @@ import pytest
 from byogg.cli.main import main
 from byogg.eval.trajectory import ate
 from byogg.io.images import write_depth_png, write_rgb
-from byogg.io.trajectory import read_tum
 from byogg.io.sequence import write_emg_csv
+from byogg.io.trajectory import read_tum
 
 RESULT_KEYS = {"trigger_frame", "grasp_frame", "selected", "hand", "timings_ms", "components", "status", "version"}
 
@@ -63,8 +63,8 @@ def test_selected_grasp_is_on_the_target(analytic_seq, tmp_path):
     assert main(["run", str(root), "--out", str(out)]) == 0
     res = json.loads((out / "result.json").read_text())
     # Distance from the contact point to the target's surface, from F0's depth and segmentation.
-    from byogg.io.images import read_depth_png
     from byogg.io.calibration import read_intrinsics
+    from byogg.io.images import read_depth_png
 
     depth = read_depth_png(root / "depth" / "000000.png")
     seg = cv2.imread(str(root / "truth" / "seg" / "000000.png"), cv2.IMREAD_UNCHANGED)

@@ -2,13 +2,32 @@
 
 import math  # noqa: F401
 from dataclasses import dataclass, field  # noqa: F401
+
 import numpy as np  # noqa: F401
+import pytest
+from grasp_scenes import (  # noqa: F401
+    FORWARD,
+    PITCH,
+    RIGHT,
+    TABLE_AXIS_DISTANCE_M,
+    TABLE_CENTRE,
+    TABLE_HEIGHT_M,
+    UP,
+    Box,
+    Cylinder,
+    Scene,
+    Sphere,
+    build_scene,
+    make_box,
+    make_cylinder,
+    make_sphere,
+    on_table,
+    render,
+)
+
 from byogg.geometry.camera import HANNES_640x480, Intrinsics  # noqa: F401
 from byogg.pointcloud import CloudConfig, depth_to_cloud  # noqa: F401
 from byogg.types import DepthMap, PointCloud  # noqa: F401
-import pytest
-
-from grasp_scenes import Box, Cylinder, FORWARD, PITCH, RIGHT, Scene, Sphere, TABLE_AXIS_DISTANCE_M, TABLE_CENTRE, TABLE_HEIGHT_M, UP, build_scene, make_box, make_cylinder, make_sphere, on_table, render  # noqa: F401
 
 
 @pytest.fixture(scope="session")

@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pytest
 
 from byogg.geometry.camera import HANNES_640x480, Intrinsics
 from byogg.pointcloud import CloudConfig, depth_to_cloud

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from grasp_scenes import RIGHT, UP, Scene, build_scene, make_box, make_sphere
 
 from byogg.errors import ConfigError
 from byogg.grasp import (
@@ -18,7 +19,6 @@ from byogg.grasp import (
     select_grasps,
 )
 from byogg.types import GraspSet, PointCloud
-from grasp_scenes import RIGHT, UP, Scene, build_scene, make_box, make_sphere
 
 GRIPPER = ParallelJawGripper()
 TOLERANCE_POINTS = AntipodalConfig().collision_tolerance_points

@@ -13,7 +13,14 @@ import sys
 import click
 
 from byogg import __version__
-from byogg.errors import ByoggError, ConfigError, InputError, MissingDependencyError, UnknownComponentError, WeightsError
+from byogg.errors import (
+    ByoggError,
+    ConfigError,
+    InputError,
+    MissingDependencyError,
+    UnknownComponentError,
+    WeightsError,
+)
 
 _USAGE_ERRORS = (ConfigError, InputError, UnknownComponentError, MissingDependencyError, WeightsError)
 
@@ -29,10 +36,9 @@ def cli(verbose: int) -> None:
 
 
 def _register_commands() -> None:
+    from byogg.cli.eval_cmd import eval_group
     from byogg.cli.list_cmd import list_cmd
     from byogg.cli.run_cmd import run_cmd
-
-    from byogg.cli.eval_cmd import eval_group
 
     cli.add_command(list_cmd)
     cli.add_command(run_cmd)

@@ -107,7 +107,7 @@ class Intrinsics:
         y = (v - self.cy) / self.fy * d
         return np.stack([x, y, d], axis=-1)
 
-    def scaled(self, width_px: int, height_px: int) -> "Intrinsics":
+    def scaled(self, width_px: int, height_px: int) -> Intrinsics:
         """The same camera for images resized to ``width_px`` x ``height_px``."""
         sx, sy = width_px / self.width_px, height_px / self.height_px
         return Intrinsics(

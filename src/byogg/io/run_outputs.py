@@ -48,7 +48,7 @@ def grasps_to_json(grasps: GraspSet) -> dict[str, Any]:
     }
 
 
-def result_to_json(res: "RunResult", *, sequence: str = "") -> dict[str, Any]:
+def result_to_json(res: RunResult, *, sequence: str = "") -> dict[str, Any]:
     sel = None
     g = res.reference.grasps if res.reference is not None else None
     if res.selected is not None and g is not None:
@@ -90,7 +90,7 @@ def result_to_json(res: "RunResult", *, sequence: str = "") -> dict[str, Any]:
     }
 
 
-def summary_lines(res: "RunResult") -> list[str]:
+def summary_lines(res: RunResult) -> list[str]:
     """The short human summary (also printed by the CLI)."""
     g = res.reference.grasps if res.reference is not None else None
     t = res.timings_ms
@@ -120,7 +120,7 @@ def summary_lines(res: "RunResult") -> list[str]:
     return lines
 
 
-def write_run(out: str | Path, res: "RunResult", *, sequence: str = "", gt_T_world_cams: np.ndarray | None = None) -> Path:
+def write_run(out: str | Path, res: RunResult, *, sequence: str = "", gt_T_world_cams: np.ndarray | None = None) -> Path:
     """Write all outputs of ``res`` to ``out`` atomically; returns ``out``."""
     from byogg.viz.summary import write_summary_png
 

@@ -19,7 +19,7 @@ def format_tum(timestamps_s: Sequence[float], T_world_cams: Sequence[NDArray[np.
     if len(timestamps_s) != len(T_world_cams):
         raise InputError(f"trajectory: {len(timestamps_s)} timestamps for {len(T_world_cams)} poses")
     out = []
-    for t, T in zip(timestamps_s, T_world_cams):
+    for t, T in zip(timestamps_s, T_world_cams, strict=True):
         T = np.asarray(T, dtype=np.float64)
         q = quat_xyzw_from_matrix(T[:3, :3])
         x, y, z = T[:3, 3]
