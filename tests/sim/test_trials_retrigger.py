@@ -22,8 +22,11 @@ K_SMALL = HANNES_640x480.scaled(320, 240)
 
 
 def test_retry_settings_are_validated():
-    assert TrialConfig().byogg_retry in ("retrigger", "rewrap")
-    assert TrialConfig().ssc_retry in ("rereach", "rewrap")
+    cfg = TrialConfig()
+    assert (cfg.byogg_retry, cfg.ssc_retry) == (
+        "retrigger",
+        "rereach",
+    )  # every second attempt from a new reach
     bad_settings = (
         {"byogg_retry": "again"},
         {"ssc_retry": "retrigger"},
@@ -68,18 +71,25 @@ def test_resettle_takes_a_tipped_target_as_its_new_rest_and_reach_draws_leave_th
         w.close()
 
 
+def _rewrap_and_new_reach(index: int, obj: str, method: str, key: str, new: str):
+    """Study trial ``index + 1`` of the seed-0 plan run with the re-wrap and with a new reach; the re-wrap's two
+    attempts are checked to fail; returns ``(spec, rewrap row, new-reach row)``."""
+    spec = plan_trials(5, 6, TrialConfig().objects, 0)[index]
+    assert spec.trial == index + 1 and spec.object == obj
+    rewrap = run_trial(spec, TrialConfig(method=method, **{key: "rewrap"}))
+    assert rewrap.failure_reason == "judge: not_lifted" and rewrap.attempts == 2, rewrap
+    again = run_trial(spec, TrialConfig(method=method, **{key: new}))
+    assert again.outcome == "success" and again.attempts == 2, again
+    assert again.attempt_failures == "judge: not_lifted"
+    return spec, rewrap, again
+
+
 @pytest.mark.slow
 def test_a_failed_lift_is_followed_by_a_new_trigger():
     """Trial 86 of the seed-0 study (small box, sensor depth): the first grasp does not lift the box. Re-wrapping
     the same wrist fails again; a new trigger from a new reach holds it, later on the same trial clock, with the
     first attempt's failure in ``attempt_failures``. With one attempt allowed the two users are the same."""
-    spec = plan_trials(5, 6, TrialConfig().objects, 0)[85]
-    assert spec.trial == 86 and spec.object == "small_box"
-    rewrap = run_trial(spec, TrialConfig(method="byogg", byogg_retry="rewrap"))
-    assert rewrap.failure_reason == "judge: not_lifted" and rewrap.attempts == 2, rewrap
-    again = run_trial(spec, TrialConfig(method="byogg", byogg_retry="retrigger"))
-    assert again.outcome == "success" and again.attempts == 2, again
-    assert again.attempt_failures == "judge: not_lifted"
+    spec, rewrap, again = _rewrap_and_new_reach(85, "small_box", "byogg", "byogg_retry", "retrigger")
     assert again.t_trigger_s == rewrap.t_trigger_s  # the first attempt is the same
     assert again.total_time_s > 2 * 2.0 + 5.0  # two t_grasp waits and the controller's hold before the home
     once = run_trial(spec, TrialConfig(method="byogg", byogg_retry="retrigger", max_attempts=1))
@@ -92,11 +102,6 @@ def test_a_failed_lift_is_followed_by_a_new_trigger():
 def test_an_ssc_user_reaches_again_and_sets_the_wrist_again():
     """Trial 18 of the seed-0 study (baseball, CC-SSC): both of the re-wrap's attempts fail; a new reach, with the
     wrist set again for it, holds the ball, on the same trial clock."""
-    spec = plan_trials(5, 6, TrialConfig().objects, 0)[17]
-    assert spec.trial == 18 and spec.object == "baseball"
-    rewrap = run_trial(spec, TrialConfig(method="cc-ssc", ssc_retry="rewrap"))
-    assert rewrap.failure_reason == "judge: not_lifted" and rewrap.attempts == 2, rewrap
-    again = run_trial(spec, TrialConfig(method="cc-ssc", ssc_retry="rereach"))
-    assert again.outcome == "success" and again.attempts == 2, again
-    assert again.attempt_failures == "judge: not_lifted" and again.start_s == rewrap.start_s
+    _, rewrap, again = _rewrap_and_new_reach(17, "baseball", "cc-ssc", "ssc_retry", "rereach")
+    assert again.start_s == rewrap.start_s
     assert again.total_time_s > rewrap.total_time_s  # a new reach and the switches take longer than a re-wrap

@@ -62,7 +62,12 @@ _FAIL = {"fail", "failure", "failed", "false", "0", "no", "f"}
 
 @dataclass(frozen=True)
 class Trial:
-    """One trial of either format."""
+    """One trial of either format.
+
+    ``method`` is the label the analysis groups by (byogg: ``"<method> (<depth>)"``); ``method_column``, ``seed``,
+    ``components`` (depth, grasps, odometry) and ``attempts`` are byogg's columns as read (empty or None for the
+    trial logger).
+    """
 
     trial: str
     subject: str
@@ -74,6 +79,7 @@ class Trial:
     seed: str = ""
     components: tuple[str, str, str] = ("", "", "")
     attempts: int | None = None
+    method_column: str = ""
 
 
 def _num(v: str | None) -> float:
@@ -127,7 +133,7 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
                 continue
             if len(r) <= max(ix.values()):
                 raise InputError(f"{path}:{k}: {len(r)} fields, too few for the header's {len(header)}")
-            label = r[ix["method"]] or (method or "unknown")
+            name = label = r[ix["method"]] or (method or "unknown")
             if i_depth is not None and i_depth < len(r) and r[i_depth].strip():
                 label = f"{label} ({r[i_depth].strip()})"  # byogg runs with different depth models stay apart
             out.append(
@@ -136,6 +142,7 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
                     subject=r[ix["subject"]],
                     object=r[ix["object"]],
                     method=label,
+                    method_column=name,
                     success=_outcome(r[ix["outcome"]], f"{path}:{k}"),
                     total_time_s=_num(r[ix["total_time_s"]]),
                     source=str(path),
@@ -258,8 +265,7 @@ def label_runs(trials: Sequence[Trial]) -> list[Trial]:
     def base(t: Trial) -> str:
         if not any(t.components) or not extra:
             return t.method
-        raw = t.method.split(" (", 1)[0]
-        return f"{raw} ({', '.join([t.components[0]] + [t.components[k] for k in extra])})"
+        return f"{t.method_column} ({', '.join([t.components[0]] + [t.components[k] for k in extra])})"
 
     labels = [base(t) for t in trials]
     sources: dict[str, list[str]] = {}

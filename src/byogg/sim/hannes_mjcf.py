@@ -566,6 +566,15 @@ class SimHannes:
         q = np.clip(np.asarray(q_rad, dtype=np.float64), self.q_lim[:, 0], self.q_lim[:, 1])
         self._ramps["wps"].target, self._ramps["wfe"].target = float(q[0]), float(q[1])
 
+    def servo_state(self) -> dict[str, tuple[float, float]]:
+        """Each servo's ``(target, ctrl)`` (radians), for :meth:`set_servo_state` after a probe without physics."""
+        return {n: (r.target, r.ctrl) for n, r in self._ramps.items()}
+
+    def set_servo_state(self, state: dict[str, tuple[float, float]]) -> None:
+        """Put the servos back as :meth:`servo_state` found them."""
+        for n, (target, ctrl) in state.items():
+            self._ramps[n].target, self._ramps[n].ctrl = target, ctrl
+
     def reset_joints(self) -> None:
         """Put every hand joint at its current target, at rest (no physics)."""
         d = self.data

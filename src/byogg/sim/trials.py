@@ -482,7 +482,7 @@ class _World:
         m, d = self.scene.model, self.scene.data
         qpos, qvel, ctrl = d.qpos.copy(), d.qvel.copy(), d.ctrl.copy()
         mocap_pos, mocap_quat = d.mocap_pos.copy(), d.mocap_quat.copy()
-        ramps = {n: r.ctrl for n, r in self.sim._ramps.items()}
+        servos = self.sim.servo_state()
         ok = True
         for T in path[:: max(1, len(path) // 30)].tolist() + [path[-1]]:
             self.sim.place_forearm(np.asarray(T))
@@ -497,8 +497,7 @@ class _World:
                 break
         d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, ctrl
         d.mocap_pos[:], d.mocap_quat[:] = mocap_pos, mocap_quat
-        for n, c in ramps.items():
-            self.sim._ramps[n].ctrl = c
+        self.sim.set_servo_state(servos)
         mujoco.mj_forward(m, d)
         return ok
 
@@ -527,22 +526,22 @@ class _World:
     def resettle(self) -> None:
         """Take the objects' poses now as where they rest (after an attempt pushed or knocked them over): the
         reach planner, the judge's lift reference and :meth:`follow_target` use them from here on."""
-        d = self.scene.data
         for o in self.scene.objects:
-            R = np.asarray(d.xmat[o.body_id], dtype=np.float64).reshape(3, 3)
-            if float((R @ o.T_mj_obj[:3, :3].T)[2, 2]) < math.cos(math.radians(20.0)):
+            T = self.body_pose(o.body_id)
+            if float((T[:3, :3] @ o.T_mj_obj[:3, :3].T)[2, 2]) < math.cos(math.radians(20.0)):
                 o.rest_pose = "moved"  # tipped over: no longer its drawn rest pose
-            o.T_mj_obj = make_T(R, d.xpos[o.body_id])
-        self.rest_com_z = float(d.xipos[self.target.body_id][2])
+            o.T_mj_obj = T
+        self.rest_com_z = float(self.scene.data.xipos[self.target.body_id][2])
         self.T_obj_rest = self.target_pose()
+
+    def body_pose(self, body_id: int) -> np.ndarray:
+        """(4, 4) a body's pose now (MuJoCo world)."""
+        d = self.scene.data
+        return make_T(np.asarray(d.xmat[body_id], dtype=np.float64).reshape(3, 3), d.xpos[body_id])
 
     def target_pose(self) -> np.ndarray:
         """(4, 4) the target body's pose now (MuJoCo world)."""
-        d = self.scene.data
-        return make_T(
-            np.asarray(d.xmat[self.target.body_id], dtype=np.float64).reshape(3, 3),
-            d.xpos[self.target.body_id],
-        )
+        return self.body_pose(self.target.body_id)
 
     def follow_target(self, G_mj: np.ndarray, R_H_des: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The same grasp on the target where it is now (the user sees the object; it may have been pushed or
@@ -1030,16 +1029,22 @@ def _run_byogg(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         requested.clear()
         return _byogg_attempt(w, spec, res, pipe, ctl, emg, requested, first=n == 1)
 
-    return _attempts(w, res, attempt, lambda: _byogg_restart(w, ctl), rewrap=cfg.byogg_retry == "rewrap")
+    if cfg.byogg_retry == "rewrap":  # the re-wraps are made within the one attempt (_World.retry)
+        return _end(res, w, attempt(1))
+    return _attempts(w, res, attempt, lambda: _byogg_restart(w, ctl))
 
 
-def _attempts(w: _World, res: TrialResult, attempt, restart, *, rewrap: bool) -> TrialResult:
-    """The attempts of one trial, every method alike.
+def _end(res: TrialResult, w: _World, out: JudgeResult | str) -> TrialResult:
+    """The finished row of an attempt that was judged, or that ended before with failure reason ``out``."""
+    return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
+
+
+def _attempts(w: _World, res: TrialResult, attempt, restart) -> TrialResult:
+    """The attempts of one trial from new reaches, every method alike.
 
     ``attempt(n)`` (n = 1, 2, ...) runs one and returns the judge's result or why it ended before. After a failed
     one, while ``max_attempts`` and the trial's time allow, ``restart()`` takes the user to the next one's start
-    (False: not possible). With ``rewrap`` the method's attempt makes its own re-wraps and there is one call.
-    Fills in ``attempts`` and ``attempt_failures``; returns the finished row.
+    (False: not possible). Fills in ``attempts`` and ``attempt_failures``; returns the finished row.
     """
     cfg = w.cfg
     failures: list[str] = []
@@ -1049,9 +1054,8 @@ def _attempts(w: _World, res: TrialResult, attempt, restart, *, rewrap: bool) ->
         if n > 1:
             _clear_attempt_columns(res)
         out = attempt(n)
-        if not rewrap:
-            res.attempts = n
-        if rewrap or (isinstance(out, JudgeResult) and out.success):
+        res.attempts = n
+        if isinstance(out, JudgeResult) and out.success:
             break
         reason = ("judge: " + out.reason) if isinstance(out, JudgeResult) else out
         if n >= cfg.max_attempts or reason in ("no_trigger", "timeout") or w.t > cfg.max_trial_s:
@@ -1060,7 +1064,7 @@ def _attempts(w: _World, res: TrialResult, attempt, restart, *, rewrap: bool) ->
             break
         failures.append(reason)
         res.attempt_failures = ";".join(failures)
-    return _finish(res, w, out) if isinstance(out, JudgeResult) else _fail(res, out, w.t)
+    return _end(res, w, out)
 
 
 #: The columns of ``trials.csv`` that describe one attempt (cleared before a new trigger, so that they describe
@@ -1416,13 +1420,12 @@ def _run_ssc(w: _World, spec: TrialSpec, res: TrialResult) -> TrialResult:
         user.open_hand()
         return w.new_reach()
 
-    return _attempts(
-        w,
-        res,
-        lambda n: _ssc_attempt(w, spec, res, user, first=n == 1),
-        restart,
-        rewrap=cfg.ssc_retry == "rewrap",
-    )
+    def attempt(n: int) -> JudgeResult | str:
+        return _ssc_attempt(w, spec, res, user, first=n == 1)
+
+    if cfg.ssc_retry == "rewrap":  # the re-wraps are made within the one attempt (_World.retry)
+        return _end(res, w, attempt(1))
+    return _attempts(w, res, attempt, restart)
 
 
 def _ssc_attempt(
