@@ -8,6 +8,12 @@ from the registries). The stages it calls, per DESIGN.md §1:
   sampled from D0 anew and the generator runs again, at most ``grasp_attempts`` times in all (the cloud
   is a random sample of D0, and on a noisy D0 whether a grasp is found depends on it; the authors
   sample once);
+* with ``search_every_frames`` = N > 0, when the trigger frame still gives no grasp, every N-th frame of the
+  approach that the odometry tracks is tried as a new reference (its depth, cloud, generator), until one
+  gives grasps or the controller ends the approach. The world stays the trigger frame's camera (F0): the new
+  reference's pose in it is the odometry's, its grasps are carried into F0, and the odometry starts again at
+  the new reference with its depth (:attr:`Reference.T_world_ref`). The authors' controller ends the run
+  when the trigger frame gives no grasp (``search_every_frames = 0``);
 * on every later frame: odometry pose -> nearest grasp -> distance trigger; with
   ``selection.prefer_executable`` and a hand model that offers ``executable_mask(grasps,
   T_world_cam)`` (optional, not part of :class:`byogg.hand.base.HandModel`), the nearest grasp the
@@ -19,7 +25,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -28,6 +34,7 @@ from numpy.typing import NDArray
 from byogg.components import registries
 from byogg.depth.base import DepthEstimator
 from byogg.errors import ConfigError
+from byogg.geometry.se3 import inverse
 from byogg.grasp.base import GraspGenerator
 from byogg.hand.base import HandModel
 from byogg.odometry.base import Odometry
@@ -52,6 +59,12 @@ def _check_grasp_attempts(n: Any) -> int:
     return n
 
 
+def _check_search_every(n: Any) -> int:
+    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        raise ConfigError(f"search_every_frames: expected an integer >= 0 (0: off), got {n!r}")
+    return n
+
+
 @dataclass(frozen=True)
 class PipelineConfig:
     """Everything that defines a pipeline (loaded from TOML in :mod:`byogg.io.config`)."""
@@ -64,23 +77,27 @@ class PipelineConfig:
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     seed: int = 0
     grasp_attempts: int = 3
+    search_every_frames: int = 10
 
     def __post_init__(self) -> None:
         _check_grasp_attempts(self.grasp_attempts)
+        _check_search_every(self.search_every_frames)
 
 
 @dataclass(frozen=True)
 class Reference:
-    """What the pipeline computes at the trigger.
+    """What the pipeline computes at the trigger (or at a later frame, when the trigger frame gave no grasp).
 
     Attributes:
-        frame: F0.
-        depth: D0 (metres).
-        cloud: the sampled point cloud (F0 frame).
-        grasps: the candidates (F0 frame = world).
-        centres_m: (N, 3) grasp centres, cached for selection.
+        frame: the reference frame: F0, or a later frame of the approach (``search_every_frames``).
+        depth: its depth (metres).
+        cloud: the sampled point cloud (the reference frame's camera).
+        grasps: the candidates (world = F0 camera frame).
+        centres_m: (N, 3) grasp centres (world), cached for selection.
         timings_ms: ``depth``, ``pointcloud``, ``grasps`` (the last two summed over the attempts).
         grasp_attempts: clouds sampled and given to the generator (1 unless the first gave no grasp).
+        T_world_ref: (4, 4) the reference frame's camera in the world (the identity for F0).
+        searches: approach frames tried as the reference, this one included (0: F0 gave the grasps).
     """
 
     frame: RgbFrame
@@ -90,15 +107,25 @@ class Reference:
     centres_m: NDArray[np.float64]
     timings_ms: dict[str, float]
     grasp_attempts: int = 1
+    T_world_ref: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
+    searches: int = 0
+
+    def grasps_in_reference(self) -> GraspSet:
+        """The candidates in the reference frame's camera (to draw them on its image)."""
+        if np.array_equal(self.T_world_ref, np.eye(4)):
+            return self.grasps
+        return self.grasps.transformed(inverse(self.T_world_ref), frame="cam")
 
 
 @dataclass(frozen=True)
 class TrackStep:
-    """One approach step: the pose, the candidate, and the time it took (odometry + selection)."""
+    """One approach step: the pose (world), the candidate, the time it took (odometry + selection; a search
+    for a new reference is not counted) and whether this frame became the reference, with grasps."""
 
     odometry: OdometryResult
     selection: Selection
     elapsed_ms: float
+    new_reference: bool = False
 
 
 class Pipeline:
@@ -116,6 +143,7 @@ class Pipeline:
         seed: int = 0,
         names: Mapping[str, str] | None = None,
         grasp_attempts: int = 3,
+        search_every_frames: int = 10,
     ) -> None:
         self.depth = depth
         self.grasps = grasps
@@ -125,8 +153,14 @@ class Pipeline:
         self.selection_cfg = selection or SelectionConfig()
         self.seed = int(seed)
         self.grasp_attempts = _check_grasp_attempts(grasp_attempts)
+        self.search_every_frames = _check_search_every(search_every_frames)
         self.names = dict(names or {})
         self.reference: Reference | None = None
+        self._T_world_ref = np.eye(4)
+        self._points_world_m: NDArray[np.float64] | None = None
+        self._since_search = 0
+        self._searches = 0
+        self._rng = np.random.default_rng(self.seed)
 
     @classmethod
     def from_config(cls, cfg: PipelineConfig) -> Pipeline:
@@ -147,6 +181,7 @@ class Pipeline:
             selection=cfg.selection,
             seed=cfg.seed,
             grasp_attempts=cfg.grasp_attempts,
+            search_every_frames=cfg.search_every_frames,
             names={
                 "depth": cfg.depth.name,
                 "grasps": cfg.grasps.name,
@@ -155,47 +190,109 @@ class Pipeline:
             },
         )
 
-    def on_trigger(self, frame0: RgbFrame) -> Reference:
-        """Process the reference frame: D0, the cloud, the grasps; start the odometry at F0."""
-        rng = np.random.default_rng(self.seed)
+    def _reference_at(self, frame: RgbFrame, rng: np.random.Generator) -> Reference:
+        """Depth, cloud and grasps of ``frame`` (grasps in its camera frame; a new cloud sample while none)."""
         t0 = time.perf_counter()
-        depth0 = self.depth.predict(frame0)
+        depth = self.depth.predict(frame)
         t1 = time.perf_counter()
         t_cloud = t_grasps = 0.0
         attempts = 0
-        while True:  # a new sample of D0 while nothing is found
+        while True:  # a new sample of the depth while nothing is found
             attempts += 1
             ta = time.perf_counter()
-            cloud = depth_to_cloud(depth0, frame0.image_rgb_u8, cfg=self.cloud_cfg, rng=rng)
+            cloud = depth_to_cloud(depth, frame.image_rgb_u8, cfg=self.cloud_cfg, rng=rng)
             tb = time.perf_counter()
             grasps = self.grasps.generate(cloud, rng=rng)
             t_cloud, t_grasps = t_cloud + (tb - ta), t_grasps + (time.perf_counter() - tb)
             if len(grasps) or attempts >= self.grasp_attempts:
                 break
-        self.odometry.start(frame0, depth0)
-        self.reference = Reference(
-            frame=frame0,
-            depth=depth0,
+        return Reference(
+            frame=frame,
+            depth=depth,
             cloud=cloud,
             grasps=grasps,
             centres_m=grasps.centres_m(),
             timings_ms={"depth": 1e3 * (t1 - t0), "pointcloud": 1e3 * t_cloud, "grasps": 1e3 * t_grasps},
             grasp_attempts=attempts,
         )
+
+    def on_trigger(self, frame0: RgbFrame) -> Reference:
+        """Process the reference frame: D0, the cloud, the grasps; start the odometry at F0."""
+        self._rng = np.random.default_rng(self.seed)
+        self.reference = self._reference_at(frame0, self._rng)
+        self.odometry.start(frame0, self.reference.depth)
+        self._T_world_ref = np.eye(4)
+        self._points_world_m = None
+        self._since_search = self._searches = 0
         return self.reference
 
+    @property
+    def awaiting_grasps(self) -> bool:
+        """True while the reference has no grasp and later frames will be tried (``search_every_frames``)."""
+        return self.reference is not None and not len(self.reference.grasps) and self.search_every_frames > 0
+
+    def _search(self, frame: RgbFrame, T_world_cam: NDArray[np.float64]) -> bool:
+        """Try ``frame`` (tracked at ``T_world_cam``) as the new reference; True when it gave grasps."""
+        assert self.reference is not None
+        self._searches += 1
+        ref = self._reference_at(frame, self._rng)
+        if not len(ref.grasps):
+            return False
+        T = np.array(T_world_cam, dtype=np.float64)
+        grasps = ref.grasps.transformed(T, frame=self.reference.grasps.frame)
+        self.reference = Reference(
+            frame=frame,
+            depth=ref.depth,
+            cloud=ref.cloud,
+            grasps=grasps,
+            centres_m=grasps.centres_m(),
+            timings_ms=ref.timings_ms,
+            grasp_attempts=ref.grasp_attempts,
+            T_world_ref=T,
+            searches=self._searches,
+        )
+        self.odometry.start(frame, ref.depth)
+        self._T_world_ref = T
+        self._points_world_m = None
+        return True
+
+    def _cloud_world_m(self) -> NDArray[np.float64]:
+        """(M, 3) the reference cloud in the world (cached; the cloud itself for F0)."""
+        assert self.reference is not None
+        if self._points_world_m is None:
+            p, T = self.reference.cloud.points_cam_m, self._T_world_ref
+            self._points_world_m = (
+                p if np.array_equal(T, np.eye(4)) else p.astype(np.float64) @ T[:3, :3].T + T[:3, 3]
+            )
+        return self._points_world_m
+
     def track(self, frame: RgbFrame) -> TrackStep:
-        """One approach step (the hot loop: odometry + selection)."""
+        """One approach step (the hot loop: odometry + selection; while awaiting grasps, the search)."""
         if self.reference is None:
             raise RuntimeError("Pipeline.track called before on_trigger")
         t0 = time.perf_counter()
         odo = self.odometry.update(frame)
+        if not np.array_equal(self._T_world_ref, np.eye(4)):  # the odometry runs from the latest reference
+            odo = replace(odo, T_world_cam=self._T_world_ref @ odo.T_world_cam)
+        if self.awaiting_grasps:  # nothing to select yet; a search's time is in the new reference's timings
+            elapsed_ms = 1e3 * (time.perf_counter() - t0)
+            self._since_search += 1
+            found = False
+            if odo.tracking_ok and self._since_search >= self.search_every_frames:
+                self._since_search = 0
+                found = self._search(frame, odo.T_world_cam)
+            return TrackStep(
+                odometry=odo,
+                selection=Selection(None, float("inf"), False),
+                elapsed_ms=elapsed_ms,
+                new_reference=found,
+            )
         if odo.tracking_ok:
             ref, cfg = self.reference, self.selection_cfg
             sel = select_nearest(ref.centres_m, odo.position_m, cfg)
             if not sel.triggered and cfg.arrival_distance_m > 0:
                 arrived = select_on_arrival(
-                    ref.centres_m, ref.grasps.contacts_m, ref.cloud.points_cam_m, odo.T_world_cam, cfg
+                    ref.centres_m, ref.grasps.contacts_m, self._cloud_world_m(), odo.T_world_cam, cfg
                 )
                 sel = arrived if arrived.triggered else sel
             if sel.triggered and sel.index is not None:
@@ -209,7 +306,7 @@ class Pipeline:
                         sel = select_on_arrival(
                             ref.centres_m,
                             ref.grasps.contacts_m,
-                            ref.cloud.points_cam_m,
+                            self._cloud_world_m(),
                             odo.T_world_cam,
                             cfg,
                             mask,
@@ -239,3 +336,6 @@ class Pipeline:
     def reset(self) -> None:
         self.odometry.reset()
         self.reference = None
+        self._T_world_ref = np.eye(4)
+        self._points_world_m = None
+        self._since_search = self._searches = 0

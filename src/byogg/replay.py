@@ -162,7 +162,8 @@ def replay_sequence(
                 requested.clear()
                 trig_idx = frame.index
                 reference = pipeline.on_trigger(frame)
-                ctl.grasps_ready(t, len(reference.grasps))
+                if len(reference.grasps) or not pipeline.awaiting_grasps:  # else later frames are tried
+                    ctl.grasps_ready(t, len(reference.grasps))
                 poses.append(FramePose(frame.index, t, np.eye(4), True, None, float("inf")))
                 if ctl.state is not ControllerState.APPROACH:
                     break
@@ -171,6 +172,9 @@ def replay_sequence(
             # Approach: odometry + selection on every frame.
             st = pipeline.track(frame)
             track_ms.append(st.elapsed_ms)
+            if st.new_reference:  # a later frame gave the grasps (search_every_frames)
+                reference = pipeline.reference
+                ctl.grasps_ready(t, len(reference.grasps))
             sel = st.selection
             poses.append(FramePose(frame.index, t, np.array(st.odometry.T_world_cam), st.odometry.tracking_ok, sel.index, sel.distance_m))
             ctl.tracking(t, st.odometry.tracking_ok)
@@ -185,12 +189,14 @@ def replay_sequence(
 
         # Let the controller finish (fingers close, hold, home) or end the approach safely.
         if ctl.state is ControllerState.APPROACH:
-            ctl.abort(t_last, Outcome.NOT_REACHED)
+            ctl.abort(t_last, Outcome.NO_GRASPS if pipeline.awaiting_grasps else Outcome.NOT_REACHED)
         if ctl.state is not ControllerState.IDLE:
             ctl.tick(float(ctl.now_s or t_last) + cfg.max_run_s + 1.0)
         status = str(ctl.status) if ctl.status is not None else str(Outcome.NOT_TRIGGERED)
         if reference is None:
             status = str(Outcome.NOT_TRIGGERED)
+        elif not len(reference.grasps):  # no frame gave a grasp, whatever ended the approach
+            status = str(Outcome.NO_GRASPS)
         hand_log = [
             {"t_s": r.t_s, "op": r.op, "requested": r.requested, "clamped": r.clamped, "refused": r.refused}
             for r in hand.records

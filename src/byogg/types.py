@@ -270,6 +270,22 @@ class GraspSet:
         off = 0.5 * self.widths_m[:, None] * self.baselines
         return self.contacts_m + off + (self.convention.base_to_centre_m - self.convention.base_to_contact_m) * self.approaches
 
+    def transformed(self, T_new_old: NDArray[np.float64], frame: str | None = None) -> GraspSet:
+        """The same grasps in another frame: ``T_new_old`` (4, 4) rigid maps points of this set's frame to it."""
+        T = np.asarray(T_new_old, dtype=np.float64)
+        if T.shape != (4, 4):
+            raise ShapeError(f"transformed: T_new_old must be (4, 4), got {T.shape}", expected=(4, 4), actual=T.shape)
+        R, t = T[:3, :3], T[:3, 3]
+        return GraspSet(
+            contacts_m=self.contacts_m @ R.T + t,
+            approaches=self.approaches @ R.T,
+            baselines=self.baselines @ R.T,
+            widths_m=self.widths_m.copy(),
+            scores=self.scores.copy(),
+            frame=self.frame if frame is None else frame,
+            convention=self.convention,
+        )
+
     def subset(self, idx: NDArray[np.int64]) -> GraspSet:
         idx = np.asarray(idx, dtype=np.int64)
         return GraspSet(

@@ -91,3 +91,15 @@ def test_grasp_attempts_reach_the_pipeline(tmp_path):
     assert "--grasp-attempts" in r.output
     r = CliRunner().invoke(cli, BASE + ["--grasp-attempts", "0", "--out", str(tmp_path / "run")])
     assert r.exit_code == 2 and "--grasp-attempts" in r.output
+
+
+def test_search_every_frames_reaches_the_pipeline(tmp_path):
+    assert _pipeline(TrialConfig()).search_every_frames == TrialConfig().search_every_frames == 10
+    assert _pipeline(TrialConfig(search_every_frames=0)).search_every_frames == 0
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ConfigError, match="search-every-frames"):
+            TrialConfig(search_every_frames=bad)
+    r = CliRunner().invoke(cli, ["sim", "trials", "--help"])
+    assert "--search-every-frames" in r.output and "[default: 10" in " ".join(r.output.split())
+    r = CliRunner().invoke(cli, BASE + ["--search-every-frames", "-1", "--out", str(tmp_path / "run")])
+    assert r.exit_code == 2 and "--search-every-frames" in r.output and not (tmp_path / "run").exists()

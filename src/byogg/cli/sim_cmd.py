@@ -112,6 +112,14 @@ def _trial_components(config_path: Path | None, names: dict[str, str | None]) ->
     help="byogg: clouds sampled from D0 at the trigger until the generator finds a grasp (1: the authors' one).",
 )
 @click.option(
+    "--search-every-frames",
+    type=click.IntRange(min=0),
+    default=10,
+    show_default=True,
+    help="byogg: when the trigger frame gives no grasp, every N-th tracked approach frame is tried as the "
+    "reference until one gives grasps (0: never; the authors' controller ends the run).",
+)
+@click.option(
     "--right-hand-fold/--no-right-hand-fold",
     "right_hand_fold",
     default=True,
@@ -174,6 +182,7 @@ def trials_cmd(
     byogg_retry: str,
     ssc_retry: str,
     grasp_attempts: int,
+    search_every_frames: int,
     right_hand_fold: bool,
     wrist_plan: str,
     prefer_executable: bool,
@@ -207,6 +216,7 @@ def trials_cmd(
         byogg_retry=byogg_retry,
         ssc_retry=ssc_retry,
         grasp_attempts=grasp_attempts,
+        search_every_frames=search_every_frames,
         right_hand_fold_wps=right_hand_fold,
         wrist_plan=wrist_plan,
         prefer_executable=prefer_executable,

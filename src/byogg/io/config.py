@@ -3,6 +3,7 @@
 ```toml
 seed = 0
 grasp_attempts = 3      # clouds sampled from D0 until the generator finds a grasp (the authors: 1)
+search_every_frames = 10  # no grasp at the trigger: every 10th tracked approach frame is tried (0: off, the authors)
 [depth]                 # any stage: name + params of its config dataclass
 name = "sensor"
 params = { max_depth_m = 2.0 }
@@ -86,7 +87,8 @@ def _spec(data: Any, where: str, default: StageSpec) -> StageSpec:
 
 def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
     """Build a :class:`RunConfig` from a parsed TOML document (unknown keys are errors)."""
-    valid = set(_STAGES) | {"cloud", "selection", "controller", "trigger", "seed", "grasp_attempts"}
+    valid = set(_STAGES) | {"cloud", "selection", "controller", "trigger", "seed", "grasp_attempts",
+                                "search_every_frames"}
     unknown = sorted(set(data) - valid)
     if unknown:
         raise ConfigError(f"config: unknown section(s) {unknown}; valid: {sorted(valid)}")
@@ -105,6 +107,8 @@ def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
         kw["seed"] = data["seed"]
     if "grasp_attempts" in data:
         kw["grasp_attempts"] = data["grasp_attempts"]  # PipelineConfig checks it
+    if "search_every_frames" in data:
+        kw["search_every_frames"] = data["search_every_frames"]  # PipelineConfig checks it
     ctl = dataclass_from_table(ControllerConfig, data["controller"], "controller") if "controller" in data else ControllerConfig()
     trig = _spec(data["trigger"], "trigger", StageSpec("cocontraction")) if "trigger" in data else StageSpec("cocontraction")
     return RunConfig(pipeline=PipelineConfig(**kw), controller=ctl, trigger=trig)

@@ -75,6 +75,8 @@ def result_to_json(res: RunResult, *, sequence: str = "") -> dict[str, Any]:
         "sequence": sequence,
         "status": res.status,
         "trigger_frame": res.trigger_frame,
+        "reference_frame": res.reference.frame.index if res.reference is not None else None,
+        "reference_searches": res.reference.searches if res.reference is not None else 0,
         "grasp_frame": res.grasp_frame,
         "selected": sel,
         "hand": hand,
@@ -100,6 +102,9 @@ def summary_lines(res: RunResult) -> list[str]:
         return lines
     lines.append(f"trigger at frame {res.trigger_frame}; {len(g) if g is not None else 0} grasp candidates; "
                  f"{len(res.poses)} frames tracked ({sum(not p.tracking_ok for p in res.poses)} lost)")
+    if res.reference is not None and res.reference.searches:
+        lines.append(f"the trigger frame gave no grasp; the grasps come from frame {res.reference.frame.index} "
+                     f"({res.reference.searches} approach frames tried as the reference)")
     if res.grasp_frame is not None and res.selected is not None and g is not None:
         dt = res.poses[-1].timestamp_s - res.poses[0].timestamp_s
         gi = g[res.selected]
@@ -130,8 +135,13 @@ def write_run(out: str | Path, res: RunResult, *, sequence: str = "", gt_T_world
         g = res.reference.grasps if res.reference is not None else GraspSet.empty()
         write_json(tmp / "grasps.json", grasps_to_json(g))
         write_tum(tmp / "trajectory.txt", [p.timestamp_s for p in res.poses], [p.T_world_cam for p in res.poses])
+        T_world_image, points_world = None, None
         if res.reference is not None:
             frame0, depth0 = res.reference.frame, res.reference.depth.depth_m
+            points_world = res.reference.cloud.points_cam_m
+            if res.reference.searches:  # the grasps come from a later frame: drawn on it, the cloud in F0
+                T_world_image = res.reference.T_world_ref
+                points_world = points_world @ T_world_image[:3, :3].T + T_world_image[:3, 3]
         else:
             assert res.first_frame is not None
             frame0 = res.first_frame
@@ -154,9 +164,11 @@ def write_run(out: str | Path, res: RunResult, *, sequence: str = "", gt_T_world
             selected=res.selected,
             T_world_cams=[p.T_world_cam for p in res.poses],
             tracking_ok=[p.tracking_ok for p in res.poses],
-            points_m=res.reference.cloud.points_cam_m if res.reference is not None else None,
+            points_m=points_world,
             gt_T_world_cams=gt,
             text_lines=summary_lines(res),
             title=f"byogg run: {sequence}" if sequence else "byogg run",
+            T_world_image=T_world_image,
+            image_label="F0" if T_world_image is None else f"frame {frame0.index} (the reference)",
         )
     return out

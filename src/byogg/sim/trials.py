@@ -100,6 +100,7 @@ EXTRA_COLUMNS = (
     "n_frames",
     "n_grasps",
     "cloud_samples",
+    "searches",
     "wps_deg",
     "wfe_deg",
     "fingers_cmd",
@@ -135,6 +136,9 @@ class TrialConfig:
         depth, grasps, odometry: byogg's components (registry names).
         grasp_attempts: byogg: clouds the pipeline samples from D0 until the generator finds a grasp
             (:attr:`byogg.pipeline.PipelineConfig.grasp_attempts`; 1: the authors' single sample).
+        search_every_frames: byogg: when the trigger frame gives no grasp, every N-th tracked frame of the approach
+            is tried as the reference until one gives grasps (:attr:`byogg.pipeline.PipelineConfig.search_every_frames`;
+            0: never, the authors' controller).
         depth_params, grasps_params, odometry_params: their parameters (the fields of each component's config,
             e.g. ``{"weights": "runs/my_depth/model.onnx"}`` for ``tiny``; empty: the defaults). Checked here.
         camera: palm camera intrinsics (the pipeline's resolution).
@@ -220,6 +224,7 @@ class TrialConfig:
     grasps_params: dict[str, Any] = field(default_factory=dict)
     odometry_params: dict[str, Any] = field(default_factory=dict)
     grasp_attempts: int = 3
+    search_every_frames: int = 10
     camera: Intrinsics = HANNES_640x480
     t_grasp_s: float = 2.0
     trigger_distance_m: float = 0.08
@@ -291,6 +296,9 @@ class TrialConfig:
             raise ConfigError(f"retry_lift_m: expected in [0, 0.3] m, got {self.retry_lift_m!r}")
         if not (isinstance(self.grasp_attempts, int) and self.grasp_attempts >= 1):
             raise ConfigError(f"--grasp-attempts: expected an integer >= 1, got {self.grasp_attempts!r}")
+        sef = self.search_every_frames
+        if isinstance(sef, bool) or not isinstance(sef, int) or sef < 0:
+            raise ConfigError(f"--search-every-frames: expected an integer >= 0 (0: off), got {sef!r}")
         if not (isinstance(self.max_reach_draws, int) and self.max_reach_draws >= 1):
             raise ConfigError(f"max_reach_draws: expected an integer >= 1, got {self.max_reach_draws!r}")
         if not 0.0 <= self.creep_m <= 0.06:
@@ -360,6 +368,7 @@ class TrialResult:
     n_frames: int = 0
     n_grasps: int = 0
     cloud_samples: int = 0
+    searches: int = 0
     wps_deg: float = float("nan")
     wfe_deg: float = float("nan")
     fingers_cmd: int = 0
@@ -947,6 +956,7 @@ def _pipeline(cfg: TrialConfig):
         cfg.odometry,
         json.dumps([cfg.depth_params, cfg.grasps_params, cfg.odometry_params], sort_keys=True, default=str),
         cfg.grasp_attempts,
+        cfg.search_every_frames,
         cfg.trigger_distance_m,
         cfg.right_hand_fold_wps,
         cfg.wrist_plan,
@@ -972,6 +982,7 @@ def _pipeline(cfg: TrialConfig):
                 trigger_distance_m=cfg.trigger_distance_m, prefer_executable=cfg.prefer_executable
             ),
             grasp_attempts=cfg.grasp_attempts,
+            search_every_frames=cfg.search_every_frames,
         )
         _PIPELINES[key] = Pipeline.from_config(pc)
     return _PIPELINES[key]
@@ -1070,7 +1081,7 @@ def _attempts(w: _World, res: TrialResult, attempt, restart) -> TrialResult:
 #: The columns of ``trials.csv`` that describe one attempt (cleared before a new trigger, so that they describe
 #: the last attempt only).
 _ATTEMPT_COLUMNS = (
-    "approach_s", "n_frames", "n_grasps", "cloud_samples", "wps_deg", "wfe_deg", "fingers_cmd", "lift_m",
+    "approach_s", "n_frames", "n_grasps", "cloud_samples", "searches", "wps_deg", "wfe_deg", "fingers_cmd", "lift_m",
     "contacts", "wrap_stop", "grasp_error_m", "closing_axis_error_deg", "approach_error_deg", "aim_shift_m",
 )  # fmt: skip
 
@@ -1160,17 +1171,24 @@ def _byogg_attempt(
         return f"pipeline: {type(exc).__name__}"
     res.n_grasps = len(ref.grasps)
     res.cloud_samples = int(ref.grasp_attempts)
-    ctl.grasps_ready(w.t, len(ref.grasps))
-    if ctl.state is not ControllerState.APPROACH:
-        return "no_grasps"
-    # 3. the approach: render, track, select, until the distance trigger
+    if len(ref.grasps) or not pipe.awaiting_grasps:
+        ctl.grasps_ready(w.t, len(ref.grasps))
+        if ctl.state is not ControllerState.APPROACH:
+            return "no_grasps"
+    # 3. the approach: render, track, select, until the distance trigger; while the reference has no grasp the
+    # pipeline tries later frames as the reference (search_every_frames; the world stays F0)
     w.step_time(0.15)  # the user starts moving
-    state = {"frames": 1, "cmd": None}
+    state = {"frames": 1, "cmd": None, "T_mj_ref": T_mj_F0}
 
     def on_frame(k: int) -> bool:
         frame = w.render_frame(k)
         st = pipe.track(frame)
         state["frames"] += 1
+        if st.new_reference:  # where this reference frame really is (the user sees the object, not it)
+            state["T_mj_ref"] = w.sim.T_mj_cam()
+            res.n_grasps, res.searches = len(pipe.reference.grasps), pipe.reference.searches
+            res.cloud_samples = int(pipe.reference.grasp_attempts)
+            ctl.grasps_ready(w.t, len(pipe.reference.grasps))
         ctl.tracking(w.t, st.odometry.tracking_ok)
         if ctl.state is not ControllerState.APPROACH:
             return True
@@ -1179,9 +1197,9 @@ def _byogg_attempt(
         if sel.triggered and sel.index is not None:
             cmd, _ = pipe.map_grasp(sel.index, st.odometry.T_world_cam)
             state["cmd"] = cmd
-            state["grasp"] = ref.grasps[sel.index]
+            state["grasp"] = pipe.reference.grasps_in_reference()[sel.index]  # in the reference camera
             if log.isEnabledFor(logging.DEBUG):
-                g = ref.grasps[sel.index]
+                g = pipe.reference.grasps[sel.index]
                 mp = pipe.hand.solve(g, st.odometry.T_world_cam)
                 T_w = w.sim.T_mj_cam() @ inverse(
                     np.asarray(st.odometry.T_world_cam)
@@ -1227,6 +1245,8 @@ def _byogg_attempt(
     if cmd is None or ctl.state is not ControllerState.GRASPING:
         if ctl.state is ControllerState.APPROACH:
             ctl.abort(w.t)
+        if not len(pipe.reference.grasps):  # no later frame gave a grasp either
+            return "no_grasps"
         status = str(ctl.status) if ctl.status is not None else "not_reached"
         return "approach: " + (status if status != "aborted" else "no distance trigger")
     res.wps_deg, res.wfe_deg, res.fingers_cmd = float(cmd.wps_deg), float(cmd.wfe_deg), int(cmd.fingers_cmd)
@@ -1235,11 +1255,12 @@ def _byogg_attempt(
     w.step_time(w.subject.reaction_s(w.rng_user))
     tick(w.t)
     q_final = w.sim.wrist_targets_rad(cmd)
-    G_mj, R_H_des = _grasp_in_mj(state["grasp"], T_mj_F0)
+    ref, T_mj_ref = pipe.reference, state["T_mj_ref"]
+    G_mj, R_H_des = _grasp_in_mj(state["grasp"], T_mj_ref)
     if cfg.user_corrects_depth:
-        c_F0, res.aim_shift_m = seen_grasp_centre(state["grasp"], frame0.depth_sensor_m, ref.depth)
+        c_ref, res.aim_shift_m = seen_grasp_centre(state["grasp"], ref.frame.depth_sensor_m, ref.depth)
         if res.aim_shift_m != 0.0:
-            G_mj = T_mj_F0[:3, :3] @ c_F0 + T_mj_F0[:3, 3]
+            G_mj = T_mj_ref[:3, :3] @ c_ref + T_mj_ref[:3, 3]
     info = w.wrap(q_final, G_mj, R_H_des, w.plan.approach_mj, w.subject.wrap_speed_mps, tick=tick)
     _note_wrap(res, info)
     TH = w.sim.T_mj_grasp()

@@ -54,13 +54,15 @@ def write_summary_png(
     gt_T_world_cams: NDArray[np.float64] | None = None,
     text_lines: Sequence[str] = (),
     title: str = "",
+    T_world_image: NDArray[np.float64] | None = None,
+    image_label: str = "F0",
 ) -> None:
     """Render the summary figure to ``path`` (PNG).
 
     Args:
-        image0_rgb_u8: (H, W, 3) reference frame F0.
-        depth0_m: (H, W) depth used for F0, metres (0 = invalid).
-        intrinsics: camera of F0.
+        image0_rgb_u8: (H, W, 3) the reference frame (F0, or the later frame the grasps came from).
+        depth0_m: (H, W) its depth used for the grasps, metres (0 = invalid).
+        intrinsics: its camera.
         grasps: candidates in the F0 frame.
         selected: index of the selected grasp or None.
         T_world_cams: camera poses of the processed frames (F0 frame).
@@ -68,6 +70,8 @@ def write_summary_png(
         points_m: optional (N, 3) scene points (F0 frame) for the top view.
         gt_T_world_cams: optional ground-truth poses for comparison.
         text_lines: lines for the text box (status, command, timings).
+        T_world_image: (4, 4) the image's camera in the F0 frame (None: the image is F0).
+        image_label: what the image is called in its title.
     """
     import matplotlib
 
@@ -84,21 +88,25 @@ def write_summary_png(
 
     # F0 with grasps.
     ax_img.imshow(image0_rgb_u8)
-    lines = gripper_polylines(grasps)
+    lines = gripper_polylines(grasps)  # (N, L, 3) world (F0)
+    lines_img = lines
+    if T_world_image is not None:  # the image is a later reference frame: draw the grasps in its camera
+        T_img_world = np.linalg.inv(np.asarray(T_world_image, dtype=np.float64))
+        lines_img = lines @ T_img_world[:3, :3].T + T_img_world[:3, 3]
     for i in range(len(grasps)):
         if i == selected:
             continue
-        uv, z = intrinsics.project(lines[i])
+        uv, z = intrinsics.project(lines_img[i])
         if np.all(z > 0):
             ax_img.plot(uv[:, 0], uv[:, 1], "-", color=plt.cm.autumn(1 - grasps.scores[i]), lw=0.9, alpha=0.75)
     if selected is not None:
-        uv, z = intrinsics.project(lines[selected])
+        uv, z = intrinsics.project(lines_img[selected])
         if np.all(z > 0):
             ax_img.plot(uv[:, 0], uv[:, 1], "-", color="lime", lw=3.0)
             ax_img.plot(uv[:, 0], uv[:, 1], "-", color="black", lw=0.8)
     ax_img.set_xlim(0, intrinsics.width_px)
     ax_img.set_ylim(intrinsics.height_px, 0)
-    ax_img.set_title(f"F0 with {len(grasps)} grasp candidates (selected: green)")
+    ax_img.set_title(f"{image_label} with {len(grasps)} grasp candidates (selected: green)")
     ax_img.axis("off")
 
     # Depth.
