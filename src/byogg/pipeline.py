@@ -112,7 +112,7 @@ class Reference:
 
     def grasps_in_reference(self) -> GraspSet:
         """The candidates in the reference frame's camera (to draw them on its image)."""
-        if np.array_equal(self.T_world_ref, np.eye(4)):
+        if self.searches == 0:  # F0: the world
             return self.grasps
         return self.grasps.transformed(inverse(self.T_world_ref), frame="cam")
 
@@ -156,7 +156,7 @@ class Pipeline:
         self.search_every_frames = _check_search_every(search_every_frames)
         self.names = dict(names or {})
         self.reference: Reference | None = None
-        self._T_world_ref = np.eye(4)
+        self._T_world_ref: NDArray[np.float64] | None = None  # the latest reference in F0 (None: F0 itself)
         self._points_world_m: NDArray[np.float64] | None = None
         self._since_search = 0
         self._searches = 0
@@ -221,7 +221,7 @@ class Pipeline:
         self._rng = np.random.default_rng(self.seed)
         self.reference = self._reference_at(frame0, self._rng)
         self.odometry.start(frame0, self.reference.depth)
-        self._T_world_ref = np.eye(4)
+        self._T_world_ref = None
         self._points_world_m = None
         self._since_search = self._searches = 0
         return self.reference
@@ -261,9 +261,7 @@ class Pipeline:
         assert self.reference is not None
         if self._points_world_m is None:
             p, T = self.reference.cloud.points_cam_m, self._T_world_ref
-            self._points_world_m = (
-                p if np.array_equal(T, np.eye(4)) else p.astype(np.float64) @ T[:3, :3].T + T[:3, 3]
-            )
+            self._points_world_m = p if T is None else p.astype(np.float64) @ T[:3, :3].T + T[:3, 3]
         return self._points_world_m
 
     def track(self, frame: RgbFrame) -> TrackStep:
@@ -272,7 +270,7 @@ class Pipeline:
             raise RuntimeError("Pipeline.track called before on_trigger")
         t0 = time.perf_counter()
         odo = self.odometry.update(frame)
-        if not np.array_equal(self._T_world_ref, np.eye(4)):  # the odometry runs from the latest reference
+        if self._T_world_ref is not None:  # the odometry runs from the latest reference
             odo = replace(odo, T_world_cam=self._T_world_ref @ odo.T_world_cam)
         if self.awaiting_grasps:  # nothing to select yet; a search's time is in the new reference's timings
             elapsed_ms = 1e3 * (time.perf_counter() - t0)
@@ -336,6 +334,6 @@ class Pipeline:
     def reset(self) -> None:
         self.odometry.reset()
         self.reference = None
-        self._T_world_ref = np.eye(4)
+        self._T_world_ref = None
         self._points_world_m = None
         self._since_search = self._searches = 0
