@@ -49,16 +49,20 @@ def T_true(i: int) -> np.ndarray:
 
 
 class TrueOdometry:
-    """Reports the true pose of each frame relative to the frame it was started on; records the starts."""
+    """Reports the true pose of each frame relative to the frame it was started on; records the starts and, per
+    start, the frames it was given."""
 
     def __init__(self) -> None:
         self.starts: list[int] = []
+        self.updates: dict[int, list[int]] = {}
 
     def start(self, frame0, depth0):  # noqa: ANN001
         self.starts.append(frame0.index)
+        self.updates[frame0.index] = []
         return OdometryResult(T_world_cam=np.eye(4), tracking_ok=True, timestamp_s=frame0.timestamp_s)
 
     def update(self, frame):  # noqa: ANN001
+        self.updates[self.starts[-1]].append(frame.index)
         T = np.linalg.inv(T_true(self.starts[-1])) @ T_true(frame.index)
         return OdometryResult(
             T_world_cam=T, tracking_ok=True, timestamp_s=frame.timestamp_s, index=frame.index
@@ -99,11 +103,14 @@ def test_a_later_frame_becomes_the_reference_and_the_world_stays_f0():
     pipe, gen, odo = _pipe(first_frame=7, every=3)
     ref0 = pipe.on_trigger(_frame(0))
     assert len(ref0.grasps) == 0 and pipe.awaiting_grasps
-    steps = {i: pipe.track(_frame(i)) for i in range(1, 13)}
-    # tried on frames 3, 6, 9 (every third tracked frame); 9 is the first at or after 7
+    steps = {i: pipe.track(_frame(i)) for i in range(1, 16)}
+    # tried on frames 3, 6, 9 (every third tracked frame); 9 is the first at or after 7. Its grasps count three
+    # frames later (its compute time), at frame 12, when the odometry starts again at frame 9, with its depth, and
+    # catches up on frames 10-12
     assert gen.frames == [0, 3, 6, 9]
-    assert [i for i, s in steps.items() if s.new_reference] == [9]
-    assert odo.starts == [0, 9]  # the odometry starts again at the new reference, with its depth
+    assert [i for i, s in steps.items() if s.new_reference] == [12]
+    assert odo.starts == [0, 9]
+    assert odo.updates == {0: list(range(1, 13)), 9: list(range(10, 16))}
     ref = pipe.reference
     assert ref.frame.index == 9 and ref.searches == 3 and not pipe.awaiting_grasps
     np.testing.assert_allclose(ref.T_world_ref, T_true(9), atol=1e-12)
@@ -116,10 +123,10 @@ def test_a_later_frame_becomes_the_reference_and_the_world_stays_f0():
     for i, s in steps.items():
         np.testing.assert_allclose(s.odometry.T_world_cam, T_true(i), atol=1e-12)
     # while awaiting there is no candidate; afterwards the selection sees the grasp
-    assert all(s.selection.index is None for i, s in steps.items() if i <= 9)
-    assert steps[12].selection.index == 0
+    assert all(s.selection.index is None for i, s in steps.items() if i <= 12)
+    assert steps[15].selection.index == 0
     np.testing.assert_allclose(
-        steps[12].selection.distance_m, np.linalg.norm(ref.centres_m[0] - T_true(12)[:3, 3])
+        steps[15].selection.distance_m, np.linalg.norm(ref.centres_m[0] - T_true(15)[:3, 3])
     )
 
 

@@ -10,10 +10,11 @@ from the registries). The stages it calls, per DESIGN.md §1:
   sample once);
 * with ``search_every_frames`` = N > 0, when the trigger frame still gives no grasp, every N-th frame of the
   approach that the odometry tracks is tried as a new reference (its depth, cloud, generator), until one
-  gives grasps or the controller ends the approach. The world stays the trigger frame's camera (F0): the new
-  reference's pose in it is the odometry's, its grasps are carried into F0, and the odometry starts again at
-  the new reference with its depth (:attr:`Reference.T_world_ref`). The authors' controller ends the run
-  when the trigger frame gives no grasp (``search_every_frames = 0``);
+  gives grasps or the controller ends the approach. A try is given N frames to compute (one in flight at a
+  time): its grasps count N frames after its own, when the odometry starts again at the new reference, with
+  its depth, and catches up on the frames in between. The world stays the trigger frame's camera (F0): the
+  new reference's pose in it is the odometry's, its grasps are carried into F0 (:attr:`Reference.T_world_ref`).
+  The authors' controller ends the run when the trigger frame gives no grasp (``search_every_frames = 0``);
 * on every later frame: odometry pose -> nearest grasp -> distance trigger; with
   ``selection.prefer_executable`` and a hand model that offers ``executable_mask(grasps,
   T_world_cam)`` (optional, not part of :class:`byogg.hand.base.HandModel`), the nearest grasp the
@@ -160,6 +161,8 @@ class Pipeline:
         self._points_world_m: NDArray[np.float64] | None = None
         self._since_search = 0
         self._searches = 0
+        self._pending: Reference | None = None  # a try that gave grasps, and the frames since it
+        self._pending_frames: list[RgbFrame] = []
         self._rng = np.random.default_rng(self.seed)
 
     @classmethod
@@ -224,6 +227,7 @@ class Pipeline:
         self._T_world_ref = None
         self._points_world_m = None
         self._since_search = self._searches = 0
+        self._pending, self._pending_frames = None, []
         return self.reference
 
     @property
@@ -231,16 +235,16 @@ class Pipeline:
         """True while the reference has no grasp and later frames will be tried (``search_every_frames``)."""
         return self.reference is not None and not len(self.reference.grasps) and self.search_every_frames > 0
 
-    def _search(self, frame: RgbFrame, T_world_cam: NDArray[np.float64]) -> bool:
-        """Try ``frame`` (tracked at ``T_world_cam``) as the new reference; True when it gave grasps."""
+    def _try(self, frame: RgbFrame, T_world_cam: NDArray[np.float64]) -> Reference | None:
+        """``frame`` (tracked at ``T_world_cam``) as a new reference, its grasps carried into F0; None: no grasp."""
         assert self.reference is not None
         self._searches += 1
         ref = self._reference_at(frame, self._rng)
         if not len(ref.grasps):
-            return False
+            return None
         T = np.array(T_world_cam, dtype=np.float64)
         grasps = ref.grasps.transformed(T, frame=self.reference.grasps.frame)
-        self.reference = Reference(
+        return Reference(
             frame=frame,
             depth=ref.depth,
             cloud=ref.cloud,
@@ -251,10 +255,15 @@ class Pipeline:
             T_world_ref=T,
             searches=self._searches,
         )
-        self.odometry.start(frame, ref.depth)
-        self._T_world_ref = T
-        self._points_world_m = None
-        return True
+
+    def _adopt(self, ref: Reference, frames_since: list[RgbFrame]) -> OdometryResult:
+        """Make ``ref`` the reference: the odometry starts at its frame with its depth and catches up on the
+        frames that came while it was computed; returns the last one's pose (world)."""
+        self.reference, self._T_world_ref, self._points_world_m = ref, ref.T_world_ref, None
+        odo = self.odometry.start(ref.frame, ref.depth)
+        for f in frames_since:
+            odo = self.odometry.update(f)
+        return replace(odo, T_world_cam=ref.T_world_ref @ odo.T_world_cam)
 
     def _cloud_world_m(self) -> NDArray[np.float64]:
         """(M, 3) the reference cloud in the world (cached; the cloud itself for F0)."""
@@ -274,11 +283,17 @@ class Pipeline:
             odo = replace(odo, T_world_cam=self._T_world_ref @ odo.T_world_cam)
         if self.awaiting_grasps:  # nothing to select yet; a search's time is in the new reference's timings
             elapsed_ms = 1e3 * (time.perf_counter() - t0)
-            self._since_search += 1
             found = False
-            if odo.tracking_ok and self._since_search >= self.search_every_frames:
-                self._since_search = 0
-                found = self._search(frame, odo.T_world_cam)
+            if self._pending is not None:  # a try gave grasps: they count once its compute time has passed
+                self._pending_frames.append(frame)
+                if len(self._pending_frames) >= self.search_every_frames:
+                    odo = self._adopt(self._pending, self._pending_frames)
+                    self._pending, self._pending_frames, found = None, [], True
+            else:
+                self._since_search += 1
+                if odo.tracking_ok and self._since_search >= self.search_every_frames:
+                    self._since_search = 0
+                    self._pending = self._try(frame, odo.T_world_cam)
             return TrackStep(
                 odometry=odo,
                 selection=Selection(None, float("inf"), False),
@@ -337,3 +352,4 @@ class Pipeline:
         self._T_world_ref = None
         self._points_world_m = None
         self._since_search = self._searches = 0
+        self._pending, self._pending_frames = None, []

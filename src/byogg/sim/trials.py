@@ -1179,13 +1179,16 @@ def _byogg_attempt(
     # pipeline tries later frames as the reference (search_every_frames; the world stays F0)
     w.step_time(0.15)  # the user starts moving
     state = {"frames": 1, "cmd": None, "T_mj_ref": T_mj_F0}
+    T_mj_at: dict[float, np.ndarray] = {}  # where each approach frame really was, by its time
 
     def on_frame(k: int) -> bool:
         frame = w.render_frame(k)
+        if pipe.awaiting_grasps:
+            T_mj_at[frame.timestamp_s] = w.sim.T_mj_cam()
         st = pipe.track(frame)
         state["frames"] += 1
-        if st.new_reference:  # where this reference frame really is (the user sees the object, not it)
-            state["T_mj_ref"] = w.sim.T_mj_cam()
+        if st.new_reference:  # a later frame's grasps, computed while the hand moved on: where it really was
+            state["T_mj_ref"] = T_mj_at[pipe.reference.frame.timestamp_s]
             res.n_grasps, res.searches = len(pipe.reference.grasps), pipe.reference.searches
             res.cloud_samples = int(pipe.reference.grasp_attempts)
             ctl.grasps_ready(w.t, len(pipe.reference.grasps))
