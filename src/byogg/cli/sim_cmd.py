@@ -117,7 +117,8 @@ def _trial_components(config_path: Path | None, names: dict[str, str | None]) ->
     default=10,
     show_default=True,
     help="byogg: when the trigger frame gives no grasp, every N-th tracked approach frame is tried as the "
-    "reference until one gives grasps (0: never; the authors' controller ends the run).",
+    "reference until one gives grasps, which count N frames later (its compute time; 0: never, the authors' "
+    "controller ends the run).",
 )
 @click.option(
     "--right-hand-fold/--no-right-hand-fold",

@@ -137,8 +137,8 @@ class TrialConfig:
         grasp_attempts: byogg: clouds the pipeline samples from D0 until the generator finds a grasp
             (:attr:`byogg.pipeline.PipelineConfig.grasp_attempts`; 1: the authors' single sample).
         search_every_frames: byogg: when the trigger frame gives no grasp, every N-th tracked frame of the approach
-            is tried as the reference until one gives grasps (:attr:`byogg.pipeline.PipelineConfig.search_every_frames`;
-            0: never, the authors' controller).
+            is tried as the reference until one gives grasps, which count N frames later
+            (:attr:`byogg.pipeline.PipelineConfig.search_every_frames`; 0: never, the authors' controller).
         depth_params, grasps_params, odometry_params: their parameters (the fields of each component's config,
             e.g. ``{"weights": "runs/my_depth/model.onnx"}`` for ``tiny``; empty: the defaults). Checked here.
         camera: palm camera intrinsics (the pipeline's resolution).
