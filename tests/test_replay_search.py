@@ -45,10 +45,10 @@ def test_a_later_reference_grasps_and_the_world_stays_f0(analytic_seq, tmp_path)
     base, _, _ = _run(root, tmp_path / "base", every=2, first_frame=0)
     res, blind, run = _run(root, tmp_path / "late", every=2, first_frame=5)
     assert base["status"] == res["status"] == "grasped"
-    assert base["reference_frame"] == 0 and base["reference_searches"] == 0
+    assert base["reference_frame"] == 0 and base["searches"] == 0
     # frame 0 (3 cloud samples), then every second tracked frame until one at or after frame 5
     assert blind.frames == [0, 2, 4, 6]
-    assert res["trigger_frame"] == 0 and res["reference_frame"] == 6 and res["reference_searches"] == 3
+    assert res["trigger_frame"] == 0 and res["reference_frame"] == 6 and res["searches"] == 3
     # the trajectory is every processed frame from the trigger on, in F0, as without the search
     ts, Ts = read_tum(tmp_path / "late" / "trajectory.txt")
     assert len(ts) == res["grasp_frame"] + 1 and ts[0] == 0.0
@@ -69,5 +69,6 @@ def test_no_frame_gives_a_grasp(analytic_seq, tmp_path):
     res, blind, _ = _run(root, tmp_path / "none", every=10, first_frame=10**6)
     assert res["status"] == "no_grasps" and res["selected"] is None and res["hand"] is None
     assert blind.frames == [0, 10, 20, 30]  # the 40-frame sequence, every tenth tracked frame
+    assert res["searches"] == 3 and res["reference_frame"] == 0
     ops = [r["op"] for r in res["hand_log"]]
     assert ops and ops[-1] == "go_home" and "send" not in ops

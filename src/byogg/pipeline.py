@@ -231,6 +231,11 @@ class Pipeline:
         return self.reference
 
     @property
+    def searches(self) -> int:
+        """Approach frames tried as the reference since the trigger (0 when the trigger frame gave grasps)."""
+        return self._searches
+
+    @property
     def awaiting_grasps(self) -> bool:
         """True while the reference has no grasp and later frames will be tried (``search_every_frames``)."""
         return self.reference is not None and not len(self.reference.grasps) and self.search_every_frames > 0

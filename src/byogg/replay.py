@@ -63,6 +63,7 @@ class RunResult:
     hand_log: list[dict[str, Any]] = field(default_factory=list)
     transitions: list[dict[str, Any]] = field(default_factory=list)
     n_frames: int = 0
+    searches: int = 0
     selection_rule: str | None = None
     executable_preferred: bool | None = None
 
@@ -230,6 +231,7 @@ def replay_sequence(
         hand_log=hand_log,
         transitions=transitions,
         n_frames=n,
+        searches=pipeline.searches,
     )
 
 

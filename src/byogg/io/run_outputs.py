@@ -76,7 +76,7 @@ def result_to_json(res: RunResult, *, sequence: str = "") -> dict[str, Any]:
         "status": res.status,
         "trigger_frame": res.trigger_frame,
         "reference_frame": res.reference.frame.index if res.reference is not None else None,
-        "reference_searches": res.reference.searches if res.reference is not None else 0,
+        "searches": res.searches,
         "grasp_frame": res.grasp_frame,
         "selected": sel,
         "hand": hand,
@@ -104,7 +104,9 @@ def summary_lines(res: RunResult) -> list[str]:
                  f"{len(res.poses)} frames tracked ({sum(not p.tracking_ok for p in res.poses)} lost)")
     if res.reference is not None and res.reference.searches:
         lines.append(f"the trigger frame gave no grasp; the grasps come from frame {res.reference.frame.index} "
-                     f"({res.reference.searches} approach frames tried as the reference)")
+                     f"({res.searches} approach frames tried as the reference)")
+    elif res.searches:
+        lines.append(f"the trigger frame gave no grasp, nor did the {res.searches} approach frames tried after it")
     if res.grasp_frame is not None and res.selected is not None and g is not None:
         dt = res.poses[-1].timestamp_s - res.poses[0].timestamp_s
         gi = g[res.selected]

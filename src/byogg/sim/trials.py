@@ -1189,7 +1189,7 @@ def _byogg_attempt(
         state["frames"] += 1
         if st.new_reference:  # a later frame's grasps, computed while the hand moved on: where it really was
             state["T_mj_ref"] = T_mj_at[pipe.reference.frame.timestamp_s]
-            res.n_grasps, res.searches = len(pipe.reference.grasps), pipe.reference.searches
+            res.n_grasps = len(pipe.reference.grasps)
             res.cloud_samples = int(pipe.reference.grasp_attempts)
             ctl.grasps_ready(w.t, len(pipe.reference.grasps))
         ctl.tracking(w.t, st.odometry.tracking_ok)
@@ -1239,7 +1239,7 @@ def _byogg_attempt(
             return on_frame(k) or w.sim.contact_force_other() > cfg.stop_force_n
 
         w.follow_path(hold, 30.0, on_hold)
-    res.n_frames = int(state["frames"])
+    res.n_frames, res.searches = int(state["frames"]), pipe.searches
     log.debug(
         "trial %d: closest grasp during the approach %.3f m", spec.trial, state.get("min_d", float("nan"))
     )
