@@ -66,9 +66,10 @@ def test_a_later_reference_grasps_and_the_world_stays_f0(analytic_seq, tmp_path)
 
 def test_no_frame_gives_a_grasp(analytic_seq, tmp_path):
     root, _, _ = analytic_seq
-    res, blind, _ = _run(root, tmp_path / "none", every=10, first_frame=10**6)
+    res, blind, run = _run(root, tmp_path / "none", every=10, first_frame=10**6)
     assert res["status"] == "no_grasps" and res["selected"] is None and res["hand"] is None
     assert blind.frames == [0, 10, 20, 30]  # the 40-frame sequence, every tenth tracked frame
     assert res["searches"] == 3 and res["reference_frame"] == 0
+    assert "nor did the 3 approach frames tried after it" in " ".join(summary_lines(run))
     ops = [r["op"] for r in res["hand_log"]]
     assert ops and ops[-1] == "go_home" and "send" not in ops

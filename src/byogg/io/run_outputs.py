@@ -92,6 +92,10 @@ def result_to_json(res: RunResult, *, sequence: str = "") -> dict[str, Any]:
     }
 
 
+def _frames(n: int) -> str:
+    return f"{n} approach frame" + ("" if n == 1 else "s")
+
+
 def summary_lines(res: RunResult) -> list[str]:
     """The short human summary (also printed by the CLI)."""
     g = res.reference.grasps if res.reference is not None else None
@@ -104,9 +108,9 @@ def summary_lines(res: RunResult) -> list[str]:
                  f"{len(res.poses)} frames tracked ({sum(not p.tracking_ok for p in res.poses)} lost)")
     if res.reference is not None and res.reference.searches:
         lines.append(f"the trigger frame gave no grasp; the grasps come from frame {res.reference.frame.index} "
-                     f"({res.searches} approach frames tried as the reference)")
+                     f"({_frames(res.searches)} tried as the reference)")
     elif res.searches:
-        lines.append(f"the trigger frame gave no grasp, nor did the {res.searches} approach frames tried after it")
+        lines.append(f"the trigger frame gave no grasp, nor did the {_frames(res.searches)} tried after it")
     if res.grasp_frame is not None and res.selected is not None and g is not None:
         dt = res.poses[-1].timestamp_s - res.poses[0].timestamp_s
         gi = g[res.selected]
