@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from byogg.components import registries
 from byogg.depth.base import DepthEstimator
 from byogg.errors import ConfigError
-from byogg.geometry.se3 import inverse
+from byogg.geometry.se3 import inverse, transform_points
 from byogg.grasp.base import GraspGenerator
 from byogg.hand.base import HandModel
 from byogg.odometry.base import Odometry
@@ -249,17 +249,7 @@ class Pipeline:
             return None
         T = np.array(T_world_cam, dtype=np.float64)
         grasps = ref.grasps.transformed(T, frame=self.reference.grasps.frame)
-        return Reference(
-            frame=frame,
-            depth=ref.depth,
-            cloud=ref.cloud,
-            grasps=grasps,
-            centres_m=grasps.centres_m(),
-            timings_ms=ref.timings_ms,
-            grasp_attempts=ref.grasp_attempts,
-            T_world_ref=T,
-            searches=self._searches,
-        )
+        return replace(ref, grasps=grasps, centres_m=grasps.centres_m(), T_world_ref=T, searches=self._searches)
 
     def _adopt(self, ref: Reference, frames_since: list[RgbFrame]) -> OdometryResult:
         """Make ``ref`` the reference: the odometry starts at its frame with its depth and catches up on the
@@ -275,7 +265,7 @@ class Pipeline:
         assert self.reference is not None
         if self._points_world_m is None:
             p, T = self.reference.cloud.points_cam_m, self._T_world_ref
-            self._points_world_m = p if T is None else p.astype(np.float64) @ T[:3, :3].T + T[:3, 3]
+            self._points_world_m = p if T is None else transform_points(T, p)
         return self._points_world_m
 
     def track(self, frame: RgbFrame) -> TrackStep:

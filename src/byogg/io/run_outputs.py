@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from byogg import __version__
+from byogg.geometry.se3 import transform_points
 from byogg.io.images import write_depth_png
 from byogg.io.outputs import AtomicDir, write_json
 from byogg.io.trajectory import write_tum
@@ -147,7 +148,7 @@ def write_run(out: str | Path, res: RunResult, *, sequence: str = "", gt_T_world
             points_world = res.reference.cloud.points_cam_m
             if res.reference.searches:  # the grasps come from a later frame: drawn on it, the cloud in F0
                 T_world_image = res.reference.T_world_ref
-                points_world = points_world @ T_world_image[:3, :3].T + T_world_image[:3, 3]
+                points_world = transform_points(T_world_image, points_world)
         else:
             assert res.first_frame is not None
             frame0 = res.first_frame

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.geometry.camera import Intrinsics
+from byogg.geometry.se3 import inverse, transform_points
 from byogg.types import GraspSet
 
 __all__ = ["gripper_polylines", "write_summary_png"]
@@ -91,8 +92,7 @@ def write_summary_png(
     lines = gripper_polylines(grasps)  # (N, L, 3) world (F0)
     lines_img = lines
     if T_world_image is not None:  # the image is a later reference frame: draw the grasps in its camera
-        T_img_world = np.linalg.inv(np.asarray(T_world_image, dtype=np.float64))
-        lines_img = lines @ T_img_world[:3, :3].T + T_img_world[:3, 3]
+        lines_img = transform_points(inverse(T_world_image), lines.reshape(-1, 3)).reshape(lines.shape)
     for i in range(len(grasps)):
         if i == selected:
             continue
