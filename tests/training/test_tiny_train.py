@@ -263,19 +263,21 @@ def test_lr_schedule():
 
 
 def test_several_training_folders(planes, tmp_path):
-    """--data A --data B: the folders' images in that order; one camera only; the config records both."""
+    """--data A --data B: the folders' images in that order, each with its folder's camera; the config records both."""
     other = write_planes(tmp_path / "other", n=3, seed=5)
     both = DepthFolder([planes, other], (32, 24))
     a, b = DepthFolder(planes, (32, 24)), DepthFolder(other, (32, 24))
-    assert len(both) == 9 and both.intrinsics == a.intrinsics
+    assert len(both) == 9 and both.cameras == a.cameras + b.cameras
     np.testing.assert_array_equal(both.depth_mm, np.concatenate([a.depth_mm, b.depth_mm]))
     assert DepthFolder([planes, other], (32, 24), limit=7).depth_mm.shape[0] == 7
     cam = write_planes(tmp_path / "cam", n=2, size=(64, 48))
     write_intrinsics(
         cam / "intrinsics.txt", Intrinsics(fx=80.0, fy=80.0, cx=31.5, cy=23.5, width_px=64, height_px=48)
     )
-    with pytest.raises(InputError, match="another camera"):
-        DepthFolder([planes, cam], (32, 24))
+    mixed = DepthFolder([planes, cam], (32, 24))  # another camera, at another size: scaled to the training size
+    np.testing.assert_allclose(mixed.item(0)[2], [30.0, 30.0, 15.5, 11.5])  # 60 px at 64x48 -> 30 px at 32x24
+    np.testing.assert_allclose(mixed.item(6)[2], [40.0, 40.0, 15.5, 11.5])  # 80 px at 64x48 -> 40 px
+    assert mixed.camera_index.tolist() == [0] * 6 + [1] * 2
     cfg = replace(small_cfg(planes), data=replace(small_cfg(planes).data, limit_train=0))
     out = tmp_path / "run"
     res = train_depth(cfg, out, data=[planes, other], progress=False)  # 9 images / batch 2 = 4 steps

@@ -20,7 +20,7 @@ def train_group() -> None:
     multiple=True,
     type=click.Path(path_type=Path),
     help="Training folder (byogg synth depth-dataset layout: rgb/, depth/, intrinsics.txt); repeat it to "
-    "train on several folders of one camera, read in the order given.",
+    "train on several folders (of one camera or several), read in the order given.",
 )
 @click.option(
     "--config", "config_path", required=True, type=click.Path(path_type=Path), help="Training recipe (TOML)."
@@ -201,6 +201,17 @@ def train_export_cmd(
             prev["config"].get("train", {}).get("seed")
         )
         parent = parent["init_from"]
+        # `byogg train import-onnx`: the exported file's own recipe goes on the chain
+        if "imported_from" in prev:
+            parent["imported_from"] = prev["imported_from"]
+            old = prev.get("recipe") or {}
+            if old.get("init_from"):
+                parent["init_from"] = old["init_from"]
+            for key, seed in (old.get("seeds") or {}).items():
+                if key.startswith("init_train"):
+                    k = 1 if key == "init_train" else int(key.rsplit("_", 1)[1])
+                    seeds[f"init_train_{level + k}"] = seed
+            break
         pm = prev["config"].get("model", {})
         init = pm.get("encoder_checkpoint") or pm.get("decoder_checkpoint")
     if test_metrics is not None:
@@ -211,4 +222,81 @@ def train_export_cmd(
     click.echo(
         f"onnx: {out} ({out.stat().st_size / 1e6:.2f} MB, {n_params / 1e6:.2f} M params, "
         f"max |onnx - torch| = {diff:.2e} m); recipe: {out.with_suffix('.json')}"
+    )
+
+
+@train_group.command("import-onnx")
+@click.argument("onnx_file", type=click.Path(path_type=Path))
+@click.option(
+    "--data",
+    "data",
+    required=True,
+    multiple=True,
+    type=click.Path(path_type=Path),
+    help="Calibration folder(s) (depth-dataset layout): the BatchNorm statistics are measured on their images.",
+)
+@click.option(
+    "--images", default=256, show_default=True, type=click.IntRange(min=16), help="Calibration images."
+)
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="Checkpoint to write (.pt).")
+def train_import_onnx_cmd(onnx_file: Path, data: tuple[Path, ...], images: int, out: Path) -> None:
+    """A training checkpoint from an exported `tiny` ONNX file (e.g. the shipped weights), to fine-tune it.
+
+    The export folded BatchNorm into the convolutions; it is unfolded with statistics measured on the
+    calibration images (byogg.training.onnx_import). Use OUT as model.encoder_checkpoint and
+    decoder_checkpoint (decoder = "checkpoint") of a training config.
+    """
+    import hashlib
+    import math
+
+    import numpy as np
+
+    from byogg.errors import InputError, require_package
+
+    require_package("torch", "torch")
+    require_package("onnx", "torch")
+    import torch
+
+    from byogg.io.atomic import atomic_path
+    from byogg.training.data import DepthFolder
+    from byogg.training.export import compare_onnx
+    from byogg.training.onnx_import import net_config_of_recipe, recipe_of, tiny_from_onnx
+
+    if not onnx_file.is_file():
+        raise InputError(f"{onnx_file}: ONNX weights file not found")
+    recipe = recipe_of(onnx_file)
+    cfg = net_config_of_recipe(recipe, onnx_file.with_suffix(".json"))
+    size = tuple(recipe.get("input_size_wh") or recipe["config"]["data"]["input_size_wh"])
+    per = math.ceil(images / len(data))
+    xs, ks = [], []
+    for folder in data:
+        d = DepthFolder(folder, size, limit=per)  # the first images of each folder
+        xs.append(torch.from_numpy(d.rgb_u8).permute(0, 3, 1, 2).float() / 255.0)
+        ks.append(torch.from_numpy(np.stack([d.item(i)[2] for i in range(len(d))])))
+    x, K = torch.cat(xs)[:images], torch.cat(ks)[:images]
+    net = tiny_from_onnx(onnx_file, x, K, cfg)
+    diff = compare_onnx(net, onnx_file, x[:4], K[:4])
+    saved = dict(recipe["config"])
+    best = (recipe.get("checkpoint") or {}).get("best")
+    obj = {
+        "model": net.state_dict(),
+        "config": saved,
+        "epoch": (recipe.get("checkpoint") or {}).get("epoch"),
+        "best": best,
+        "imported_from": {
+            "onnx": str(onnx_file),
+            "onnx_sha256": hashlib.sha256(onnx_file.read_bytes()).hexdigest(),
+            "calibration": [str(f) for f in data],
+            "calibration_images": int(x.shape[0]),
+            "max_abs_vs_onnx_m": diff,
+        },
+        "recipe": recipe,
+        "torch": str(torch.__version__),
+    }
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out) as tmp:
+        torch.save(obj, tmp)
+    click.echo(
+        f"checkpoint: {out} (from {onnx_file}, BatchNorm measured on {x.shape[0]} images, "
+        f"max |torch - onnx| = {diff:.2e} m)"
     )

@@ -1,8 +1,9 @@
 """Reading a depth-dataset folder for training, and the augmentations.
 
 Folder layout (``byogg synth depth-dataset``, DESIGN.md §3 style): ``rgb/*.png|jpg``, ``depth/*.png``
-(uint16 mm, 0 = no value, same stem), ``intrinsics.txt`` (one camera for all images); read and checked
-by :func:`byogg.io.sequence.open_depth_dataset`.
+(uint16 mm, 0 = no value, same stem), ``intrinsics.txt`` (one camera for all images of a folder); read and
+checked by :func:`byogg.io.sequence.open_depth_dataset`. Folders of different cameras train together: each
+image keeps its folder's intrinsics, scaled to the training size.
 Images are resized once to the training size with the same function the ``tiny`` component uses
 (:func:`byogg.depth.tiny.resize_rgb`; depth by nearest neighbour) and kept in memory.
 """
@@ -41,12 +42,12 @@ class DepthFolder:
     Attributes:
         rgb_u8: (N, h, w, 3) uint8.
         depth_mm: (N, h, w) uint16 millimetres (0 = no value).
-        intrinsics: camera of the resized images.
+        cameras: each folder's camera at ``size_wh`` (the resized images'), in the order of the folders.
+        camera_index: (N,) int, the camera of each image (an index into ``cameras``).
         names: file stems.
 
     Raises:
-        InputError: a folder :func:`byogg.io.sequence.open_depth_dataset` rejects, or folders of different
-            cameras (their intrinsics at ``size_wh`` differ).
+        InputError: a folder :func:`byogg.io.sequence.open_depth_dataset` rejects.
     """
 
     def __init__(
@@ -63,14 +64,10 @@ class DepthFolder:
             raise InputError("depth dataset: no folder given")
         seqs = [open_depth_dataset(r) for r in roots]
         w, h = size_wh
-        self.intrinsics: Intrinsics = seqs[0].intrinsics.scaled(w, h)
-        for r, seq in zip(roots[1:], seqs[1:], strict=True):
-            if seq.intrinsics.scaled(w, h) != self.intrinsics:
-                raise InputError(
-                    f"{r}: another camera than {roots[0]} (intrinsics.txt differ); train on one camera's images"
-                )
+        self.cameras: tuple[Intrinsics, ...] = tuple(seq.intrinsics.scaled(w, h) for seq in seqs)
         items = [(seq, i) for seq in seqs for i in range(len(seq))]
         n = min(len(items), limit) if limit else len(items)
+        self.camera_index = np.repeat(np.arange(len(seqs)), [len(seq) for seq in seqs])[:n]
         self.rgb_u8 = np.empty((n, h, w, 3), np.uint8)
         self.depth_mm = np.empty((n, h, w), np.uint16)
         self.names = [seq.rgb_paths[i].stem for seq, i in items[:n]]
@@ -91,7 +88,7 @@ class DepthFolder:
 
     def item(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Image (h, w, 3) uint8, depth (h, w) float32 metres, intrinsics (4,) float32 ``fx fy cx cy``."""
-        K = self.intrinsics
+        K = self.cameras[self.camera_index[i]]
         return (
             self.rgb_u8[i],
             self.depth_mm[i].astype(np.float32) / 1000.0,
