@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The whole recipe of the shipped `tiny` depth weights (docs/depth.md): data, nine training stages,
+# The whole recipe of the shipped `tiny` depth weights (docs/depth.md): data, ten training stages,
 # the test evaluation on unseen objects and, with EXPORT=1, the export into the package.
 # Run from the repository root:
 #
@@ -8,7 +8,7 @@
 # Environment (defaults = the shipped recipe):
 #   WORKERS=2      generator processes
 #   DEVICE=        override train.device: cpu | cuda (default: auto)
-#   EXPORT=0       1: overwrite src/byogg/depth/weights/tiny_depth.onnx + .json with stage 11
+#   EXPORT=0       1: overwrite src/byogg/depth/weights/tiny_depth.onnx + .json with stage 12
 # Layout: data/depth/{train,val,test}, runs/tiny_depth (stage 1), runs/tiny_depth_ft (stage 2, from
 # runs/tiny_depth/best.pt), runs/tiny_depth_s3 (stage 3, from runs/tiny_depth_ft/best.pt, in bf16 autocast:
 # 2.1x faster steps on this project's AMX-BF16 CPU; elsewhere set precision = "fp32" in its config if it
@@ -17,8 +17,11 @@
 # (stage 8, from runs/tiny_depth_s5/best.pt, on data/depth/train + data/depth/train_proc: scenes that also hold the
 # 64 procedural objects), runs/tiny_depth_s9 (stage 9, from runs/tiny_depth_s8/best.pt, the same data),
 # runs/tiny_depth_s10 (stage 10, from runs/tiny_depth_s9/best.pt, + data/depth/train_proc2), runs/tiny_depth_s11
-# (stage 11, from runs/tiny_depth_s10/best.pt, + data/depth/train_proc3). Stages 6 and 7 were experiments outside the
-# chain (docs/depth.md; stage 7's config is in configs/experiments/).
+# (stage 11, from runs/tiny_depth_s10/best.pt, + data/depth/train_proc3), runs/tiny_depth_s12 (stage 12, from stage 11
+# exported to ONNX and imported back, runs/tiny_depth_s11_import/best.pt, as the shipped stage 12 was made: stage 11's
+# torch checkpoint was lost, only its ONNX file was left; on 8000 Hannes images and 3000 of each of four other
+# cameras). Stages 6 and 7 were experiments outside the chain (docs/depth.md; stage 7's config is in
+# configs/experiments/).
 # Every step resumes: existing images and runs are kept.
 set -euo pipefail
 WORKERS=${WORKERS:-2}
@@ -45,7 +48,21 @@ gen --n 12000 --seed 33 --split-objects known+procedural --out data/depth/train_
 train --data data/depth/train --data data/depth/train_proc --data data/depth/train_proc2 --data data/depth/train_proc3 \
     --config configs/tiny_depth_stage11.toml --out runs/tiny_depth_s11                                  # stage 11
 byogg eval depth --model tiny --weights runs/tiny_depth_s11/model.onnx --data data/depth/test --out runs/tiny_depth_s11/test_eval
+byogg train export runs/tiny_depth_s11/best.pt --out runs/tiny_depth_s11/export/tiny_depth.onnx \
+    --test-metrics runs/tiny_depth_s11/test_eval/metrics.json                                      # = the stage-11 file
+gen --n 8000 --seed 33 --split-objects known+procedural --out data/depth/train_proc3_8000          # the first 8000 of train_proc3
+byogg train import-onnx runs/tiny_depth_s11/export/tiny_depth.onnx --data data/depth/train_proc3_8000 \
+    --out runs/tiny_depth_s11_import/best.pt                                                       # BatchNorm unfolded
+seed=41
+for f in 380 460 760 900; do                                                                       # four other cameras
+    gen --n 3000 --seed "$seed" --split-objects known+procedural --camera "configs/cameras/f$f.txt" --out "data/depth/train_f$f"
+    seed=$((seed + 1))
+done
+train --data data/depth/train_proc3_8000 --data data/depth/train_f380 --data data/depth/train_f460 \
+    --data data/depth/train_f760 --data data/depth/train_f900 \
+    --config configs/tiny_depth_stage12.toml --out runs/tiny_depth_s12                                  # stage 12
+byogg eval depth --model tiny --weights runs/tiny_depth_s12/model.onnx --data data/depth/test --out runs/tiny_depth_s12/test_eval
 if [[ "${EXPORT:-0}" == 1 ]]; then
-    byogg train export runs/tiny_depth_s11/best.pt --out src/byogg/depth/weights/tiny_depth.onnx \
-        --test-metrics runs/tiny_depth_s11/test_eval/metrics.json
+    byogg train export runs/tiny_depth_s12/best.pt --out src/byogg/depth/weights/tiny_depth.onnx \
+        --test-metrics runs/tiny_depth_s12/test_eval/metrics.json
 fi

@@ -15,11 +15,11 @@ from byogg.sim.trials import TrialConfig, plan_trials, run_trial  # noqa: E402
 
 @pytest.mark.slow
 def test_a_later_reference_grasps_where_the_trigger_frame_gave_none():
-    """Trial 109 of the seed-0 study (small box, `tiny` depth): the trigger frame's D0 gives no grasp in its three
+    """Trial 28 of the seed-0 study (small box, `tiny` depth): the trigger frame's D0 gives no grasp in its three
     cloud samples. With the default search the second frame tried gives grasps and the box is held in the first
     attempt; with the search off that attempt ends ``no_grasps``."""
-    spec = plan_trials(5, 6, TrialConfig().objects, 0)[108]
-    assert spec.trial == 109 and spec.object == "small_box"
+    spec = plan_trials(5, 6, TrialConfig().objects, 0)[27]
+    assert spec.trial == 28 and spec.object == "small_box"
     found = run_trial(spec, TrialConfig(method="byogg", depth="tiny"))
     assert found.outcome == "success" and found.attempts == 1, found
     assert found.searches >= 1 and found.n_grasps > 0  # searches > 0: the trigger frame gave none

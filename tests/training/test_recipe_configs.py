@@ -23,6 +23,7 @@ def test_recipe_configs_load_and_chain():
         "configs/tiny_depth_stage9.toml",
         "configs/tiny_depth_stage10.toml",
         "configs/tiny_depth_stage11.toml",
+        "configs/tiny_depth_stage12.toml",
     ]
     assert sorted(p.name for p in (ROOT / "configs").glob("*.toml")) == sorted(
         Path(c).name for c, _ in stages
@@ -30,8 +31,16 @@ def test_recipe_configs_load_and_chain():
     for k, (cfg_path, _) in enumerate(stages):
         cfg = load_train_config(ROOT / cfg_path)
         assert cfg.model.name == "tiny"
-        if k:  # each later stage starts from the previous stage's best checkpoint
-            prev = f"{stages[k - 1][1]}/best.pt"
+        if k:  # each later stage starts from the previous stage's best checkpoint, or from its export imported back
+            prev_run = stages[k - 1][1]
+            prev = f"{prev_run}/best.pt"
+            imported = re.search(
+                rf"export {re.escape(prev)} --out (\S+\.onnx).*?import-onnx (\S+\.onnx) .*?--out (\S+)",
+                script,
+                re.S,
+            )
+            if imported and imported.group(1) == imported.group(2):
+                prev = imported.group(3)
             assert cfg.model.encoder_checkpoint == prev and cfg.model.decoder_checkpoint == prev
     assert f"{stages[-1][1]}/best.pt --out src/byogg/depth/weights/tiny_depth.onnx" in script
 

@@ -101,9 +101,22 @@ def _data_command(folder: str, role: str) -> dict:
         **{k: meta.get(k) for k in ("generator", "seed", "n_images", "split")},
     }
     if meta.get("generator") == "byogg.sim.depth_dataset":
+        gen = meta.get("config") if isinstance(meta.get("config"), dict) else {}
+        camera = str(gen.get("camera", "hannes"))
+        cam_arg = ""
+        if (
+            camera.lower() != "hannes"
+        ):  # a named camera, or a file: the folder's own intrinsics.txt is that camera
+            intrinsics = Path(folder) / "intrinsics.txt"
+            named = camera.lower() == "d435"
+            cam_arg = f" --camera {camera if named else intrinsics}"
+            if not named and intrinsics.is_file():
+                out["intrinsics"] = intrinsics.read_text().strip()
+        if gen.get("width_px"):
+            cam_arg += f" --size {gen['width_px']} {gen['height_px']}"
         out["command"] = (
             f"byogg synth depth-dataset --n {meta['n_images']} --seed {meta['seed']} "
-            f"--split-objects {meta['split']} --views {meta.get('views', 'synv2')} --out {folder}"
+            f"--split-objects {meta['split']} --views {meta.get('views', 'synv2')}{cam_arg} --out {folder}"
         )
     return out
 
