@@ -75,3 +75,23 @@ def load_script():
         return mod
 
     return load
+
+
+@pytest.fixture(scope="session")
+def batchnorm_like_trained():
+    """A function giving a torch network's BatchNorms non-trivial statistics and affine parameters (in place, as
+    after training), so that folding or unfolding them is exercised; it returns the network in eval mode."""
+
+    def apply(net):
+        import torch
+
+        with torch.no_grad():
+            for m in net.modules():
+                if isinstance(m, torch.nn.BatchNorm2d):
+                    m.running_mean.uniform_(-0.5, 0.5)
+                    m.running_var.uniform_(0.5, 2.0)
+                    m.weight.uniform_(0.5, 1.5)
+                    m.bias.uniform_(-0.2, 0.2)
+        return net.eval()
+
+    return apply

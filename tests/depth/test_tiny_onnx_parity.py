@@ -14,27 +14,20 @@ from byogg.training.tiny_net import TinyDepthNet, TinyNetConfig  # noqa: E402
 
 def _random_net(seed=0, decoder_rays=False):
     torch.manual_seed(seed)
-    net = TinyDepthNet(
+    return TinyDepthNet(
         TinyNetConfig(
             encoder_channels=(8, 12, 16, 24, 32),
             encoder_blocks=(0, 1, 1, 1, 1),
             decoder_channels=(8, 12, 16, 24),
             decoder_rays=decoder_rays,
         )
-    )
-    with torch.no_grad():  # non-trivial BatchNorm statistics, so the folded BN is exercised
-        for m in net.modules():
-            if isinstance(m, torch.nn.BatchNorm2d):
-                m.running_mean.uniform_(-0.5, 0.5)
-                m.running_var.uniform_(0.5, 2.0)
-                m.weight.uniform_(0.5, 1.5)
-                m.bias.uniform_(-0.2, 0.2)
-    return net.eval()
+    ).eval()
 
 
 @pytest.fixture(scope="module", params=[False, True], ids=["plain", "decoder_rays"])
-def exported(tmp_path_factory, request):
-    net = _random_net(decoder_rays=request.param)
+def exported(tmp_path_factory, request, batchnorm_like_trained):
+    # non-trivial BatchNorm statistics, so the folded BN is exercised
+    net = batchnorm_like_trained(_random_net(decoder_rays=request.param))
     path = tmp_path_factory.mktemp("onnx") / "tiny.onnx"
     diff = export_onnx(net, path, (96, 64))
     return net, path, diff
@@ -140,9 +133,9 @@ def test_tiny_preprocessing_matches_documented_recipe():
     )
 
 
-def test_tiny_decoder_rays_use_the_intrinsics_in_the_decoder():
+def test_tiny_decoder_rays_use_the_intrinsics_in_the_decoder(batchnorm_like_trained):
     """With decoder_rays the decoder's output depends on the principal point even for a blank image."""
-    net = _random_net(decoder_rays=True)
+    net = batchnorm_like_trained(_random_net(decoder_rays=True))
     x = torch.full((1, 3, 64, 96), 0.5)
     with torch.no_grad():
         feats = net.backbone(torch.zeros(1, 5, 64, 96))

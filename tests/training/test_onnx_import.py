@@ -26,18 +26,9 @@ CFG = TinyNetConfig(
 )
 
 
-def _trained_like(seed=0):
-    """A network whose BatchNorms hold non-trivial statistics and affine parameters (as after training)."""
+def _net(seed=0):
     torch.manual_seed(seed)
-    net = TinyDepthNet(CFG)
-    with torch.no_grad():
-        for m in net.modules():
-            if isinstance(m, torch.nn.BatchNorm2d):
-                m.running_mean.uniform_(-0.5, 0.5)
-                m.running_var.uniform_(0.3, 3.0)
-                m.weight.uniform_(0.5, 1.5)
-                m.bias.uniform_(-0.3, 0.3)
-    return net.eval()
+    return TinyDepthNet(CFG)
 
 
 def _calibration(n=24, seed=1):
@@ -57,8 +48,8 @@ def _export(tmp_path, net):
     return path
 
 
-def test_unfolded_network_computes_what_the_onnx_file_computes(tmp_path):
-    ref = _trained_like()
+def test_unfolded_network_computes_what_the_onnx_file_computes(tmp_path, batchnorm_like_trained):
+    ref = batchnorm_like_trained(_net())
     path = _export(tmp_path, ref)
     x, K = _calibration()
     net = tiny_from_onnx(path, x, K)  # the network shape from the recipe next to the file
@@ -78,8 +69,8 @@ def test_unfolded_network_computes_what_the_onnx_file_computes(tmp_path):
     assert float(((y_train - y_eval).abs() / y_eval).max()) < 1e-3
 
 
-def test_unfolded_network_trains(tmp_path):
-    path = _export(tmp_path, _trained_like(seed=2))
+def test_unfolded_network_trains(tmp_path, batchnorm_like_trained):
+    path = _export(tmp_path, batchnorm_like_trained(_net(seed=2)))
     x, K = _calibration()
     net = tiny_from_onnx(path, x, K).train()
     opt = torch.optim.SGD(net.parameters(), lr=1e-3)
@@ -89,8 +80,8 @@ def test_unfolded_network_trains(tmp_path):
     assert not torch.equal(before, net.backbone.stages[0][0][0].weight)
 
 
-def test_import_errors_name_the_problem(tmp_path):
-    path = _export(tmp_path, _trained_like())
+def test_import_errors_name_the_problem(tmp_path, batchnorm_like_trained):
+    path = _export(tmp_path, batchnorm_like_trained(_net()))
     x, K = _calibration(8)
     with pytest.raises(WeightsError, match="not found"):
         tiny_from_onnx(tmp_path / "missing.onnx", x, K)
@@ -134,11 +125,11 @@ def _folder(root, n=6, seed=0):
     return root
 
 
-def test_cli_import_then_fine_tune_then_export_keeps_the_chain(tmp_path, capsys):
+def test_cli_import_then_fine_tune_then_export_keeps_the_chain(tmp_path, capsys, batchnorm_like_trained):
     """`byogg train import-onnx` -> a checkpoint `byogg train depth` starts from; the next export's recipe
     records the imported file and the recipe that file came with (its seeds too)."""
     data = _folder(tmp_path / "data")
-    path = _export(tmp_path, _trained_like())
+    path = _export(tmp_path, batchnorm_like_trained(_net()))
     recipe = json.loads(path.with_suffix(".json").read_text())
     recipe["config"]["train"] = {"seed": 11}
     recipe["seeds"] = {"train": 11, "init_train": 10}
@@ -198,3 +189,11 @@ def test_cli_import_then_fine_tune_then_export_keeps_the_chain(tmp_path, capsys)
         == 2
     )
     assert "not found" in capsys.readouterr().err and not (tmp_path / "x.pt").exists()
+    sizeless = tmp_path / "sizeless.onnx"
+    sizeless.write_bytes(path.read_bytes())
+    sizeless.with_suffix(".json").write_text(json.dumps({"config": {"model": recipe["config"]["model"]}}))
+    assert (
+        main(["train", "import-onnx", str(sizeless), "--data", str(data), "--out", str(tmp_path / "x.pt")])
+        == 2
+    )
+    assert "no input_size_wh" in capsys.readouterr().err and not (tmp_path / "x.pt").exists()

@@ -104,9 +104,8 @@ def _data_command(folder: str, role: str) -> dict:
         gen = meta.get("config") if isinstance(meta.get("config"), dict) else {}
         camera = str(gen.get("camera", "hannes"))
         cam_arg = ""
-        if (
-            camera.lower() != "hannes"
-        ):  # a named camera, or a file: the folder's own intrinsics.txt is that camera
+        # a named camera, or a file: the folder's own intrinsics.txt is that camera
+        if camera.lower() != "hannes":
             intrinsics = Path(folder) / "intrinsics.txt"
             named = camera.lower() == "d435"
             cam_arg = f" --camera {camera if named else intrinsics}"
@@ -262,8 +261,6 @@ def train_import_onnx_cmd(onnx_file: Path, data: tuple[Path, ...], images: int, 
     import hashlib
     import math
 
-    import numpy as np
-
     from byogg.errors import InputError, require_package
 
     require_package("torch", "torch")
@@ -279,13 +276,16 @@ def train_import_onnx_cmd(onnx_file: Path, data: tuple[Path, ...], images: int, 
         raise InputError(f"{onnx_file}: ONNX weights file not found")
     recipe = recipe_of(onnx_file)
     cfg = net_config_of_recipe(recipe, onnx_file.with_suffix(".json"))
-    size = tuple(recipe.get("input_size_wh") or recipe["config"]["data"]["input_size_wh"])
+    size = recipe.get("input_size_wh") or (recipe["config"].get("data") or {}).get("input_size_wh")
+    if not size:
+        raise InputError(f"{onnx_file.with_suffix('.json')}: no input_size_wh (the network's training size)")
     per = math.ceil(images / len(data))
     xs, ks = [], []
     for folder in data:
-        d = DepthFolder(folder, size, limit=per)  # the first images of each folder
+        d = DepthFolder(folder, tuple(size), limit=per)  # the first images of each folder
         xs.append(torch.from_numpy(d.rgb_u8).permute(0, 3, 1, 2).float() / 255.0)
-        ks.append(torch.from_numpy(np.stack([d.item(i)[2] for i in range(len(d))])))
+        cams = [d.cameras[c] for c in d.camera_index]
+        ks.append(torch.tensor([[c.fx, c.fy, c.cx, c.cy] for c in cams], dtype=torch.float32))
     x, K = torch.cat(xs)[:images], torch.cat(ks)[:images]
     net = tiny_from_onnx(onnx_file, x, K, cfg)
     diff = compare_onnx(net, onnx_file, x[:4], K[:4])

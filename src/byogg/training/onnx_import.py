@@ -8,10 +8,11 @@ BatchNorm statistics, so the network is *unfolded* with data:
    forward runs them (shapes checked: any other file is a one-line :class:`~byogg.errors.WeightsError`);
 2. the per-channel mean ``m`` and standard deviation ``s`` of each folded convolution's output ``W' x`` are
    measured on calibration images, in one pass (every layer sees exactly what it sees in the ONNX graph);
-3. each convolution becomes ``W' / s`` (unit variance at its output, as a BatchNorm-trained network has)
-   and its BatchNorm ``running_mean = m / s``, ``running_var = 1``, ``gamma = s sqrt(1 + eps)``,
-   ``beta = m + b'``, which gives back ``W' x + b'`` exactly in eval mode and, in train mode, on batches
-   whose statistics are those of the calibration images.
+3. each convolution becomes ``W' / s`` (unit variance at its output, as a BatchNorm-trained network has; a
+   channel that does not vary keeps its scale) and its BatchNorm ``running_mean = m / s``,
+   ``running_var = (sigma / s)^2``, ``gamma = s sqrt(running_var + eps)``, ``beta = m + b'``, which gives back
+   ``W' x + b'`` exactly in eval mode and, in train mode, on batches whose statistics are those of the
+   calibration images.
 
 Why written here: no library unfolds BatchNorm from an ONNX graph into a PyTorch module; ``onnx2torch``
 would give a graph of folded convolutions without BatchNorm, which does not train like the network did.
@@ -35,10 +36,11 @@ __all__ = ["tiny_from_onnx", "recipe_of", "net_config_of_recipe"]
 
 
 def recipe_of(onnx_path: str | Path) -> dict[str, Any]:
-    """The recipe written next to an exported ONNX file (``F.json`` for ``F.onnx``).
+    """The recipe written next to an exported ONNX file (``F.json`` for ``F.onnx``); its network shape is
+    :func:`net_config_of_recipe`.
 
     Raises:
-        WeightsError: no recipe, or one without the network's shape (``config.model.params``).
+        WeightsError: no recipe, or not JSON.
     """
     path = Path(onnx_path).with_suffix(".json")
     if not path.is_file():
@@ -47,7 +49,6 @@ def recipe_of(onnx_path: str | Path) -> dict[str, Any]:
         recipe = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise WeightsError(f"{path}: not a JSON recipe ({exc.msg}, line {exc.lineno})") from None
-    net_config_of_recipe(recipe, path)
     return recipe
 
 
@@ -190,11 +191,12 @@ def tiny_from_onnx(
         stats = _output_stats(net, list(folded_bias), images, intrinsics, batch_size)
         for conv, (mean, std) in stats.items():
             bn = bns[conv]
-            s = std.clamp_min(1e-6)
+            s = torch.where(std > 1e-6, std, torch.ones_like(std))  # a constant channel keeps its scale
+            var = (std / s) ** 2
             conv.weight.div_(s.view(-1, 1, 1, 1))
             bn.running_mean.copy_(mean / s)
-            bn.running_var.fill_(1.0)
-            bn.weight.copy_(s * (1.0 + bn.eps) ** 0.5)
+            bn.running_var.copy_(var)
+            bn.weight.copy_(s * (var + bn.eps).sqrt())
             bn.bias.copy_(mean + folded_bias[conv])
     return net.eval()
 
@@ -203,14 +205,12 @@ def _output_stats(
     net: TinyDepthNet, convs: list[nn.Conv2d], images: torch.Tensor, intrinsics: torch.Tensor, batch_size: int
 ) -> dict[nn.Conv2d, tuple[torch.Tensor, torch.Tensor]]:
     """Per-channel mean and standard deviation of each convolution's output over all pixels of the images."""
-    sums: dict[nn.Conv2d, list[torch.Tensor]] = {}
+    sums: dict[nn.Module, list[torch.Tensor]] = {}  # per convolution: sum, sum of squares, pixel count
 
     def hook(mod: nn.Module, _inp: Any, out: torch.Tensor) -> None:
         y = out.double()
-        acc = sums.setdefault(mod, [torch.zeros(y.shape[1], dtype=torch.float64)] * 2 + [torch.zeros(())])
-        acc[0] = acc[0] + y.sum(dim=(0, 2, 3))
-        acc[1] = acc[1] + (y * y).sum(dim=(0, 2, 3))
-        acc[2] = acc[2] + y.shape[0] * y.shape[2] * y.shape[3]
+        parts = [y.sum(dim=(0, 2, 3)), (y * y).sum(dim=(0, 2, 3)), torch.tensor(y.numel() / y.shape[1])]
+        sums[mod] = [a + b for a, b in zip(sums[mod], parts, strict=True)] if mod in sums else parts
 
     hooks = [c.register_forward_hook(hook) for c in convs]
     try:
