@@ -48,10 +48,10 @@ def _make(cfg: NearestTopConfig) -> NearestTopGenerator:
 
 
 if __name__ == "__main__":
-    from byogg.io.config import RunConfig
-    from byogg.io.run_outputs import summary_lines
     from byogg.pipeline import PipelineConfig, StageSpec
-    from byogg.replay import run_to_dir
+    from byogg.run.config import RunConfig
+    from byogg.run.outputs import summary_lines
+    from byogg.run.replay import run_to_dir
 
     seq, out = sys.argv[1], sys.argv[2]
     res = run_to_dir(seq, out, RunConfig(pipeline=PipelineConfig(grasps=StageSpec("nearest_top"))))

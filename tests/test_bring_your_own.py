@@ -10,7 +10,7 @@ from byogg.grasp.base import GRASP, GraspGenerator
 from byogg.hand.base import HAND
 from byogg.io.sequence import open_sequence
 from byogg.pipeline import Pipeline
-from byogg.replay import replay_sequence
+from byogg.run.replay import replay_sequence
 from byogg.types import OdometryResult
 
 

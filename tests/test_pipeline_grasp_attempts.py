@@ -8,9 +8,9 @@ import pytest
 from byogg.errors import ConfigError
 from byogg.geometry.camera import Intrinsics
 from byogg.hand.hannes import HannesHand
-from byogg.io.config import run_config_from_dict
 from byogg.pipeline import Pipeline, PipelineConfig
 from byogg.pointcloud import CloudConfig
+from byogg.run.config import run_config_from_dict
 from byogg.types import DepthMap, GraspSet, OdometryResult, RgbFrame
 
 K = Intrinsics(fx=100.0, fy=100.0, cx=16.0, cy=12.0, width_px=32, height_px=24)

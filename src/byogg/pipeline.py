@@ -68,7 +68,7 @@ def _check_search_every(n: Any) -> int:
 
 @dataclass(frozen=True)
 class PipelineConfig:
-    """Everything that defines a pipeline (loaded from TOML in :mod:`byogg.io.config`)."""
+    """Everything that defines a pipeline (loaded from TOML in :mod:`byogg.run.config`)."""
 
     depth: StageSpec = StageSpec("sensor")
     grasps: StageSpec = StageSpec("antipodal")

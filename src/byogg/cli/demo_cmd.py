@@ -36,8 +36,8 @@ def demo_cmd(out: Path, scene_seed: int, sequence_dir: Path | None, fresh: bool,
     os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display (set before mujoco loads)
     require_package("mujoco", "sim")
     from byogg.eval.pipeline import evaluate_run
-    from byogg.io.run_outputs import summary_lines
-    from byogg.replay import run_to_dir
+    from byogg.run.outputs import summary_lines
+    from byogg.run.replay import run_to_dir
     from byogg.sim.approach import PLANNER_VERSION
     from byogg.sim.sequences import SequenceConfig, generate_sequence
 

@@ -55,7 +55,7 @@ def eval_pipeline(
     from byogg.eval.pipeline import evaluate_run, summarise
     from byogg.io.outputs import write_json
     from byogg.pipeline import Pipeline
-    from byogg.replay import run_to_dir
+    from byogg.run.replay import run_to_dir
 
     cfg = build_run_config(config_path, depth, grasps, odometry, seed)
     pipeline = Pipeline.from_config(cfg.pipeline)

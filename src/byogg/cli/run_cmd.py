@@ -24,8 +24,8 @@ def stage_options(f):  # type: ignore[no-untyped-def]
 
 def build_run_config(config_path: Path | None, depth: str | None, grasps: str | None, odometry: str | None, seed: int | None):  # type: ignore[no-untyped-def]
     """RunConfig from a TOML file with command-line component overrides."""
-    from byogg.io.config import RunConfig, load_run_config
     from byogg.pipeline import StageSpec
+    from byogg.run.config import RunConfig, load_run_config
 
     cfg = load_run_config(config_path) if config_path else RunConfig()
     p = cfg.pipeline
@@ -54,8 +54,8 @@ def run_cmd(seq: Path, out: Path, depth: str | None, grasps: str | None, odometr
     from tqdm import tqdm
 
     from byogg.errors import InputError
-    from byogg.io.run_outputs import summary_lines
-    from byogg.replay import run_to_dir
+    from byogg.run.outputs import summary_lines
+    from byogg.run.replay import run_to_dir
 
     if trigger_mode == "emg" and trigger_frame is not None:
         raise InputError("--trigger emg and --trigger-frame are exclusive")

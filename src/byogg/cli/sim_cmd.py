@@ -35,7 +35,7 @@ def _trial_components(config_path: Path | None, names: dict[str, str | None]) ->
         ConfigError: a missing or invalid file, or a section a study does not use (naming it).
     """
     from byogg.cli.run_cmd import build_run_config
-    from byogg.io.config import read_toml
+    from byogg.io.toml import read_toml
 
     if config_path is not None:
         other = sorted(set(read_toml(config_path)) - set(_TRIAL_STAGES))

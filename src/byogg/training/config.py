@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from byogg.errors import ConfigError, InputError
-from byogg.io.config import dataclass_from_table, read_toml
+from byogg.io.toml import dataclass_from_table, read_toml
 from byogg.training.data import AugmentConfig
 from byogg.training.losses import DepthLossConfig
 

@@ -1,4 +1,4 @@
-"""Load a run configuration from TOML (the only place configs are read from files).
+"""A run configuration (pipeline, controller timers, EMG trigger) from a TOML file.
 
 ```toml
 seed = 0
@@ -27,15 +27,13 @@ params = { threshold_norm = 2.5 }
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
 from byogg.control import ControllerConfig
 from byogg.errors import ConfigError
+from byogg.io.toml import dataclass_from_table, read_toml
 from byogg.pipeline import PipelineConfig, StageSpec
 from byogg.pointcloud import CloudConfig
 from byogg.selection import SelectionConfig
@@ -54,22 +52,6 @@ class RunConfig:
     trigger: StageSpec = StageSpec("cocontraction")
 
 
-def dataclass_from_table(cls: type, data: Any, where: str) -> Any:
-    """Build dataclass ``cls`` from a TOML table (lists become tuples); unknown keys name the valid ones.
-
-    Raises:
-        ConfigError: not a table, unknown keys, or values ``cls`` rejects.
-    """
-    if not isinstance(data, dict):
-        raise ConfigError(f"[{where}]: expected a table, got {type(data).__name__}")
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ConfigError(f"[{where}]: unknown key(s) {unknown}; valid: {sorted(names)}")
-    try:
-        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items()})
-    except TypeError as exc:
-        raise ConfigError(f"[{where}]: {exc}") from None
 
 
 def _spec(data: Any, where: str, default: StageSpec) -> StageSpec:
@@ -114,15 +96,6 @@ def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
     return RunConfig(pipeline=PipelineConfig(**kw), controller=ctl, trigger=trig)
 
 
-def read_toml(path: str | Path, *, error: type[Exception] = ConfigError) -> dict[str, Any]:
-    """Parse a TOML file; a missing or invalid file raises ``error`` with one line naming it."""
-    path = Path(path)
-    if not path.is_file():
-        raise error(f"{path}: config file not found")
-    try:
-        return tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise error(f"{path}: not valid TOML ({exc})") from None
 
 
 def load_run_config(path: str | Path) -> RunConfig:

@@ -1,4 +1,4 @@
-"""Write a replay's outputs in the run contract (DESIGN.md §4), atomically.
+"""Write a replay's outputs in the run contract (docs/design.md, the run contract), atomically.
 
 ```
 OUT/result.json      run summary
@@ -12,7 +12,7 @@ OUT/summary.png      F0 with grasps, depth, top view with trajectory and the sel
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -21,10 +21,9 @@ from byogg.geometry.se3 import transform_points
 from byogg.io.images import write_depth_png
 from byogg.io.outputs import AtomicDir, write_json
 from byogg.io.trajectory import write_tum
+from byogg.run.result import RunResult
 from byogg.types import GraspSet
-
-if TYPE_CHECKING:
-    from byogg.replay import RunResult
+from byogg.viz.summary import write_summary_png
 
 __all__ = ["grasps_to_json", "result_to_json", "summary_lines", "write_run"]
 
@@ -134,7 +133,6 @@ def summary_lines(res: RunResult) -> list[str]:
 
 def write_run(out: str | Path, res: RunResult, *, sequence: str = "", gt_T_world_cams: np.ndarray | None = None) -> Path:
     """Write all outputs of ``res`` to ``out`` atomically; returns ``out``."""
-    from byogg.viz.summary import write_summary_png
 
     out = Path(out)
     with AtomicDir(out) as tmp:

@@ -1,7 +1,7 @@
 import pytest
 
 from byogg.errors import ConfigError
-from byogg.io.config import load_run_config
+from byogg.run.config import load_run_config
 
 
 def test_full_config(tmp_path):

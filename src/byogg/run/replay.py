@@ -12,67 +12,23 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from byogg.control import Controller, ControllerConfig, Outcome, RequestGrasps, TriggerDetector
+from byogg.control import TRIGGER, Controller, ControllerConfig, Outcome, RequestGrasps, TriggerDetector
 from byogg.errors import InputError
 from byogg.hw.simulated import SimulatedProsthesis
-from byogg.io.sequence import Sequence
+from byogg.io.sequence import Sequence, open_sequence
 from byogg.pipeline import Pipeline, Reference
+from byogg.run.config import RunConfig
+from byogg.run.outputs import write_run
+from byogg.run.result import FramePose, RunResult
 from byogg.types import ControllerState, HandCommand, RgbFrame
-
-if TYPE_CHECKING:
-    from byogg.io.config import RunConfig
 
 __all__ = ["FramePose", "RunResult", "replay_sequence", "run_to_dir"]
 
 logger = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class FramePose:
-    """The odometry output of one processed frame (F0 included)."""
-
-    index: int
-    timestamp_s: float
-    T_world_cam: NDArray[np.float64]
-    tracking_ok: bool
-    candidate: int | None
-    distance_m: float
-
-
-@dataclass
-class RunResult:
-    """Everything a replay produced (written by :func:`byogg.io.run_outputs.write_run`)."""
-
-    status: str
-    trigger_frame: int | None
-    grasp_frame: int | None
-    reference: Reference | None
-    poses: list[FramePose]
-    selected: int | None
-    command: HandCommand | None
-    timings_ms: dict[str, float | None]
-    components: dict[str, str]
-    first_frame: RgbFrame | None = None
-    hand_log: list[dict[str, Any]] = field(default_factory=list)
-    transitions: list[dict[str, Any]] = field(default_factory=list)
-    n_frames: int = 0
-    searches: int = 0
-    selection_rule: str | None = None
-    executable_preferred: bool | None = None
-
-    @property
-    def last_candidate(self) -> int | None:
-        for p in reversed(self.poses):
-            if p.candidate is not None:
-                return p.candidate
-        return None
 
 
 def _percentile(x: list[float], q: float) -> float | None:
@@ -251,10 +207,6 @@ def run_to_dir(
     Args:
         progress: called with (frames read, total frames).
     """
-    from byogg.control import TRIGGER
-    from byogg.io.config import RunConfig
-    from byogg.io.run_outputs import write_run
-    from byogg.io.sequence import open_sequence
 
     cfg = cfg or RunConfig()
     pipeline = pipeline or Pipeline.from_config(cfg.pipeline)  # unknown names fail before any work

@@ -7,11 +7,11 @@ import json
 import numpy as np
 
 from byogg.eval.trajectory import ate
-from byogg.io.config import RunConfig
-from byogg.io.run_outputs import summary_lines
 from byogg.io.trajectory import read_tum
 from byogg.pipeline import Pipeline
-from byogg.replay import run_to_dir
+from byogg.run.config import RunConfig
+from byogg.run.outputs import summary_lines
+from byogg.run.replay import run_to_dir
 from byogg.types import GraspSet
 
 
