@@ -1,4 +1,16 @@
-"""TOML documents: read a file with one-line errors, build a config dataclass from a table."""
+"""TOML documents: read and write config files, dotted-key overrides, dataclasses to and from tables.
+
+A config file is nested tables (``[pipeline]``, ``[trial.retry]``, ...). The command line overrides
+any key with ``--set a.b.c=VALUE``, where VALUE is parsed as a TOML value (``3``, ``0.05``,
+``true``, ``"tiny"``, ``[1, 2]``) and a bare word is a string. Every output folder holds the
+complete resolved config (:func:`write_toml` of :func:`to_table`), which reproduces the run.
+
+Example:
+    >>> apply_overrides({"trial": {"retry": {"byogg": "retrigger"}}}, ["trial.retry.byogg=rewrap"])
+    {'trial': {'retry': {'byogg': 'rewrap'}}}
+    >>> parse_override("pipeline.selection.trigger_distance_m=0.08")
+    (('pipeline', 'selection', 'trigger_distance_m'), 0.08)
+"""
 
 from __future__ import annotations
 
@@ -7,10 +19,22 @@ from pathlib import Path
 from typing import Any
 
 import tomllib
+from collections.abc import Iterable, Mapping
+
+import tomli_w
 
 from byogg.errors import ConfigError
+from byogg.io.atomic import write_text_atomic
 
-__all__ = ["dataclass_from_table", "read_toml"]
+__all__ = [
+    "apply_overrides",
+    "dataclass_from_table",
+    "parse_override",
+    "read_toml",
+    "to_table",
+    "toml_text",
+    "write_toml",
+]
 
 
 def dataclass_from_table(cls: type, data: Any, where: str) -> Any:
@@ -40,3 +64,73 @@ def read_toml(path: str | Path, *, error: type[Exception] = ConfigError) -> dict
         return tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: not valid TOML ({exc})") from None
+
+
+def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
+    """``"a.b.c=VALUE"`` -> ``(("a", "b", "c"), value)``; VALUE is a TOML value, a bare word a string.
+
+    Raises:
+        ConfigError: no ``=``, or an empty key part.
+    """
+    key, sep, raw = text.partition("=")
+    parts = tuple(p.strip() for p in key.split("."))
+    if not sep or not all(parts):
+        raise ConfigError(f"--set {text!r}: expected KEY=VALUE with a dotted KEY (e.g. trial.retry.byogg=rewrap)")
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw  # a bare word: a string
+    return parts, value
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+    """A copy of the table ``data`` with each ``KEY=VALUE`` of ``overrides`` set (creating tables on the way).
+
+    Raises:
+        ConfigError: a malformed override, or a key path that runs through a value that is not a table.
+    """
+    out = _copy_tables(data)
+    for text in overrides:
+        parts, value = parse_override(text)
+        node = out
+        for i, part in enumerate(parts[:-1]):
+            nxt = node.setdefault(part, {})
+            if not isinstance(nxt, dict):
+                raise ConfigError(f"--set {text!r}: {'.'.join(parts[: i + 1])} is a value, not a table")
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
+def _copy_tables(data: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: (_copy_tables(v) if isinstance(v, Mapping) else v) for k, v in data.items()}
+
+
+def to_table(obj: Any) -> Any:
+    """A TOML-writable value of ``obj``: dataclasses and mappings become tables (``None`` entries dropped,
+    TOML has no null), tuples lists, paths strings, numpy scalars and arrays plain numbers and lists."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        obj = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return {str(k): to_table(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, (list, tuple)):
+        return [to_table(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    if hasattr(obj, "tolist"):  # numpy scalars and arrays
+        return to_table(obj.tolist())
+    if hasattr(obj, "value") and hasattr(type(obj), "__members__"):  # an Enum
+        return to_table(obj.value)
+    return obj
+
+
+def toml_text(table: Mapping[str, Any], *, header: str = "") -> str:
+    """The TOML text of ``table`` (see :func:`to_table`), after ``header`` comment lines."""
+    lines = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
+    return lines + tomli_w.dumps(to_table(table))
+
+
+def write_toml(path: str | Path, table: Mapping[str, Any], *, header: str = "") -> Path:
+    """Write ``table`` as TOML to ``path`` atomically (after ``header`` comment lines); returns ``path``."""
+    return write_text_atomic(path, toml_text(table, header=header))
