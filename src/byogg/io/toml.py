@@ -15,13 +15,12 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-import tomllib
-from collections.abc import Iterable, Mapping
-
 import tomli_w
+import tomllib
 
 from byogg.errors import ConfigError
 from byogg.io.atomic import write_text_atomic
