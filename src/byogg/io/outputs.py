@@ -1,4 +1,4 @@
-"""Run outputs (DESIGN.md §4), written atomically.
+"""Output folders written atomically (the run contract: docs/design.md).
 
 Everything is written into a temporary sibling directory and renamed to OUT at the end, so a
 failed run leaves OUT as it was (absent, or the previous complete run).
@@ -15,7 +15,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["AtomicDir", "write_json", "to_jsonable"]
+from byogg.errors import InputError
+
+__all__ = ["AtomicDir", "check_out_dir", "write_json", "to_jsonable"]
 
 
 def to_jsonable(o: Any) -> Any:
@@ -38,6 +40,28 @@ def to_jsonable(o: Any) -> Any:
 
 def write_json(path: str | Path, obj: Any) -> None:
     Path(path).write_text(json.dumps(to_jsonable(obj), indent=2) + "\n")
+
+
+def check_out_dir(out: str | Path, *, what: str = "--out") -> Path:
+    """Check, before any work, that the output folder ``out`` can be written; returns it.
+
+    ``out`` may exist (a folder, replaced when the work is done) or not; its nearest existing
+    ancestor must be a writable folder, so that the folder and a temporary sibling can be made.
+
+    Raises:
+        InputError: ``out`` is an existing file, or its nearest existing ancestor is not a writable folder.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{what} {out}: expected a folder (or a path to create), got an existing file")
+    anc = out.resolve().parent
+    while not anc.exists():
+        anc = anc.parent
+    if not anc.is_dir():
+        raise InputError(f"{what} {out}: cannot create it, {anc} is a file")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise InputError(f"{what} {out}: cannot create it, {anc} is not writable")
+    return out
 
 
 class AtomicDir:
