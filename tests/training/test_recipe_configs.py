@@ -1,4 +1,5 @@
-"""Every training config of the shipped recipe loads, and the recipe chains the stages in order."""
+"""Every training config of the shipped recipe loads, and the recipe chains the stages in order: the earlier stages
+in configs/history/, the last (shipped) one in configs/."""
 
 from __future__ import annotations
 
@@ -14,19 +15,21 @@ def test_recipe_configs_load_and_chain():
     script = (ROOT / "scripts" / "tiny_depth_recipe.sh").read_text()
     stages = re.findall(r"--config (configs/\S+\.toml) --out (runs/\S+)", script)
     assert [c for c, _ in stages] == [
-        "configs/tiny_depth.toml",
-        "configs/tiny_depth_finetune.toml",
-        "configs/tiny_depth_stage3.toml",
-        "configs/tiny_depth_stage4.toml",
-        "configs/tiny_depth_stage5.toml",
-        "configs/tiny_depth_stage8.toml",
-        "configs/tiny_depth_stage9.toml",
-        "configs/tiny_depth_stage10.toml",
-        "configs/tiny_depth_stage11.toml",
+        "configs/history/tiny_depth.toml",
+        "configs/history/tiny_depth_finetune.toml",
+        "configs/history/tiny_depth_stage3.toml",
+        "configs/history/tiny_depth_stage4.toml",
+        "configs/history/tiny_depth_stage5.toml",
+        "configs/history/tiny_depth_stage8.toml",
+        "configs/history/tiny_depth_stage9.toml",
+        "configs/history/tiny_depth_stage10.toml",
+        "configs/history/tiny_depth_stage11.toml",
         "configs/tiny_depth_stage12.toml",
     ]
-    assert sorted(p.name for p in (ROOT / "configs").glob("*.toml")) == sorted(
-        Path(c).name for c, _ in stages
+    # configs/ holds the shipped (last) stage only, configs/history/ every stage before it
+    assert [p.relative_to(ROOT).as_posix() for p in (ROOT / "configs").glob("*.toml")] == [stages[-1][0]]
+    assert sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "configs" / "history").glob("*.toml")) == sorted(
+        c for c, _ in stages[:-1]
     )
     for k, (cfg_path, _) in enumerate(stages):
         cfg = load_train_config(ROOT / cfg_path)
@@ -46,7 +49,7 @@ def test_recipe_configs_load_and_chain():
 
 
 def test_experiment_configs_load():
-    """configs/experiments/: stages trained and measured but not shipped (docs/depth.md). Each names its command in
+    """configs/experiments/: stages trained and measured but not shipped (docs/results/depth.md). Each names its command in
     its header, and starts from a run of the shipped recipe or of another experiment."""
     script = (ROOT / "scripts" / "tiny_depth_recipe.sh").read_text()
     runs = {
