@@ -10,6 +10,10 @@ import pytest
 from byogg.errors import ConfigError, InputError, ShapeError
 from byogg.geometry.camera import Intrinsics
 from byogg.odometry import ODOMETRY, AnchoredConfig, AnchoredOdometry, Odometry
+from byogg.odometry.anchored.keyframes import anchor_on_d0
+from byogg.odometry.anchored.pose import tolerance_px
+from byogg.odometry.anchored.surface import D0Surface, usable_depth
+from byogg.odometry.anchored.tracking import detect_corners
 from byogg.types import DepthMap, OdometryResult, RgbFrame
 
 
@@ -193,21 +197,17 @@ def test_deterministic(seq_qvga):
 
 def test_raycast_anchors_new_points_on_d0(seq_qvga):
     """New keyframe points get the world position of the surface they see (exact poses, exact depth)."""
-    vo = AnchoredOdometry()
-    vo.start(seq_qvga.frames[0], seq_qvga.depth0)
+    surface = D0Surface.from_depth(seq_qvga.depth0, AnchoredConfig())
     K = seq_qvga.intrinsics
     for k in (10, 25, 40):
-        T = seq_qvga.poses[k]
-        vo._T_world_cam = T  # what the pose would be if tracked perfectly
-        vo._X_world = vo._X_world[:0]
+        T = seq_qvga.poses[k]  # what the pose would be if tracked perfectly
         # Track depths as the odometer would have them: the visible surface of frame k.
         d = seq_qvga.depths[k]
         v, u = np.mgrid[20:220:10, 20:300:10].reshape(2, -1)
         uv = np.stack([u, v], 1).astype(np.float64)
         X_gt_cam = K.unproject(uv, d[v, u].astype(np.float64))
         X_gt = X_gt_cam @ T[:3, :3].T + T[:3, 3]
-        vo._X_world = X_gt
-        X = vo._raycast_depth0(uv)
+        X = anchor_on_d0(uv, surface, T, X_gt)
         ok = np.all(np.isfinite(X), axis=1)
         assert ok.mean() > 0.5
         err = np.linalg.norm(X[ok] - X_gt[ok], axis=1)
@@ -262,10 +262,10 @@ def test_weak_consensus_gate_reports_lost(seq_qvga):
 
 def test_tolerance_grows_at_close_range():
     """The inlier tolerance is the pixel term plus the metric point uncertainty seen at the point's depth."""
-    vo = AnchoredOdometry(AnchoredConfig(ransac_reproj_px=1.5, point_sigma_m=2e-4))
-    vo._intrinsics = Intrinsics(fx=600.0, fy=600.0, cx=319.5, cy=239.5, width_px=640, height_px=480)
+    cfg = AnchoredConfig(ransac_reproj_px=1.5, point_sigma_m=2e-4)
+    K = Intrinsics(fx=600.0, fy=600.0, cx=319.5, cy=239.5, width_px=640, height_px=480)
     X = np.array([[0.0, 0.0, 0.5], [0.0, 0.0, 0.03], [0.01, 0.0, 0.02]])
-    tol = vo._tolerance_px(np.eye(4), X)
+    tol = tolerance_px(np.eye(4), X, K, cfg)
     np.testing.assert_allclose(tol, 1.5 + 600.0 * 2e-4 / np.array([0.5, 0.03, 0.02]), rtol=1e-12)
 
 
@@ -285,8 +285,7 @@ def test_detect_spreads_corners_into_low_contrast_cells():
     )
     gray = np.clip(img, 0, 255).astype(np.uint8)
     mask = np.full(gray.shape, 255, np.uint8)
-    vo = AnchoredOdometry()
-    pts = vo._detect(gray, mask, 300)
+    pts = detect_corners(gray, mask, 300, AnchoredConfig())
     assert len(pts) == 300
     on_weak = int((pts[:, 0] >= 330).sum())
     # A single global quality threshold (goodFeaturesToTrack) puts (almost) nothing there.
@@ -300,16 +299,13 @@ def test_detect_spreads_corners_into_low_contrast_cells():
 
 def test_usable_depth_keeps_grazing_planes_and_drops_edges():
     """A steep plane (a table far away) stays usable; a step and missing depth do not, nor their surroundings."""
-    K = Intrinsics(fx=300.0, fy=300.0, cx=159.5, cy=119.5, width_px=320, height_px=240)
     v = np.arange(240, dtype=np.float64)[:, None] * np.ones((1, 320))
     # Plane z = h / ((v - cy)/fy * cos - sin...) : inverse depth affine in v, depth from 0.4 to 2.5 m.
     inv = 1 / 2.5 + (1 / 0.4 - 1 / 2.5) * v / 239.0
     d = (1.0 / inv).astype(np.float32)
     d[100:140, 100:160] = 0.3  # a box in front
     d[200:210, 250:260] = 0.0  # no depth
-    vo = AnchoredOdometry()
-    vo._intrinsics = K
-    ok = vo._usable_depth(d)
+    ok = usable_depth(d, AnchoredConfig())
     assert ok[5:95, :].all() and ok[145:195, :].all()  # the plane, although its depth changes fast
     assert not ok[98:102, 100:160].any() and not ok[100:140, 98:102].any()  # the box's edges
     assert ok[105:135, 105:155].all()  # the box's face
@@ -318,18 +314,15 @@ def test_usable_depth_keeps_grazing_planes_and_drops_edges():
 
 def test_smooth_surface_check_rejects_silhouettes(seq_qvga):
     """New pixels whose KLT window straddles a depth discontinuity of the current view are not anchored."""
-    vo = AnchoredOdometry()
-    vo.start(seq_qvga.frames[0], seq_qvga.depth0)
+    surface = D0Surface.from_depth(seq_qvga.depth0, AnchoredConfig())
     K = seq_qvga.intrinsics
     k = 30
     T = seq_qvga.poses[k]
     d = seq_qvga.depths[k]
-    vo._T_world_cam = T
     v, u = np.mgrid[12:228:3, 12:308:3].reshape(2, -1)
     uv = np.stack([u, v], 1).astype(np.float64)
     X = K.unproject(uv, d[v, u].astype(np.float64)) @ T[:3, :3].T + T[:3, 3]
-    vo._X_world = X
-    r = vo.config.surface_check_px
+    r = surface.config.surface_check_px
     win = np.stack([d[v + dv, u + du] for dv in (-r, 0, r) for du in (-r, 0, r)])
     jump = (win.max(0) - win.min(0)) > 0.2 * d[v, u]  # a silhouette inside the window
     # Smooth: inverse depth nearly affine across the window (a plane at any slant, a gently curved surface).
@@ -338,7 +331,7 @@ def test_smooth_surface_check_rejects_silhouettes(seq_qvga):
         np.abs(z / d[v - r, u] + z / d[v + r, u] - 2) < 0.005
     )
     flat &= ~jump
-    ok = vo._on_smooth_surface(uv, X)
+    ok = surface.on_smooth_surface(uv, X, T)
     assert jump.sum() > 20 and flat.sum() > 200
     assert ok[jump].mean() < 0.1
     assert ok[flat].mean() > 0.9

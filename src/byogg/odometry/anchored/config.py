@@ -1,0 +1,167 @@
+"""Configuration of the ``anchored`` odometer: every threshold of tracking, pose, keyframes and D0.
+
+The pixel-sized defaults are for 640x480: at 320x240 halving ``min_feature_distance_px``,
+``border_px`` and ``surface_check_px`` keeps more corners on low-texture scenes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from byogg.validate import check_int, check_positive, check_range, fail
+
+__all__ = ["AnchoredConfig"]
+
+_P = "anchored."
+
+
+@dataclass(frozen=True, slots=True)
+class AnchoredConfig:
+    """Parameters of the ``anchored`` odometer (defaults: 640x480 operating point).
+
+    Attributes:
+        max_features: most tracked points at any time.
+        min_feature_distance_px: detected corners are local maxima of the corner response over a
+            square of about this side, pixels (so roughly this far apart).
+        feature_quality: a corner is kept when its response is at least this fraction of the
+            strongest one in its grid cell.
+        feature_block_px: corner detector block size, pixels (in the detection image).
+        feature_min_eig: corners must have a minimum-eigenvalue response above this (OpenCV's
+            ``cornerMinEigenVal`` units); it only rejects flat image regions.
+        grid_cells: (columns, rows) of the detection grid; each cell gets its share of
+            ``max_features`` (the share cells cannot use goes to the strongest corners elsewhere).
+        detect_downsample: corners are detected on the image reduced by this integer factor
+            (1 = full resolution; 2 is about 3 ms cheaper per keyframe at 640x480, slightly less
+            accurate).
+        border_px: corners and tracks closer than this to the image border are dropped, pixels.
+        window_px: KLT window side, pixels (odd).
+        pyramid_levels: KLT pyramid levels above the full image (0 = no pyramid).
+        klt_iterations: KLT iterations per level.
+        klt_epsilon_px: KLT convergence threshold, pixels.
+        klt_min_eig: KLT's ``minEigThreshold``: windows whose spatial gradient matrix has a smaller
+            minimum eigenvalue (per pixel, OpenCV's normalisation) are not tracked.
+        fb_max_px: largest accepted forward-backward KLT error, pixels.
+        ransac_reproj_px: the pixel part of the inlier tolerance (RANSAC and the final inliers).
+        ransac_iterations: RANSAC iterations.
+        ransac_confidence: RANSAC confidence in (0, 1).
+        min_inliers: fewest inliers for a tracked pose.
+        max_rmse_px: largest inlier reprojection RMSE for a tracked pose, pixels, each residual
+            scaled by ``ransac_reproj_px`` / its point's tolerance (so at long range it is the
+            plain RMSE in pixels).
+        min_inlier_fraction: a pose must explain at least this fraction of the tracks that KLT
+            followed (first pass or guided) and that it puts inside the image.
+        point_sigma_m: metric uncertainty of an anchored point, metres; a point at depth ``z`` is an
+            inlier within ``ransac_reproj_px + fx * point_sigma_m / z`` pixels.
+        max_step_m: largest accepted camera displacement per frame since the last good one, metres.
+        keyframe_min_tracks: add features when fewer inliers than this remain.
+        keyframe_min_fraction: add features when the inliers fall below this fraction of the
+            count right after the last keyframe.
+        depth_edge_rel: a D0 pixel is on a depth edge when the second difference of the inverse
+            depth across it (horizontally or vertically) exceeds this fraction of its inverse
+            depth; also the largest such relative second difference in the smooth-surface test.
+        depth_edge_window_px: pixels within a square of this side around a depth edge or a missing
+            depth are not used, pixels (odd).
+        min_depth_m: nearest usable depth, metres.
+        max_depth_m: farthest usable depth, metres.
+        search_depth_factor: new features are searched between the tracked depths divided and
+            multiplied by this factor (> 1).
+        raymarch_step_px: ray-cast sample spacing along the epipolar line in F0, pixels.
+        raymarch_max_samples: most ray-cast samples per new feature.
+        raymarch_max_gap_px: longest stretch of the ray, in F0 pixels along the epipolar line, over
+            pixels without depth that may precede the crossing (over a depth-edge band the ray must
+            instead stay in front of the band's nearest surface).
+        surface_check_px: a new feature is kept only when the rays this many pixels left, right,
+            above and below it meet the same smooth D0 surface (0 = no test).
+        surface_depth_span: those rays are searched up to this relative depth behind the centre's.
+        predict_motion: start KLT from a constant-velocity prediction of the points.
+        guided_retrack: track lost or disagreeing points again from where the first pose puts them.
+        guided_pyramid_levels: pyramid levels of that second KLT pass.
+    """
+
+    max_features: int = 300
+    min_feature_distance_px: float = 12.0
+    feature_quality: float = 0.001
+    feature_block_px: int = 7
+    feature_min_eig: float = 1e-6
+    grid_cells: tuple[int, int] = (4, 3)
+    detect_downsample: int = 1
+    border_px: int = 8
+    window_px: int = 15
+    pyramid_levels: int = 3
+    klt_iterations: int = 20
+    klt_epsilon_px: float = 0.01
+    klt_min_eig: float = 1e-5
+    fb_max_px: float = 0.5
+    ransac_reproj_px: float = 1.5
+    ransac_iterations: int = 100
+    ransac_confidence: float = 0.999
+    min_inliers: int = 20
+    max_rmse_px: float = 1.2
+    min_inlier_fraction: float = 0.35
+    point_sigma_m: float = 2e-4
+    max_step_m: float = 0.1
+    keyframe_min_tracks: int = 150
+    keyframe_min_fraction: float = 0.6
+    depth_edge_rel: float = 0.04
+    depth_edge_window_px: int = 5
+    min_depth_m: float = 0.005
+    max_depth_m: float = 5.0
+    search_depth_factor: float = 2.0
+    raymarch_step_px: float = 1.0
+    raymarch_max_samples: int = 256
+    raymarch_max_gap_px: float = 8.0
+    surface_check_px: int = 7
+    surface_depth_span: float = 0.25
+    predict_motion: bool = False
+    guided_retrack: bool = True
+    guided_pyramid_levels: int = 1
+
+    def __post_init__(self) -> None:
+        check_int(_P + "max_features", self.max_features, min_value=8)
+        for name in ("feature_block_px", "klt_iterations", "ransac_iterations", "raymarch_max_samples"):
+            check_int(_P + name, getattr(self, name), min_value=1)
+        for name in ("min_inliers", "keyframe_min_tracks"):  # PnP needs at least 6 points
+            check_int(_P + name, getattr(self, name), min_value=6)
+        if self.min_inliers > self.max_features:
+            fail(_P + "min_inliers", f"<= max_features ({self.max_features})", self.min_inliers)
+        for name in ("window_px", "depth_edge_window_px"):
+            v = getattr(self, name)
+            check_int(_P + name, v, min_value=3)
+            if v % 2 != 1:
+                fail(_P + name, "an odd integer >= 3", v)
+        check_int(_P + "pyramid_levels", self.pyramid_levels, min_value=0, max_value=6)
+        check_int(_P + "border_px", self.border_px, min_value=0)
+        for name in (
+            "min_feature_distance_px",
+            "klt_epsilon_px",
+            "fb_max_px",
+            "ransac_reproj_px",
+            "max_rmse_px",
+            "max_step_m",
+            "depth_edge_rel",
+            "min_depth_m",
+            "raymarch_step_px",
+            "raymarch_max_gap_px",
+            "klt_min_eig",
+            "surface_depth_span",
+        ):
+            check_positive(_P + name, getattr(self, name))
+        for name in ("feature_min_eig", "point_sigma_m"):
+            check_positive(_P + name, getattr(self, name), allow_zero=True)
+        check_range(_P + "feature_quality", self.feature_quality, 0.0, 1.0, lo_open=True, hi_open=True)
+        check_range(_P + "ransac_confidence", self.ransac_confidence, 0.0, 1.0, lo_open=True, hi_open=True)
+        check_range(_P + "keyframe_min_fraction", self.keyframe_min_fraction, 0.0, 1.0, hi_open=True)
+        check_range(_P + "min_inlier_fraction", self.min_inlier_fraction, 0.0, 1.0, hi_open=True)
+        if not self.max_depth_m > self.min_depth_m:
+            fail(_P + "max_depth_m", f"> min_depth_m ({self.min_depth_m})", self.max_depth_m)
+        check_range(_P + "search_depth_factor", self.search_depth_factor, 1.0, lo_open=True)
+        cells = self.grid_cells
+        if not (
+            isinstance(cells, tuple)
+            and len(cells) == 2
+            and all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in cells)
+        ):
+            fail(_P + "grid_cells", "a (columns, rows) tuple of integers >= 1", cells)
+        check_int(_P + "detect_downsample", self.detect_downsample, min_value=1, max_value=4)
+        check_int(_P + "surface_check_px", self.surface_check_px, min_value=0)
+        check_int(_P + "guided_pyramid_levels", self.guided_pyramid_levels, min_value=0, max_value=6)

@@ -1,0 +1,172 @@
+"""Corners and KLT tracks of the ``anchored`` odometer (pixels ``(u, v) = (column, row)``).
+
+The close range (the last centimetres of an approach: the target fills the image, its texture
+is magnified, soft and low in contrast, the image moves by tens of pixels per frame under hand
+tremor) decides the choices, each measured on rendered MuJoCo approaches
+(:mod:`byogg.sim.sequences`):
+
+* corners per image cell (``grid_cells``), each cell against its own strongest response: a
+  soft close-up of the target next to a high-contrast background still gets corners, and the
+  points stay spread over the image (a better conditioned PnP);
+* ``klt_min_eig`` well below OpenCV's default (1e-4): at 2-4 cm most windows on a soft texture
+  have a small gradient and were dropped by KLT's own eigenvalue test although they track well;
+  the forward-backward check and RANSAC reject the ones that do not.
+
+The Python binding of OpenCV cannot pass pre-built pyramids to ``calcOpticalFlowPyrLK``
+(opencv/opencv#4777), so the pyramids are rebuilt by each call; the cost is kept down by the
+feature budget and the window size.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from byogg.geometry.camera import Intrinsics
+from byogg.odometry.anchored.config import AnchoredConfig
+
+__all__ = ["detect_corners", "mask_border", "track_klt"]
+
+F64 = NDArray[np.float64]
+
+
+def mask_border(mask: NDArray[np.uint8], border_px: int) -> None:
+    """Clear a band of ``border_px`` pixels along the edges of ``mask`` (H, W), in place."""
+    b = border_px
+    if b:
+        mask[:b] = 0
+        mask[-b:] = 0
+        mask[:, :b] = 0
+        mask[:, -b:] = 0
+
+
+def detect_corners(
+    gray: NDArray[np.uint8],
+    mask: NDArray[np.uint8],
+    n: int,
+    cfg: AnchoredConfig,
+    existing: NDArray[np.float32] | None = None,
+) -> NDArray[np.float32]:
+    """Up to ``n`` corners (M, 2) where ``mask`` is set, spread over a grid of cells.
+
+    Corners are local maxima of the minimum-eigenvalue (Shi-Tomasi) response, at least
+    ``min_feature_distance_px`` apart. Each cell gets the corners it lacks (its share of
+    ``max_features`` minus the ``existing`` tracks (K, 2) in it), the strongest first, keeping those
+    above ``feature_quality`` times the strongest response *of the cell*: a soft, low-contrast
+    part of the image still gets corners next to a high-contrast one (a close-up of the target
+    next to a textured background).
+
+    Args:
+        gray: (H, W) grey image.
+        mask: (H, W) uint8, corners only where > 0.
+        n: most corners to return.
+        cfg: ``min_feature_distance_px``, ``feature_*``, ``grid_cells``, ``detect_downsample``,
+            ``max_features``.
+        existing: (K, 2) current tracks, pixels (they count against their cell's share).
+    """
+    if n <= 0:
+        return np.zeros((0, 2), np.float32)
+    h, w = gray.shape
+    f = cfg.detect_downsample
+    if f > 1:
+        small = cv2.resize(gray, (w // f, h // f), interpolation=cv2.INTER_AREA)
+        small_mask = cv2.resize(mask, (w // f, h // f), interpolation=cv2.INTER_NEAREST)
+    else:
+        small, small_mask = gray, mask
+    eig = cv2.cornerMinEigenVal(small, cfg.feature_block_px)
+    half = max(1, int(round(cfg.min_feature_distance_px / (2 * f))))
+    peak = cv2.dilate(eig, np.ones((2 * half + 1, 2 * half + 1), np.uint8))
+    cand = (eig >= peak) & (small_mask > 0) & (eig > cfg.feature_min_eig)
+    v, u = np.nonzero(cand)
+    if u.size == 0:
+        return np.zeros((0, 2), np.float32)
+    score = eig[v, u]
+    u = (u + 0.5) * f - 0.5
+    v = (v + 0.5) * f - 0.5
+    u = np.rint(u).astype(np.int64)
+    v = np.rint(v).astype(np.int64)
+    cols, rows = cfg.grid_cells
+    cell = (v * rows // h) * cols + (u * cols // w)
+    n_cells = cols * rows
+    share = -(-cfg.max_features // n_cells)
+    have = np.zeros(n_cells, np.int64)
+    if existing is not None and len(existing):
+        eu = np.clip(existing[:, 0].astype(np.int64), 0, w - 1)
+        ev = np.clip(existing[:, 1].astype(np.int64), 0, h - 1)
+        have = np.bincount((ev * rows // h) * cols + (eu * cols // w), minlength=n_cells)
+    order = np.lexsort((-score, cell))  # by cell, strongest first
+    cell, score, u, v = cell[order], score[order], u[order], v[order]
+    first = np.searchsorted(cell, np.arange(n_cells))
+    rank = np.arange(cell.size) - first[cell]
+    cell_max = np.zeros(n_cells)
+    np.maximum.at(cell_max, cell, score)
+    strong = score >= cfg.feature_quality * cell_max[cell]
+    first_round = strong & (rank < np.maximum(share - have, 0)[cell])
+    # Each cell's share first (the strongest corners overall when they exceed n), then the budget
+    # left by cells without enough corners goes to the strongest remaining ones.
+    pick = np.flatnonzero(first_round)
+    if pick.size > n:
+        pick = pick[np.argsort(-score[pick], kind="stable")[:n]]
+    elif pick.size < n:
+        rest = np.flatnonzero(strong & ~first_round)
+        rest = rest[np.argsort(-score[rest], kind="stable")[: n - pick.size]]
+        pick = np.concatenate([pick, rest])
+    return np.stack([u[pick], v[pick]], axis=1).astype(np.float32)
+
+
+def track_klt(
+    prev: NDArray[np.uint8],
+    cur: NDArray[np.uint8],
+    p0: NDArray[np.float32],
+    init: F64 | None,
+    levels: int,
+    K: Intrinsics,
+    cfg: AnchoredConfig,
+) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+    """KLT of ``p0`` (N, 2) from ``prev`` to ``cur`` (from ``init`` (N, 2) when given), checked backward.
+
+    Args:
+        prev: (H, W) grey image the points ``p0`` are in.
+        cur: (H, W) grey image to track them into.
+        p0: (N, 2) pixels in ``prev``.
+        init: (N, 2) starting positions in ``cur`` (NaN rows start at ``p0``), or None.
+        levels: pyramid levels above the full image.
+        K: the camera (image size for the border test).
+        cfg: KLT window, iterations, thresholds and ``border_px``.
+
+    Returns:
+        (N, 2) positions in ``cur`` and the (N,) mask of tracks that passed the status, border and
+        forward-backward checks.
+    """
+    win = (cfg.window_px, cfg.window_px)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, cfg.klt_iterations, cfg.klt_epsilon_px)
+    p0 = np.ascontiguousarray(p0, dtype=np.float32).reshape(-1, 1, 2)
+    kw = dict(winSize=win, maxLevel=levels, criteria=crit, minEigThreshold=cfg.klt_min_eig)
+    if init is not None:
+        guess = np.where(np.all(np.isfinite(init), axis=1, keepdims=True), init, p0.reshape(-1, 2))
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(
+            prev,
+            cur,
+            p0,
+            guess.astype(np.float32).reshape(-1, 1, 2),
+            flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
+            **kw,
+        )
+    else:
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(prev, cur, p0, None, **kw)
+    pb, st2, _ = cv2.calcOpticalFlowPyrLK(cur, prev, p1, p0.copy(), flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **kw)
+    p1 = p1.reshape(-1, 2)
+    fb = np.linalg.norm(pb.reshape(-1, 2) - p0.reshape(-1, 2), axis=1)
+    b = cfg.border_px
+    w, h = K.width_px, K.height_px
+    good = (
+        (st1.ravel() == 1)
+        & (st2.ravel() == 1)
+        & (fb < cfg.fb_max_px)
+        & (p1[:, 0] >= b)
+        & (p1[:, 0] <= w - 1 - b)
+        & (p1[:, 1] >= b)
+        & (p1[:, 1] <= h - 1 - b)
+    )
+    return p1, good
