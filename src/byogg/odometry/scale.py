@@ -43,7 +43,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from byogg.errors import ConfigError, ShapeError
+from byogg.errors import ShapeError
+from byogg.validate import check_int, check_pair
 
 __all__ = ["pool_depth", "metric_scale_from_patches"]
 
@@ -67,8 +68,7 @@ def pool_depth(depth_m: ArrayLike, pool: int = 4) -> NDArray[np.float64]:
         >>> pool_depth(np.array([[1.0, 3.0], [0.0, 2.0]]), pool=2)
         array([[2.]])
     """
-    if not (isinstance(pool, (int, np.integer)) and pool >= 1):
-        raise ConfigError(f"pool: expected an integer >= 1, got {pool!r}")
+    check_int("pool", pool, min_value=1)
     d = np.asarray(depth_m, dtype=np.float64)
     if d.ndim != 2 or d.shape[0] < pool or d.shape[1] < pool:
         raise ShapeError(
@@ -120,11 +120,9 @@ def metric_scale_from_patches(
         >>> metric_scale_from_patches(d, np.array([[0, 0], [1, 1]]), np.array([4.0, 4.0]), pool=4)
         2.0
     """
+    check_pair("band_m", band_m, lo=0.0, strict=True, unit="metres")
     near, far = (float(x) for x in band_m)
-    if not (math.isfinite(near) and math.isfinite(far) and 0 <= near < far):
-        raise ConfigError(f"band_m: expected finite 0 <= near < far metres, got {band_m!r}")
-    if not (isinstance(min_patches, (int, np.integer)) and min_patches >= 1):
-        raise ConfigError(f"min_patches: expected an integer >= 1, got {min_patches!r}")
+    check_int("min_patches", min_patches, min_value=1)
     d_bar = pool_depth(depth0_m, pool)
     uv = np.asarray(patch_uv_px, dtype=np.float64)
     rho = np.asarray(patch_inv_depth, dtype=np.float64)
