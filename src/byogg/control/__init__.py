@@ -1,7 +1,7 @@
 """Control stage: EMG trigger detectors and the shared-autonomy state machine.
 
-Imports only ``byogg.types``, ``byogg.errors``, ``byogg.geometry`` and ``byogg.registry``
-(stages never import each other). The hand command executed at the end of the approach is
+Imports only the foundation (``byogg.types``, ``byogg.errors``, ``byogg.validate``,
+``byogg.registry``; stages never import each other). The hand command executed at the end of the approach is
 computed by the pipeline (hand stage) and passed in with the ``DISTANCE_REACHED`` event.
 """
 

@@ -29,7 +29,7 @@ Detectors (registered in :data:`TRIGGER`):
 * ``manual`` (:class:`ManualTrigger`): an explicit :meth:`ManualTrigger.fire` call.
 
 :class:`EmgFingerControl` is the authors' optional proportional finger control used while
-the controller is idle (reference §6.6).
+the controller is idle.
 
 Example:
     >>> det = CoContractionDetector()
@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import logging
 import math
-import numbers
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -49,8 +48,9 @@ from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-from byogg.errors import ConfigError, InputError, ShapeError
+from byogg.errors import InputError, ShapeError
 from byogg.registry import Registry
+from byogg.validate import check_finite, check_pair, check_positive
 
 __all__ = [
     "TriggerDetector",
@@ -90,21 +90,6 @@ class TriggerDetector(Protocol):
 
 TRIGGER: Registry[TriggerDetector] = Registry("trigger")
 """Registry of trigger detectors (names: ``cocontraction``, ``open_hold``, ``double_peak``, ``manual``)."""
-
-
-# --------------------------------------------------------------------------------------------
-# validation helpers
-
-
-def check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
-    """Raise :class:`~byogg.errors.ConfigError` ``"<name>: expected a finite number > 0 (>= 0), got ..."``
-    unless ``value`` is a finite real number, positive (or zero, with ``allow_zero``)."""
-    ok = (
-        isinstance(value, numbers.Real) and math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
-    )
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ConfigError(f"{name}: expected a finite number {bound}, got {value!r}")
 
 
 class _Clock:
@@ -187,8 +172,7 @@ class CoContractionConfig:
     max_gap_s: float = 0.5
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.threshold_norm):
-            raise ConfigError(f"threshold_norm: expected a finite number, got {self.threshold_norm!r}")
+        check_finite("threshold_norm", self.threshold_norm)
         check_positive("min_hold_s", self.min_hold_s, allow_zero=True)
         check_positive("refractory_s", self.refractory_s, allow_zero=True)
         check_positive("max_gap_s", self.max_gap_s)
@@ -256,8 +240,7 @@ class OpenHoldConfig:
     max_gap_s: float = 0.5
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.threshold_norm):
-            raise ConfigError(f"threshold_norm: expected a finite number, got {self.threshold_norm!r}")
+        check_finite("threshold_norm", self.threshold_norm)
         check_positive("hold_s", self.hold_s)
         check_positive("refractory_s", self.refractory_s, allow_zero=True)
         check_positive("max_gap_s", self.max_gap_s)
@@ -424,7 +407,7 @@ class ManualTrigger:
 
 
 # --------------------------------------------------------------------------------------------
-# EMG finger control while idle (authors' HannesFingersController, reference §6.6)
+# EMG finger control while idle (the authors' HannesFingersController)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -453,16 +436,12 @@ class EmgFingerControlConfig:
 
     def __post_init__(self) -> None:
         for name in ("open_threshold_norm", "close_threshold_norm"):
-            if not math.isfinite(getattr(self, name)):
-                raise ConfigError(f"{name}: expected a finite number, got {getattr(self, name)!r}")
+            check_finite(name, getattr(self, name))
         check_positive("max_speed_cmd", self.max_speed_cmd)
         check_positive("open_gain", self.open_gain)
         check_positive("close_gain", self.close_gain)
         check_positive("channel_range_norm", self.channel_range_norm)
-        if not self.min_cmd < self.max_cmd:
-            raise ConfigError(
-                f"min_cmd/max_cmd: expected min_cmd < max_cmd, got {self.min_cmd}, {self.max_cmd}"
-            )
+        check_pair("min_cmd/max_cmd", (self.min_cmd, self.max_cmd), strict=True)
 
 
 class EmgFingerControl:

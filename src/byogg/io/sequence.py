@@ -1,4 +1,4 @@
-"""Sequence input contract (DESIGN.md §3): a folder, or a video file plus intrinsics.
+"""Sequence input contract (``docs/design.md``, "File contracts"): a folder, or a video file plus intrinsics.
 
 ```
 SEQ/
@@ -283,7 +283,7 @@ def open_sequence(
     """Open and validate a sequence folder or a video file.
 
     Args:
-        path: a sequence folder (DESIGN.md §3) or a video file.
+        path: a sequence folder (``docs/design.md``, "File contracts") or a video file.
         intrinsics_path: intrinsics file (required for a video unless ``intrinsics.txt`` sits beside it;
             overrides the folder's own file).
         fps: override the frame rate.
