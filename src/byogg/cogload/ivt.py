@@ -37,8 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from byogg.errors import ConfigError, ShapeError
+from byogg.errors import ShapeError
 from byogg.registry import Registry
+from byogg.validate import check_int, check_one_of, check_range, fail
 
 __all__ = [
     "IVTConfig",
@@ -93,22 +94,17 @@ class IVTConfig:
 
     def __post_init__(self) -> None:
         for name in ("gap_fill_max_s", "merge_max_gap_s", "merge_max_angle_deg", "min_fixation_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and 0.0 <= v <= 10.0):
-                raise ConfigError(f"IVTConfig.{name}: expected a number in [0, 10], got {v!r}")
-        if not (isinstance(self.velocity_window_s, (int, float)) and 0.0 < self.velocity_window_s <= 1.0):
-            raise ConfigError(f"IVTConfig.velocity_window_s: expected a number in (0, 1] s, got {self.velocity_window_s!r}")
-        if not (isinstance(self.velocity_threshold_degps, (int, float)) and 0.0 < self.velocity_threshold_degps <= 2000.0):
-            raise ConfigError(
-                f"IVTConfig.velocity_threshold_degps: expected a number in (0, 2000] deg/s, got {self.velocity_threshold_degps!r}"
-            )
-        if self.eye_selection not in EYE_SELECTIONS:
-            raise ConfigError(f"IVTConfig.eye_selection: expected one of {EYE_SELECTIONS}, got {self.eye_selection!r}")
-        if self.noise_reduction not in NOISE_REDUCTIONS:
-            raise ConfigError(f"IVTConfig.noise_reduction: expected one of {NOISE_REDUCTIONS}, got {self.noise_reduction!r}")
+            check_range(f"IVTConfig.{name}", getattr(self, name), 0.0, 10.0)
+        check_range("IVTConfig.velocity_window_s", self.velocity_window_s, 0.0, 1.0, lo_open=True, unit="s")
+        check_range(
+            "IVTConfig.velocity_threshold_degps", self.velocity_threshold_degps, 0.0, 2000.0, lo_open=True, unit="deg/s"
+        )
+        check_one_of("IVTConfig.eye_selection", self.eye_selection, EYE_SELECTIONS)
+        check_one_of("IVTConfig.noise_reduction", self.noise_reduction, NOISE_REDUCTIONS)
         w = self.noise_window_samples
-        if not (isinstance(w, int) and w >= 3 and w % 2 == 1 and w <= 101):
-            raise ConfigError(f"IVTConfig.noise_window_samples: expected an odd integer in [3, 101], got {w!r}")
+        check_int("IVTConfig.noise_window_samples", w, min_value=3, max_value=101)
+        if w % 2 != 1:
+            fail("IVTConfig.noise_window_samples", "an odd integer in [3, 101]", w)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from byogg.cogload.pupil import method_key
 from byogg.cogload.recording import GazeRecording, ReadReport, direction_from_angles
-from byogg.errors import ConfigError
+from byogg.validate import check_pair, check_positive, check_range
 
 __all__ = [
     "SyntheticGazeConfig",
@@ -105,24 +105,17 @@ class SyntheticGazeConfig:
     timestamp_jitter_s: float = 0.0
 
     def __post_init__(self) -> None:
-        if not 10.0 <= self.sample_rate_hz <= 2000.0:
-            raise ConfigError(f"SyntheticGazeConfig.sample_rate_hz: expected 10..2000 Hz, got {self.sample_rate_hz!r}")
-        if not 0.1 <= self.duration_s <= 7200.0:
-            raise ConfigError(f"SyntheticGazeConfig.duration_s: expected 0.1..7200 s, got {self.duration_s!r}")
-        if not (self.pupil_left_mm > 0 and self.pupil_right_mm > 0):
-            raise ConfigError("SyntheticGazeConfig.pupil_left_mm/pupil_right_mm: expected positive diameters, got "
-                              f"{self.pupil_left_mm!r}, {self.pupil_right_mm!r}")
-        if not self.fixation_mean_s >= self.fixation_min_s > 0:
-            raise ConfigError(f"SyntheticGazeConfig.fixation_mean_s: expected >= fixation_min_s > 0, got "
-                              f"{self.fixation_mean_s!r}, {self.fixation_min_s!r}")
-        lo, hi = self.saccade_amplitude_deg
-        if not 0 < lo <= hi <= 2 * self.field_deg:
-            raise ConfigError(f"SyntheticGazeConfig.saccade_amplitude_deg: expected 0 < min <= max <= 2 field_deg, "
-                              f"got {self.saccade_amplitude_deg!r}")
-        if not 0 <= self.dropout_fraction < 0.5:
-            raise ConfigError(f"SyntheticGazeConfig.dropout_fraction: expected [0, 0.5), got {self.dropout_fraction!r}")
-        if not 0 <= self.blink_edge_drop_frac < 1:
-            raise ConfigError(f"SyntheticGazeConfig.blink_edge_drop_frac: expected [0, 1), got {self.blink_edge_drop_frac!r}")
+        p = "SyntheticGazeConfig."
+        check_range(p + "sample_rate_hz", self.sample_rate_hz, 10.0, 2000.0, unit="Hz")
+        check_range(p + "duration_s", self.duration_s, 0.1, 7200.0, unit="s")
+        check_positive(p + "pupil_left_mm", self.pupil_left_mm)
+        check_positive(p + "pupil_right_mm", self.pupil_right_mm)
+        check_positive(p + "fixation_min_s", self.fixation_min_s)
+        check_range(p + "fixation_mean_s", self.fixation_mean_s, self.fixation_min_s, unit="s (>= fixation_min_s)")
+        check_pair(p + "saccade_amplitude_deg", self.saccade_amplitude_deg, lo=0.0, hi=2 * self.field_deg, unit="deg")
+        check_positive(p + "saccade_amplitude_deg[0]", self.saccade_amplitude_deg[0])
+        check_range(p + "dropout_fraction", self.dropout_fraction, 0.0, 0.5, hi_open=True)
+        check_range(p + "blink_edge_drop_frac", self.blink_edge_drop_frac, 0.0, 1.0, hi_open=True)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
