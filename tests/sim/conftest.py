@@ -6,6 +6,11 @@ import os
 
 import pytest
 
+from byogg.sim.approach import ApproachConfig
+from byogg.sim.objects import PAPER_OBJECTS
+from byogg.sim.scene import SceneConfig
+from byogg.sim.sequences import SequenceConfig, generate_sequence
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
@@ -13,10 +18,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 def small_seq_cfg():
     """A 320x240 sequence config with short reaches and small textures (fast)."""
     pytest.importorskip("mujoco")
-    from byogg.sim.approach import ApproachConfig
-    from byogg.sim.objects import PAPER_OBJECTS
-    from byogg.sim.scene import SceneConfig
-    from byogg.sim.sequences import SequenceConfig
 
     return SequenceConfig(
         width_px=320,
@@ -30,7 +31,6 @@ def small_seq_cfg():
 @pytest.fixture(scope="session")
 def small_sequence(tmp_path_factory, small_seq_cfg):
     """One generated sequence folder (seed 7), shared by the read-only tests."""
-    from byogg.sim.sequences import generate_sequence
 
     out = tmp_path_factory.mktemp("synth") / "seq"
     return generate_sequence(small_seq_cfg, 7, out)

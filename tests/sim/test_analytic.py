@@ -19,9 +19,9 @@ from byogg.sim.analytic import (
     cast_ray,
     look_at,
     make_demo_scene,
-    minimum_jerk,
     render,
 )
+from byogg.sim.profiles import minimum_jerk
 
 K_QVGA = Intrinsics(fx=300.0, fy=300.0, cx=159.5, cy=119.5, width_px=320, height_px=240)
 

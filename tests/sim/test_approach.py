@@ -9,8 +9,22 @@ import numpy as np
 import pytest
 
 from byogg.errors import ConfigError
+from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import make_T, so3_exp
-from byogg.sim.approach import ApproachConfig, look_rotation, minimum_jerk, sample_trajectory
+from byogg.sim.approach import (
+    ApproachConfig,
+    PlanStats,
+    box_distance_m,
+    closing_width_m,
+    look_rotation,
+    plan_approach,
+    sample_trajectory,
+    target_occlusion,
+    target_surface_samples,
+)
+from byogg.sim.objects import PAPER_OBJECTS
+from byogg.sim.profiles import minimum_jerk
+from byogg.sim.scene import SceneConfig, build_scene
 
 
 def test_minimum_jerk_profile():
@@ -91,9 +105,6 @@ def test_config_validation():
 
 def test_plan_against_scene():
     pytest.importorskip("mujoco")
-    from byogg.geometry.camera import Intrinsics
-    from byogg.sim.approach import plan_approach
-    from byogg.sim.scene import SceneConfig, build_scene
 
     K = Intrinsics(fx=300.0, fy=300.0, cx=159.5, cy=119.5, width_px=320, height_px=240)
     cfg = SceneConfig(n_objects_min=5, n_objects_max=5, targets=("mug",), texture_px=32, structure_texture_px=64)
@@ -120,8 +131,6 @@ def test_plan_against_scene():
 
 
 def test_box_distance():
-    from byogg.sim.approach import box_distance_m
-
     T = make_T(so3_exp([0.0, 0.0, np.pi / 2]), [1.0, 2.0, 3.0])  # box axes: x_box = world y, y_box = -world x
     half = np.array([0.1, 0.2, 0.3])
     pts = np.array([[1.0, 2.0, 3.0],  # centre
@@ -135,9 +144,6 @@ def test_box_distance():
 
 def _clutter_scene(seed: int):
     """A cluttered tabletop (5-6 objects within 0.2 m of the target), tiny textures: fast to build."""
-    from byogg.geometry.camera import Intrinsics
-    from byogg.sim.objects import PAPER_OBJECTS
-    from byogg.sim.scene import SceneConfig, build_scene
 
     K = Intrinsics(fx=150.0, fy=150.0, cx=79.5, cy=59.5, width_px=160, height_px=120)
     cfg = SceneConfig(n_objects_min=5, n_objects_max=6, targets=PAPER_OBJECTS, target_upright=True, clutter_radius_m=0.2,
@@ -165,7 +171,6 @@ def _far_part(plan, final_m: float) -> np.ndarray:
 def clutter_plans():
     """For 6 cluttered scenes: (seed, scene, plan or None, the plan drawn without the new checks, stats)."""
     pytest.importorskip("mujoco")
-    from byogg.sim.approach import PlanStats, plan_approach
 
     acfg = ApproachConfig()
     loose = replace(acfg, object_clearance_m=0.0, max_target_occluded=1.0)
@@ -208,8 +213,6 @@ def test_clearance_check_has_teeth(clutter_plans):
 
 
 def test_planning_deterministic_and_counted(clutter_plans):
-    from byogg.sim.approach import PlanStats, plan_approach
-
     acfg, runs = clutter_plans
     seed, scene, plan, _, stats = next(r for r in runs if r[2] is not None and r[4].n_rejected > 0)
     stats2 = PlanStats()
@@ -226,7 +229,6 @@ def test_planning_deterministic_and_counted(clutter_plans):
 def test_target_occlusion_measure():
     """Seen from just behind another object the target is partly hidden; from above it is not."""
     pytest.importorskip("mujoco")
-    from byogg.sim.approach import target_occlusion, target_surface_samples
 
     scene = _clutter_scene(0)
     tgt = scene.target
@@ -251,7 +253,6 @@ def test_target_occlusion_measure():
 def test_plans_reject_occluded_views():
     """A user looking across the table from low down: views where other objects hide the target are re-drawn."""
     pytest.importorskip("mujoco")
-    from byogg.sim.approach import PlanStats, plan_approach, target_surface_samples
 
     acfg = ApproachConfig(object_clearance_m=0.0, max_target_occluded=0.2, start_elevation_deg=(0.0, 8.0),
                           side_elevation_deg=(0.0, 5.0), start_azimuth_jitter_deg=40.0)
@@ -284,9 +285,6 @@ def test_new_config_validation():
 
 
 def _single_object_scene(name: str, n_objects: int = 1, seed: int = 4):
-    from byogg.geometry.camera import Intrinsics
-    from byogg.sim.scene import SceneConfig, build_scene
-
     K = Intrinsics(fx=150.0, fy=150.0, cx=79.5, cy=59.5, width_px=160, height_px=120)
     cfg = SceneConfig(n_objects_min=n_objects, n_objects_max=n_objects, targets=(name,), target_upright=True,
                       texture_px=16, structure_texture_px=32, shadow_px=256, settle_time_s=0.4)
@@ -303,7 +301,6 @@ def _contact_along(scene, a: np.ndarray) -> np.ndarray:
 def test_closing_width_mustard_face_and_side():
     """The mustard bottle's 95 mm face does not fit the 8 cm opening; its 58 mm side does."""
     pytest.importorskip("mujoco")
-    from byogg.sim.approach import closing_width_m
 
     scene = _single_object_scene("mustard_bottle")
     R = scene.target.T_mj_obj[:3, :3]
@@ -322,8 +319,6 @@ def test_closing_width_blocked_by_a_neighbour():
     """A ball with another object a few millimetres beside it cannot be closed across that way."""
     pytest.importorskip("mujoco")
     import mujoco
-
-    from byogg.sim.approach import closing_width_m
 
     scene = _single_object_scene("baseball", n_objects=2)
     cfg = ApproachConfig()

@@ -7,9 +7,9 @@ import json
 import pytest
 from click.testing import CliRunner
 
-pytest.importorskip("mujoco")
+from byogg.cli.synth import synth
 
-from byogg.cli.synth import synth  # noqa: E402
+pytest.importorskip("mujoco")
 
 
 def test_synth_sequences_cli(tmp_path):

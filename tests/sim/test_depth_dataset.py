@@ -9,12 +9,22 @@ import cv2
 import numpy as np
 import pytest
 
-pytest.importorskip("mujoco")
+import byogg.sim.depth_dataset as D
+from byogg.errors import ConfigError
+from byogg.sim.depth_dataset import (
+    VIEW_PRESETS,
+    DepthDatasetConfig,
+    generate_depth_dataset,
+    sample_view,
+    view_preset_name,
+)
+from byogg.sim.objects import object_names
+from byogg.sim.scene import (
+    SceneConfig,
+    build_scene,
+)
 
-from byogg.errors import ConfigError  # noqa: E402
-from byogg.sim.depth_dataset import DepthDatasetConfig, generate_depth_dataset  # noqa: E402
-from byogg.sim.objects import object_names  # noqa: E402
-from byogg.sim.scene import SceneConfig  # noqa: E402
+pytest.importorskip("mujoco")
 
 
 @pytest.fixture(scope="module")
@@ -54,8 +64,6 @@ def test_files_depth_and_split(tmp_path, cfg):
 
 
 def test_deterministic_and_resumable(tmp_path, cfg, monkeypatch):
-    import byogg.sim.depth_dataset as D
-
     a = generate_depth_dataset(4, 2, tmp_path / "a", cfg, workers=1, progress=False)
     b = generate_depth_dataset(4, 2, tmp_path / "b", cfg, workers=1, progress=False)
     for sub in ("rgb", "depth", "scenes"):
@@ -91,10 +99,16 @@ def test_config_validation():
         DepthDatasetConfig(views_per_scene=0)
 
 
+@pytest.mark.parametrize("elevation_deg", [(10.0, 88.0), (10.0, 95.0), (-10.0, 40.0), (-10.0, 95.0), (50.0, 20.0)])
+def test_elevation_range_checked_at_both_ends(elevation_deg):
+    """The elevation range must lie within [-5, 88) deg and be ordered; either end out of range is an error."""
+    with pytest.raises(ConfigError, match="elevation_deg"):
+        DepthDatasetConfig(elevation_deg=elevation_deg)
+    DepthDatasetConfig(elevation_deg=(-5.0, 87.9))  # the widest accepted range
+
+
 def test_handcam_views_are_reach_starts():
     """``handcam`` views: an object ahead, within the preset's distance, tilt and roll ranges."""
-    from byogg.sim.depth_dataset import VIEW_PRESETS, sample_view, view_preset_name
-    from byogg.sim.scene import build_scene
 
     hc = DepthDatasetConfig(**VIEW_PRESETS["handcam"])
     assert view_preset_name(hc) == "handcam" and view_preset_name(DepthDatasetConfig()) == "synv2"

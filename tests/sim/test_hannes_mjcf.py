@@ -2,18 +2,27 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
+from byogg.geometry.camera import HANNES_640x480
+from byogg.geometry.se3 import inverse
+from byogg.hand.hannes import HannesHand
+from byogg.sim.hannes_mjcf import (
+    HannesMjcfConfig,
+    SimHannes,
+    add_hannes,
+    open_hand_envelope_m,
+    open_hand_model,
+)
+from byogg.sim.mjspec import quat_wxyz
+from byogg.sim.scene import SceneConfig
+from byogg.sim.trial_scene import build_trial_scene
+from byogg.types import HandCommand
 
-from byogg.geometry.camera import HANNES_640x480  # noqa: E402
-from byogg.geometry.se3 import inverse  # noqa: E402
-from byogg.hand.hannes import HannesHand  # noqa: E402
-from byogg.sim.hannes_mjcf import HannesMjcfConfig  # noqa: E402
-from byogg.sim.scene import SceneConfig  # noqa: E402
-from byogg.sim.trial_scene import build_trial_scene  # noqa: E402
-from byogg.types import HandCommand  # noqa: E402
+mujoco = pytest.importorskip("mujoco")
 
 
 @pytest.fixture(scope="module")
@@ -86,9 +95,6 @@ def _pose(p):
 def _finger_contact_angle_deg(width_m: float) -> float:
     """MCP angle (deg) at which the fingers first touch a ``width_m`` cylinder centred on the grasp centre G
     (axis along y_H, the thumb at ``pinch``), swept in 1 deg steps with the kinematics only."""
-    import math
-
-    from byogg.sim.hannes_mjcf import SimHannes, _quat_wxyz, add_hannes
 
     hand, hc = HannesHand(), HannesMjcfConfig()
     spec = mujoco.MjSpec()
@@ -105,7 +111,7 @@ def _finger_contact_angle_deg(width_m: float) -> float:
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
         size=[width_m / 2, 0.1, 0],
         pos=G[:3, 3].tolist(),
-        quat=_quat_wxyz(R),
+        quat=quat_wxyz(R),
     )
     m = spec.compile()
     d = mujoco.MjData(m)
@@ -129,7 +135,6 @@ def test_closing_command_goes_past_the_object(width_m):
     """The authors' width map is a closing target: cmd(w) must drive the fingers well past the angle at which
     they touch a w-wide object on G (that squeeze is the grip); before the fix cmd(73 mm) stopped on the
     surface of a baseball and held nothing."""
-    import math
 
     hand = HannesHand()
     touch = _finger_contact_angle_deg(width_m)
@@ -165,7 +170,6 @@ def test_open_fingers_do_not_stick_out_past_the_grasp_centre(world):
 def _hand_touches_slab(axis: int, sign: float, offset_m: float) -> bool:
     """Whether the open hand (home pre-shape) touches a large thin slab whose near face lies at ``sign * offset_m``
     along axis ``axis`` of the grasp frame H (the slab beyond it)."""
-    from byogg.sim.hannes_mjcf import _quat_wxyz, open_hand_model
 
     hand, hc = HannesHand(), HannesMjcfConfig()
     _, _, sim = open_hand_model(hand, hc)
@@ -181,7 +185,7 @@ def _hand_touches_slab(axis: int, sign: float, offset_m: float) -> bool:
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=half.tolist(),
             pos=(T[:3, 3] + T[:3, :3] @ centre).tolist(),
-            quat=_quat_wxyz(T[:3, :3]),
+            quat=quat_wxyz(T[:3, :3]),
         )
 
     m, d, _ = open_hand_model(hand, hc, add)
@@ -195,7 +199,6 @@ def _hand_touches_slab(axis: int, sign: float, offset_m: float) -> bool:
 def test_open_hand_envelope_holds_the_hand_tightly(axis, sign):
     """The measured envelope holds the open hand: a slab 1 mm beyond a face is not touched, one 3 mm inside is (on
     the fingers' side of x; the thumb side may be narrower, the envelope is symmetric)."""
-    from byogg.sim.hannes_mjcf import open_hand_envelope_m
 
     hx, hy, z0, z1 = open_hand_envelope_m(HannesHand(), HannesMjcfConfig())
     face = {(0, 1.0): hx, (0, -1.0): hx, (1, 1.0): hy, (2, 1.0): z1, (2, -1.0): -z0}[(axis, sign)]

@@ -6,7 +6,18 @@ import numpy as np
 import pytest
 
 from byogg.errors import ConfigError
-from byogg.sim.objects import CATALOGUE, PAPER_OBJECTS, box_mesh, make_object, object_names, revolve, sweep
+from byogg.sim.objects import (
+    CATALOGUE,
+    N_PROCEDURAL,
+    PAPER_OBJECTS,
+    box_mesh,
+    make_object,
+    object_names,
+    procedural_name,
+    revolve,
+    sweep,
+)
+from byogg.sim.objects.catalogue import _procedural_info
 
 
 def _edges_closed(faces: np.ndarray) -> bool:
@@ -103,8 +114,6 @@ def test_primitives_volume():
 
 
 def test_procedural_objects_are_separate_from_the_catalogue():
-    from byogg.sim.objects import N_PROCEDURAL, procedural_name
-
     names = object_names("procedural")
     assert len(names) == N_PROCEDURAL and names[0] == procedural_name(0) == "procedural_000"
     assert not set(names) & set(CATALOGUE) and not set(names) & set(object_names("all"))
@@ -118,8 +127,6 @@ def test_procedural_objects_are_separate_from_the_catalogue():
 
 
 def test_procedural_objects_vary_and_are_deterministic():
-    from byogg.sim.objects import _procedural_info
-
     objs = [make_object(n) for n in object_names("procedural")]
     assert {o.category for o in objs} == {"box", "can", "bottle", "ball"}
     dims = np.array([o.dims_m for o in objs])

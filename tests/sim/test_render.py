@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
+from byogg.errors import ConfigError
+from byogg.geometry.camera import D435_640x480, HANNES_640x480, Intrinsics
+from byogg.sim.render import SceneRenderer, camera_intrinsic_attributes
+from byogg.sim.scene import Scene
 
-from byogg.geometry.camera import D435_640x480, HANNES_640x480, Intrinsics  # noqa: E402
-from byogg.sim.render import SceneRenderer, camera_intrinsic_attributes  # noqa: E402
-from byogg.sim.scene import Scene  # noqa: E402
+mujoco = pytest.importorskip("mujoco")
 
 
 def _sphere_scene(K: Intrinsics, centres_cv: np.ndarray, radius_px: float = 8.0) -> Scene:
@@ -93,7 +94,6 @@ def test_attributes_and_mismatch():
     assert a["focal_pixel"] == pytest.approx([609.6371, 608.7752])
     assert a["resolution"] == [640, 480]
     scene = _sphere_scene(HANNES_640x480, np.array([[0.0, 0.0, 0.5]]))
-    from byogg.errors import ConfigError
 
     with pytest.raises(ConfigError, match="fx"):
         SceneRenderer(scene, D435_640x480)

@@ -5,12 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
-
-from byogg.errors import ConfigError  # noqa: E402
-from byogg.geometry.camera import Intrinsics  # noqa: E402
-from byogg.sim.objects import CATALOGUE, object_names  # noqa: E402
-from byogg.sim.scene import (  # noqa: E402
+from byogg.errors import ConfigError
+from byogg.geometry.camera import Intrinsics
+from byogg.sim.objects import CATALOGUE, object_names
+from byogg.sim.scene import (
     CLASS_OBJECT,
     CLASS_TABLE,
     SceneConfig,
@@ -18,6 +16,8 @@ from byogg.sim.scene import (  # noqa: E402
     randomise_lights,
     randomise_materials,
 )
+
+mujoco = pytest.importorskip("mujoco")
 
 K = Intrinsics(fx=300.0, fy=300.0, cx=159.5, cy=119.5, width_px=320, height_px=240)
 FAST = dict(texture_px=32, structure_texture_px=64, shadow_px=256)

@@ -4,16 +4,22 @@ from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
-pytest.importorskip("mujoco")
+import byogg.sim.sequences as S
+from byogg.errors import ConfigError
+from byogg.geometry.se3 import make_T, so3_exp
+from byogg.io.sequence import open_sequence
+from byogg.sim.approach import ApproachConfig
+from byogg.sim.objects import make_object
+from byogg.sim.sequences import SequenceConfig, generate_sequence, generate_sequences, resolve_intrinsics
 
-from byogg.geometry.se3 import make_T, so3_exp  # noqa: E402
-from byogg.io.sequence import open_sequence  # noqa: E402
+pytest.importorskip("mujoco")
 
 
 def _seg(seq, k: int) -> np.ndarray:
@@ -108,7 +114,6 @@ def test_ground_truth_files(small_sequence, small_seq_cfg):
     s0 = _seg(seq, 0)
     assert set(np.unique(s0)) <= {0} | set(objs)
     # object poses agree with the masks: the projected model of the target covers its mask in frame 0
-    from byogg.sim.objects import make_object
 
     T = np.array(objs[1]["T_world_obj"])
     v = make_object(objs[1]["name"]).vertices_m @ T[:3, :3].T + T[:3, 3]
@@ -144,16 +149,10 @@ def _digest(folder: Path) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def tiny_cfg(small_seq_cfg):
-    from dataclasses import replace
-
-    from byogg.sim.approach import ApproachConfig
-
     return replace(small_seq_cfg, width_px=160, height_px=120, approach=ApproachConfig(n_frames=(8, 10), hold_frames=(1, 2)))
 
 
 def test_same_seed_same_files(tmp_path, tiny_cfg):
-    from byogg.sim.sequences import generate_sequence
-
     a = generate_sequence(tiny_cfg, (3, 1), tmp_path / "a")
     b = generate_sequence(tiny_cfg, (3, 1), tmp_path / "b")
     c = generate_sequence(tiny_cfg, (3, 2), tmp_path / "c")
@@ -163,8 +162,6 @@ def test_same_seed_same_files(tmp_path, tiny_cfg):
 
 
 def test_resume_skips_existing(tmp_path, tiny_cfg, monkeypatch):
-    import byogg.sim.sequences as S
-
     paths = S.generate_sequences(2, 5, tmp_path, tiny_cfg, workers=1, progress=False)
     assert [p.name for p in paths] == ["seq_000000", "seq_000001"] and all(p.is_dir() for p in paths)
     before = {p: p.joinpath("meta.json").stat().st_mtime_ns for p in paths}
@@ -178,9 +175,6 @@ def test_resume_skips_existing(tmp_path, tiny_cfg, monkeypatch):
 
 
 def test_bad_config():
-    from byogg.errors import ConfigError
-    from byogg.sim.sequences import SequenceConfig, resolve_intrinsics
-
     with pytest.raises(ConfigError, match="camera"):
         resolve_intrinsics("gopro")
     with pytest.raises(ConfigError, match="width_px"):
@@ -192,7 +186,6 @@ def test_bad_config():
 @pytest.mark.slow
 def test_default_config_640x480(tmp_path):
     """The default sequence (Hannes 640x480, 45-90 frames): pose 0 = I, depth consistent with the poses."""
-    from byogg.sim.sequences import SequenceConfig, generate_sequence
 
     cfg = SequenceConfig()
     seq = open_sequence(generate_sequence(cfg, 0, tmp_path / "seq"))
@@ -209,7 +202,6 @@ def test_default_config_640x480(tmp_path):
 @pytest.mark.slow
 def test_parallel_equals_serial(tmp_path, tiny_cfg):
     """Two worker processes give the same bytes as one process (seeds do not depend on scheduling)."""
-    from byogg.sim.sequences import generate_sequences
 
     a = generate_sequences(2, 9, tmp_path / "a", tiny_cfg, workers=2, progress=False)
     b = generate_sequences(2, 9, tmp_path / "b", tiny_cfg, workers=1, progress=False)

@@ -13,6 +13,10 @@ from dataclasses import replace
 
 import click
 
+from byogg.sim.depth_dataset import VIEW_PRESETS, DepthDatasetConfig, generate_depth_dataset
+from byogg.sim.objects import object_names
+from byogg.sim.sequences import SequenceConfig, generate_sequences
+
 
 def _names(value: tuple[str, ...]) -> tuple[str, ...]:
     out: list[str] = []
@@ -44,9 +48,6 @@ def synth() -> None:
 def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distractors: str, max_objects: int,
                   camera: str, size: tuple[int, int] | None, image_format: str, workers: int, no_progress: bool) -> None:
     """Eye-in-hand approach sequences (rgb, depth, poses, truth/) in the sequence contract."""
-    from byogg.sim.objects import object_names
-    from byogg.sim.sequences import SequenceConfig, generate_sequences
-
     names = _names(objects)
     if len(names) == 1 and names[0] in ("known", "unknown", "all", "paper"):
         names = object_names(names[0])
@@ -80,8 +81,6 @@ def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distrac
 def depth_dataset_cmd(n: int, seed: int, out: str, split: str, camera: str, size: tuple[int, int] | None, views: str,
                       views_per_scene: int, max_objects: int, image_format: str, workers: int, no_progress: bool) -> None:
     """SynV2-style RGB + metric depth pairs (random clutter, camera axis, lights, materials)."""
-    from byogg.sim.depth_dataset import VIEW_PRESETS, DepthDatasetConfig, generate_depth_dataset
-
     base = DepthDatasetConfig(**VIEW_PRESETS[views])
     w, h = size if size else (None, None)
     cfg = replace(base, camera=camera, width_px=w, height_px=h, split=split, views_per_scene=views_per_scene,

@@ -38,11 +38,23 @@ from numpy.typing import NDArray
 
 from byogg.errors import ConfigError
 from byogg.geometry.camera import Intrinsics
-from byogg.geometry.se3 import make_T
+from byogg.geometry.se3 import make_T, so3_exp
+from byogg.io.calibration import write_intrinsics
+from byogg.io.images import write_depth_png, write_rgb
 from byogg.sim.approach import look_rotation
 from byogg.sim.objects import object_names
+from byogg.sim.render import SceneRenderer
 from byogg.sim.scene import SceneConfig, build_scene, randomise_lights, randomise_materials
 from byogg.sim.sequences import resolve_intrinsics, run_parallel
+from byogg.validate import (
+    check_int,
+    check_one_of,
+    check_pair,
+    check_positive,
+    check_range,
+    check_unit_interval,
+    fail,
+)
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -102,28 +114,19 @@ class DepthDatasetConfig:
     image_format: str = "png"
 
     def __post_init__(self) -> None:
-        if self.split not in DATASET_SPLITS:
-            raise ConfigError(f"split: expected one of {', '.join(map(repr, DATASET_SPLITS))}, got {self.split!r}")
+        check_one_of("split", self.split, DATASET_SPLITS)
         if (self.width_px is None) != (self.height_px is None):
-            raise ConfigError(
-                f"width_px/height_px: give both or neither, got {self.width_px}, {self.height_px}"
-            )
-        if self.views_per_scene < 1:
-            raise ConfigError(f"views_per_scene: expected >= 1, got {self.views_per_scene}")
-        for name in ("distance_m", "elevation_deg"):
-            lo, hi = getattr(self, name)
-            if not lo <= hi:
-                raise ConfigError(f"{name}: expected lo <= hi, got {(lo, hi)}")
-        if self.distance_m[0] <= 0.02:
-            raise ConfigError(f"distance_m: expected > 0.02 m, got {self.distance_m}")
-        if not -5 <= self.elevation_deg[0] and self.elevation_deg[1] < 88:
-            raise ConfigError(f"elevation_deg: expected within [-5, 88), got {self.elevation_deg}")
-        if not 0 <= self.p_look_at_object <= 1 or not 0 <= self.min_valid_fraction <= 1:
-            raise ConfigError("p_look_at_object / min_valid_fraction: expected in [0, 1]")
-        if self.max_depth_m <= 0 or self.max_view_tries < 1:
-            raise ConfigError("max_depth_m / max_view_tries: expected > 0")
-        if self.image_format not in ("png", "jpg"):
-            raise ConfigError(f"image_format: expected 'png' or 'jpg', got {self.image_format!r}")
+            fail("width_px/height_px", "both or neither", (self.width_px, self.height_px))
+        check_int("views_per_scene", self.views_per_scene, min_value=1)
+        check_pair("distance_m", self.distance_m)
+        check_range("distance_m[0]", self.distance_m[0], 0.02, lo_open=True, unit="m")
+        check_pair("elevation_deg", self.elevation_deg, lo=-5.0)
+        check_range("elevation_deg[1]", self.elevation_deg[1], hi=88.0, hi_open=True, unit="deg")
+        check_unit_interval("p_look_at_object", self.p_look_at_object)
+        check_unit_interval("min_valid_fraction", self.min_valid_fraction)
+        check_positive("max_depth_m", self.max_depth_m)
+        check_int("max_view_tries", self.max_view_tries, min_value=1)
+        check_one_of("image_format", self.image_format, ("png", "jpg"))
 
     def intrinsics(self) -> Intrinsics:
         return resolve_intrinsics(self.camera, self.width_px, self.height_px)
@@ -159,8 +162,6 @@ VIEW_PRESETS: dict[str, dict[str, Any]] = {
 
 
 def _random_rotation_small(rng: np.random.Generator, max_deg: float) -> F64:
-    from byogg.geometry.se3 import so3_exp
-
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
     ang = np.deg2rad(max_deg) * np.sqrt(rng.uniform(0, 1))  # uniform over the cap's area
@@ -215,8 +216,6 @@ def render_scene_views(cfg: DepthDatasetConfig, seed: int, scene_index: int, n_v
         ``(view index, rgb (H, W, 3) uint8, depth_m (H, W) float32, T_mj_cam (4, 4))``; the scene object comes
         first as ``(-1, scene, None, None)``.
     """
-    from byogg.sim.render import SceneRenderer
-
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(scene_index)]))
     K = cfg.intrinsics()
     scene = build_scene(cfg.scene_config(), rng, intrinsics=K, size_wh=K.size_wh)
@@ -249,8 +248,6 @@ def _atomic_write(path: Path, writer, *args) -> None:
 
 
 def _scene_task(args: tuple) -> int:
-    from byogg.io.images import write_depth_png, write_rgb
-
     cfg, seed, s, first, count, out = args
     out = Path(out)
     views = []
@@ -325,10 +322,8 @@ def generate_depth_dataset(
     Returns:
         ``out``.
     """
-    from byogg.io.calibration import write_intrinsics
-
-    if n < 0 or workers < 1:
-        raise ConfigError(f"n/workers: expected n >= 0 and workers >= 1, got {n}, {workers}")
+    check_int("n", n, min_value=0)
+    check_int("workers", workers, min_value=1)
     cfg = cfg or DepthDatasetConfig()
     if split is not None:
         cfg = replace(cfg, split=split)

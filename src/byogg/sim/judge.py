@@ -22,10 +22,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from byogg.control.emg import check_positive
-from byogg.errors import ConfigError
-from byogg.geometry.se3 import make_T
 from byogg.sim.hannes_mjcf import SimHannes
+from byogg.sim.profiles import minimum_jerk, minimum_jerk_pose  # minimum_jerk_pose re-exported for sim.trials
+from byogg.validate import check_positive, check_range
 
 __all__ = [
     "JudgeConfig",
@@ -58,8 +57,7 @@ class JudgeConfig:
     def __post_init__(self) -> None:
         for name in ("lift_m", "lift_s", "min_lift_m", "hold_s", "sample_s"):
             check_positive(f"judge.{name}", getattr(self, name))
-        if self.min_lift_m > self.lift_m:
-            raise ConfigError(f"judge.min_lift_m: expected <= lift_m ({self.lift_m}), got {self.min_lift_m}")
+        check_range("judge.min_lift_m", self.min_lift_m, 0.0, self.lift_m)  # at most lift_m
 
 
 @dataclass
@@ -83,14 +81,6 @@ class JudgeResult:
     t_lifted_s: float
     t_end_s: float
     contacts: list[str] = field(default_factory=list)
-
-
-def minimum_jerk_pose(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
-    """Pose at phase ``s`` in [0, 1] between ``T0`` and ``T1`` (position linear in s, rotation along the geodesic)."""
-    from byogg.geometry.se3 import so3_exp, so3_log
-
-    w = so3_log(T0[:3, :3].T @ T1[:3, :3])
-    return make_T(T0[:3, :3] @ so3_exp(s * w), (1 - s) * T0[:3, 3] + s * T1[:3, 3])
 
 
 def move_forearm_along(
@@ -127,8 +117,6 @@ def move_forearm_along(
         ``(stopped_by, elapsed_s)``: ``stopped_by`` is ``"other"`` (the table or anything but the target),
         ``"target"`` or ``""`` (not stopped).
     """
-    from byogg.sim.analytic import minimum_jerk
-
     dt = float(sim.model.opt.timestep)
     n = max(1, int(round(duration_s / dt)))
     for k in range(1, n + 1):

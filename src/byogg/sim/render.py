@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from byogg.errors import ConfigError, require_package
 from byogg.geometry.camera import Intrinsics
+from byogg.validate import check_positive
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -82,6 +83,7 @@ _GL = {"ctx": None, "size": (0, 0)}
 
 def _gl_context(width: int, height: int):
     """One GL context per process, reused by every renderer (contexts are slow to make)."""
+    # imported here: mujoco is the optional ``sim`` extra (this module imports without it)
     from mujoco.rendering.classic import gl_context
 
     if _GL["ctx"] is None:
@@ -122,8 +124,7 @@ class SceneRenderer:
     def __init__(self, scene, intrinsics: Intrinsics, *, max_depth_m: float = 3.0) -> None:
         mj = require_package("mujoco", "sim")
         self._mj = mj
-        if max_depth_m <= 0:
-            raise ConfigError(f"max_depth_m: expected > 0, got {max_depth_m}")
+        check_positive("max_depth_m", max_depth_m)
         self.scene = scene
         self.model = scene.model
         self.data = scene.data

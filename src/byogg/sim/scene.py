@@ -3,7 +3,7 @@
 Frames and units: metres, radians. The MuJoCo world ("mj") has z up, the floor at z = 0
 and the table centred on the z axis; the user stands on the -y side of the table and
 reaches towards +y. Files never see this frame: sequence writers express everything in
-the camera frame of frame 0 (DESIGN.md §2).
+the camera frame of frame 0 (docs/design.md, frames).
 
 Building a scene (:func:`build_scene`):
 
@@ -37,10 +37,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from byogg.errors import ConfigError, require_package
+from byogg.errors import ConfigError
+from byogg.geometry.camera import HANNES_640x480
 from byogg.geometry.se3 import make_T
 from byogg.sim import textures as tx
+from byogg.sim.mjspec import add_material, add_texture, load_mujoco, quat_wxyz
 from byogg.sim.objects import CATALOGUE, ObjectModel, make_object, object_names
+from byogg.sim.render import camera_intrinsic_attributes
+from byogg.validate import check_int, check_one_of, check_pair, check_positive, check_unit_interval
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -55,10 +59,6 @@ GROUP_STRUCTURE = 0  # geom groups: room and table
 GROUP_OBJECT = 1  # distractor objects
 GROUP_TARGET = 2  # the target object
 CLASS_NONE, CLASS_TABLE, CLASS_ROOM, CLASS_OBJECT = 0, 1, 2, 3
-
-
-def _mujoco():
-    return require_package("mujoco", "sim")
 
 
 @dataclass(frozen=True)
@@ -113,26 +113,24 @@ class SceneConfig:
     msaa_samples: int = 0
 
     def __post_init__(self) -> None:
-        if not 1 <= self.n_objects_min <= self.n_objects_max <= 30:
-            raise ConfigError(f"n_objects_min/max: expected 1 <= min <= max <= 30, got {self.n_objects_min}, {self.n_objects_max}")
+        check_int("n_objects_min", self.n_objects_min, min_value=1, max_value=30)
+        check_int("n_objects_max", self.n_objects_max, min_value=self.n_objects_min, max_value=30)
         for n in self.objects + self.targets:
-            if n not in CATALOGUE:
-                raise ConfigError(f"objects: expected names from {sorted(CATALOGUE)}, got {n!r}")
+            check_one_of("objects", n, CATALOGUE)
         object_names(self.split)  # validates
         for name in ("table_size_x_m", "table_size_y_m", "table_height_m", "target_y_from_front_m"):
-            lo, hi = getattr(self, name)
-            if not 0 < lo <= hi:
-                raise ConfigError(f"{name}: expected 0 < lo <= hi, got {(lo, hi)}")
-        if self.clutter_radius_m <= 0 or self.min_gap_m < 0:
-            raise ConfigError(f"clutter_radius_m/min_gap_m: expected > 0 / >= 0, got {self.clutter_radius_m}, {self.min_gap_m}")
-        if self.texture_px < 16 or self.structure_texture_px < 16:
-            raise ConfigError(f"texture_px: expected >= 16, got {self.texture_px}, {self.structure_texture_px}")
-        if not 0 <= self.p_random_colour <= 1:
-            raise ConfigError(f"p_random_colour: expected in [0, 1], got {self.p_random_colour}")
-        if self.settle_time_s <= 0 or self.settle_speed_mps <= 0 or self.max_penetration_m <= 0 or self.max_tries < 1:
-            raise ConfigError("settle_time_s, settle_speed_mps, max_penetration_m, max_tries: expected > 0")
-        if self.msaa_samples not in (0, 2, 4, 8):
-            raise ConfigError(f"msaa_samples: expected 0, 2, 4 or 8, got {self.msaa_samples}")
+            pair = getattr(self, name)
+            check_pair(name, pair, lo=0.0)
+            check_positive(f"{name}[0]", pair[0])
+        check_positive("clutter_radius_m", self.clutter_radius_m)
+        check_positive("min_gap_m", self.min_gap_m, allow_zero=True)
+        check_int("texture_px", self.texture_px, min_value=16)
+        check_int("structure_texture_px", self.structure_texture_px, min_value=16)
+        check_unit_interval("p_random_colour", self.p_random_colour)
+        for name in ("settle_time_s", "settle_speed_mps", "max_penetration_m"):
+            check_positive(name, getattr(self, name))
+        check_int("max_tries", self.max_tries, min_value=1)
+        check_one_of("msaa_samples", self.msaa_samples, (0, 2, 4, 8))
 
     def object_pool(self) -> tuple[str, ...]:
         return self.objects or object_names(self.split)
@@ -207,7 +205,7 @@ class Scene:
 
     def ray(self, origin_m: F64, direction: F64, *, groups: tuple[int, ...] | None = None) -> tuple[float, int]:
         """Cast a ray (MuJoCo world) -> (distance in metres or inf, geom id or -1)."""
-        mj = _mujoco()
+        mj = load_mujoco()
         d = np.asarray(direction, dtype=np.float64)
         d = d / np.linalg.norm(d)
         gid = np.array([-1], dtype=np.int32)
@@ -220,7 +218,7 @@ class Scene:
 
     def max_penetration_m(self) -> float:
         """Deepest contact penetration in the settled state (0 when there is none), metres."""
-        mj = _mujoco()
+        mj = load_mujoco()
         mj.mj_forward(self.model, self.data)
         n = self.data.ncon
         if n == 0:
@@ -236,32 +234,6 @@ class Scene:
 def _yaw(angle: float) -> F64:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _quat_wxyz(R: F64) -> list[float]:
-    from byogg.geometry.se3 import quat_xyzw_from_matrix
-
-    x, y, z, w = quat_xyzw_from_matrix(R)
-    return [float(w), float(x), float(y), float(z)]
-
-
-def _add_texture(spec, name: str, img: NDArray[np.uint8]) -> None:
-    mj = _mujoco()
-    h, w = img.shape[:2]
-    t = spec.add_texture(name=name, type=mj.mjtTexture.mjTEXTURE_2D, width=w, height=h, nchannel=3)
-    t.data = np.ascontiguousarray(img[::-1]).tobytes()  # MuJoCo's v axis points up
-
-
-def _add_material(spec, name: str, texture: str, *, repeat: tuple[float, float] = (1.0, 1.0), uniform: bool = False,
-                  specular: float = 0.3, shininess: float = 0.3, reflectance: float = 0.0) -> None:
-    mj = _mujoco()
-    m = spec.add_material(name=name)
-    m.textures[mj.mjtTextureRole.mjTEXROLE_RGB] = texture
-    m.texrepeat = list(repeat)
-    m.texuniform = uniform
-    m.specular = specular
-    m.shininess = shininess
-    m.reflectance = reflectance
 
 
 def _choose_objects(cfg: SceneConfig, rng: np.random.Generator, n_objects: int, target: str | None) -> list[str]:
@@ -357,7 +329,7 @@ def _light_params(rng: np.random.Generator, centre: F64, n_lights: int) -> list[
 
 def _new_spec(cfg: SceneConfig, rng: np.random.Generator, size_wh: tuple[int, int]) -> tuple:
     """An empty MjSpec with the physics and visual settings of every scene."""
-    mj = _mujoco()
+    mj = load_mujoco()
     spec = mj.MjSpec()
     spec.modelname = "byogg_tabletop"
     spec.option.timestep = 0.002
@@ -380,7 +352,7 @@ def _new_spec(cfg: SceneConfig, rng: np.random.Generator, size_wh: tuple[int, in
 
 def _add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, sy: float, top_z: float) -> tuple:
     """Floor, four walls and a table with procedural textures -> (geom names with classes, room, texture kinds)."""
-    mj = _mujoco()
+    mj = load_mujoco()
     S = cfg.structure_texture_px
     kinds = {
         "floor": str(rng.choice(["tiles", "wood", "marble", "fabric"])),
@@ -390,8 +362,8 @@ def _add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, 
     tile_m = {"floor": (0.4, 1.2), "wall": (0.3, 1.0), "table": (0.25, 0.6)}
     shine = {"floor": ((0.05, 0.4), (0.1, 0.5)), "wall": ((0.0, 0.2), (0.0, 0.3)), "table": ((0.05, 0.5), (0.1, 0.6))}
     for part, kind in kinds.items():
-        _add_texture(spec, f"tex_{part}", tx.random_texture(kind, S, rng))
-        _add_material(spec, f"mat_{part}", f"tex_{part}", repeat=(1 / rng.uniform(*tile_m[part]),) * 2, uniform=True,
+        add_texture(spec, f"tex_{part}", tx.random_texture(kind, S, rng))
+        add_material(spec, f"mat_{part}", f"tex_{part}", repeat=(1 / rng.uniform(*tile_m[part]),) * 2, uniform=True,
                       specular=rng.uniform(*shine[part][0]), shininess=rng.uniform(*shine[part][1]))
     wb = spec.worldbody
     geoms: list[tuple[str, int]] = []
@@ -427,7 +399,7 @@ def _add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, 
 
 
 def _add_lights(spec, rng: np.random.Generator, centre: F64) -> None:
-    mj = _mujoco()
+    mj = load_mujoco()
     for k, L in enumerate(_light_params(rng, centre, int(rng.integers(1, 4)))):
         li = spec.worldbody.add_light(name=f"light{k}", pos=L["pos"].tolist(), dir=L["dir"].tolist())
         li.type = mj.mjtLightType.mjLIGHT_SPOT
@@ -441,18 +413,18 @@ def _add_lights(spec, rng: np.random.Generator, centre: F64) -> None:
 
 def _add_objects(spec, cfg: SceneConfig, rng: np.random.Generator, placements) -> list[dict]:
     """One free body per placed object: textured mesh parts that collide as their convex hulls."""
-    mj = _mujoco()
+    mj = load_mujoco()
     info = []
     for k, (m, _rest, R, p) in enumerate(placements):
         px = cfg.texture_px * (2 if k == 0 else 1)  # the camera ends a few cm from the target: more texels
         for role, hint in m.materials.items():
             kind = str(rng.choice(hint.kinds))
             img = tx.random_texture(kind, px, rng, base=_colour_for(hint, rng, cfg.p_random_colour))
-            _add_texture(spec, f"tex_o{k}_{role}", img)
-            _add_material(spec, f"mat_o{k}_{role}", f"tex_o{k}_{role}", repeat=(hint.texrepeat, hint.texrepeat),
+            add_texture(spec, f"tex_o{k}_{role}", img)
+            add_material(spec, f"mat_o{k}_{role}", f"tex_o{k}_{role}", repeat=(hint.texrepeat, hint.texrepeat),
                           specular=rng.uniform(*hint.specular), shininess=rng.uniform(*hint.shininess))
             info.append({"object": k + 1, "role": role, "texture": kind})
-        body = spec.worldbody.add_body(name=f"obj{k}", pos=p.tolist(), quat=_quat_wxyz(R))
+        body = spec.worldbody.add_body(name=f"obj{k}", pos=p.tolist(), quat=quat_wxyz(R))
         j = body.add_freejoint()
         j.damping = [0.002, 0.002, 0.002]
         vols = [_part_volume(part.mesh) for part in m.parts]
@@ -478,7 +450,7 @@ def _settle(model, data, cfg: SceneConfig, dof_index: NDArray[np.int64] | None =
     ``dof_index`` (K, 6): the velocity entries of the K free bodies to watch (default: all of
     ``qvel``, when every joint is an object's free joint).
     """
-    mj = _mujoco()
+    mj = load_mujoco()
     mj.mj_forward(model, data)
     steps = int(cfg.settle_time_s / model.opt.timestep)
     i = 0
@@ -513,9 +485,6 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
     Raises:
         ConfigError: bad names, or no valid scene in ``cfg.max_tries`` draws.
     """
-    from byogg.geometry.camera import HANNES_640x480
-    from byogg.sim.render import camera_intrinsic_attributes
-
     K = intrinsics or HANNES_640x480
     size_wh = (max(size_wh[0], K.width_px), max(size_wh[1], K.height_px))
     last_reason = ""
@@ -533,7 +502,7 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
             setattr(cam, key, val)
         obj_tex = _add_objects(spec, cfg, rng, placements)
         model = spec.compile()
-        data = _mujoco().MjData(model)
+        data = load_mujoco().MjData(model)
         steps = _settle(model, data, cfg)
         # ---- objects, labels, checks
         geom_label, geom_class, objs, fell = _label_objects(model, data, structure, placements, top_z, sx, sy)
@@ -591,7 +560,7 @@ def _lights_info(model) -> list[dict]:
 
 def randomise_lights(scene: Scene, rng: np.random.Generator) -> None:
     """SynV2: new light directions, positions and intensities (same number of lights), in place."""
-    mj = _mujoco()
+    mj = load_mujoco()
     m = scene.model
     centre = np.array([0.0, scene.target.T_mj_obj[1, 3], scene.table_top_z_m])
     params = _light_params(rng, centre, m.nlight)

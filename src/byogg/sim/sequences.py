@@ -1,4 +1,4 @@
-"""Synthetic eye-in-hand approach sequences with ground truth (the sequence contract, DESIGN.md §3).
+"""Synthetic eye-in-hand approach sequences with ground truth (the sequence contract, docs/design.md).
 
 One sequence folder::
 
@@ -19,10 +19,10 @@ Every position and pose in these files is in the world frame of the run: the Ope
 frame of frame 0 (x right, y down, z forward), metres. Sequences are deterministic for a
 seed: the same ``(seed, index)`` gives byte-identical files, for a given version of the
 generator. The reach planner's checks (:mod:`byogg.sim.approach`; version in meta.json
-``approach.planner_version``) decide which draws are kept: planner version 2 (clearance from
-other objects, table margin, occlusion along the path) makes a different sequence for a
-seed wherever it rejects a draw version 1 kept. meta.json ``planning`` counts the scenes and reaches drawn for
-the sequence and why reaches were rejected (by the planner or by the rendered-view checks).
+``approach.planner_version``) decide which draws are kept: a planner version that rejects a
+draw an earlier version kept makes a different sequence for that seed. meta.json ``planning``
+counts the scenes and reaches drawn for the sequence and why reaches were rejected (by the
+planner or by the rendered-view checks).
 
 :func:`generate_sequences` makes many in parallel (one process per core, a progress bar)
 and skips sequences that already exist, so an interrupted run resumes where it stopped.
@@ -33,23 +33,30 @@ from __future__ import annotations
 
 import json
 import logging
+import multiprocessing as mp
 import os
 import re
 from collections.abc import Sequence as Seq
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
+from tqdm import tqdm
 
 from byogg.errors import ConfigError
 from byogg.geometry.camera import D435_640x480, HANNES_640x480, Intrinsics
 from byogg.geometry.se3 import inverse, make_T
-from byogg.sim.approach import ApproachConfig, PlanStats, plan_approach
+from byogg.io.calibration import read_intrinsics
+from byogg.io.sequence import SequenceWriter
+from byogg.sim.approach import ApproachConfig, ApproachPlan, PlanStats, plan_approach
 from byogg.sim.objects import PAPER_OBJECTS
-from byogg.sim.scene import GROUP_TARGET, SceneConfig, build_scene
+from byogg.sim.render import SceneRenderer
+from byogg.sim.scene import GROUP_TARGET, Scene, SceneConfig, build_scene
+from byogg.validate import check_int, check_one_of, check_positive, check_range, check_unit_interval, fail
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -75,10 +82,8 @@ def resolve_intrinsics(camera: str | Path, width_px: int | None = None, height_p
         ConfigError: unknown name or only one of width/height given.
         CalibrationError: a bad intrinsics file.
     """
-    from byogg.io.calibration import read_intrinsics
-
     if (width_px is None) != (height_px is None):
-        raise ConfigError(f"width_px/height_px: give both or neither, got {width_px}, {height_px}")
+        fail("width_px/height_px", "both or neither", (width_px, height_px))
     name = str(camera)
     if name.lower() == "hannes":
         K = HANNES_640x480
@@ -128,19 +133,16 @@ class SequenceConfig:
 
     def __post_init__(self) -> None:
         if (self.width_px is None) != (self.height_px is None):
-            raise ConfigError(f"width_px/height_px: give both or neither, got {self.width_px}, {self.height_px}")
-        if self.width_px is not None and (self.width_px < 16 or self.height_px < 16):
-            raise ConfigError(f"width_px/height_px: expected >= 16, got {self.width_px}x{self.height_px}")
-        if self.max_depth_m <= 0:
-            raise ConfigError(f"max_depth_m: expected > 0, got {self.max_depth_m}")
-        if not 0 <= self.min_target_visible <= 1 or not 0 <= self.min_target_area < 1:
-            raise ConfigError("min_target_visible / min_target_area: expected fractions in [0, 1]")
-        if not 0 < self.max_centre_offset <= 1:
-            raise ConfigError(f"max_centre_offset: expected in (0, 1], got {self.max_centre_offset}")
-        if self.max_tries < 1:
-            raise ConfigError(f"max_tries: expected >= 1, got {self.max_tries}")
-        if self.image_format not in ("png", "jpg"):
-            raise ConfigError(f"image_format: expected 'png' or 'jpg', got {self.image_format!r}")
+            fail("width_px/height_px", "both or neither", (self.width_px, self.height_px))
+        if self.width_px is not None:
+            check_int("width_px", self.width_px, min_value=16)
+            check_int("height_px", self.height_px, min_value=16)
+        check_positive("max_depth_m", self.max_depth_m)
+        check_unit_interval("min_target_visible", self.min_target_visible)
+        check_range("min_target_area", self.min_target_area, 0.0, 1.0, hi_open=True)
+        check_range("max_centre_offset", self.max_centre_offset, 0.0, 1.0, lo_open=True)
+        check_int("max_tries", self.max_tries, min_value=1)
+        check_one_of("image_format", self.image_format, ("png", "jpg"))
 
     def intrinsics(self) -> Intrinsics:
         return resolve_intrinsics(self.camera, self.width_px, self.height_px)
@@ -247,11 +249,6 @@ def generate_sequence(cfg: SequenceConfig, seed: int | Seq[int], out_dir: str | 
     Raises:
         ConfigError: no valid scene/reach in ``cfg.max_tries`` scenes.
     """
-    import cv2
-
-    from byogg.io.sequence import SequenceWriter
-    from byogg.sim.render import SceneRenderer
-
     out_dir = Path(out_dir)
     seed_seq = _seed_seq(seed)
     rng = np.random.default_rng(seed_seq)
@@ -261,62 +258,82 @@ def generate_sequence(cfg: SequenceConfig, seed: int | Seq[int], out_dir: str | 
     for attempt in range(cfg.max_tries):
         scene = build_scene(cfg.scene, rng, intrinsics=K, size_wh=K.size_wh)
         with SceneRenderer(scene, K, max_depth_m=cfg.max_depth_m) as r:
-            plan = None
-            for _ in range(4):
-                try:
-                    cand = plan_approach(scene, cfg.approach, rng, stats=stats)
-                except ConfigError as exc:
-                    reason = str(exc)
-                    break
-                ok, reason, _ = _check_views(r, cand, cfg, K)
-                if ok:
-                    plan = cand
-                    break
-                # a reach the planner accepted but the rendered views reject counts as rejected too
-                stats.accepted -= 1
-                stats.reject("views: " + _reason_key(reason))
+            plan, reason = _plan_with_views(r, scene, cfg, K, rng, stats)
             if plan is None:
                 log.debug("sequence %s: scene %d rejected (%s)", out_dir.name, attempt, reason)
                 continue
-            T_w_mj = inverse(plan.T_mj_cam[0])
-            T_world_cams = np.einsum("ij,njk->nik", T_w_mj, plan.T_mj_cam)
-            T_world_cams[0] = np.eye(4)
-            writer = SequenceWriter(out_dir, K, fps=cfg.approach.fps, image_format=cfg.image_format)
-            seg_dir = writer.extra_dir / "truth" / "seg"
-            seg_dir.mkdir(parents=True)
-            try:
-                # encode files on a helper thread while the next frame renders (OpenCV releases the GIL)
-                with ThreadPoolExecutor(max_workers=1) as pool:
-                    futures = []
-                    for k, T in enumerate(plan.T_mj_cam):
-                        o = r.render(T)
-                        futures.append(pool.submit(_write_frame, writer, seg_dir, k, o.rgb, o.depth_m,
-                                                   o.labels.astype(np.uint16), T_world_cams[k], cv2))
-                    for f in futures:
-                        f.result()
-                truth = writer.extra_dir / "truth"
-                (truth / "objects.json").write_text(json.dumps(_objects_truth(scene, plan, T_w_mj), indent=1))
-                (truth / "trajectory.json").write_text(
-                    json.dumps(_trajectory_truth(plan, T_world_cams, T_w_mj, cfg.approach.fps), indent=1, default=_jd))
-                meta = {
-                    "generator": "byogg.sim.sequences",
-                    "seed": [int(x) for x in seed_seq.entropy] if not np.isscalar(seed_seq.entropy) else int(seed_seq.entropy),
-                    "camera": str(cfg.camera),
-                    "target": scene.target.name,
-                    "target_split": scene.target.model.split,
-                    "objects": [o.name for o in scene.objects],
-                    "scene": scene.info,
-                    "approach": plan.params,
-                    "planning": {"scenes": attempt + 1, **stats.as_dict()},
-                    "max_depth_m": cfg.max_depth_m,
-                    "ground_truth": "truth/ (seg, objects.json, trajectory.json); poses.txt",
-                    "config": describe(cfg),
-                }
-                return writer.finish(meta=json.loads(json.dumps(meta, default=_jd)))
-            except BaseException:
-                writer.abort()
-                raise
+            return _write_sequence(r, scene, plan, cfg, K, out_dir,
+                                   {"seed": _seed_meta(seed_seq), "planning": {"scenes": attempt + 1, **stats.as_dict()}})
     raise ConfigError(f"sequence {out_dir}: no valid scene and reach in {cfg.max_tries} scenes (last: {reason})")
+
+
+def _plan_with_views(r: SceneRenderer, scene: Scene, cfg: SequenceConfig, K: Intrinsics, rng: np.random.Generator,
+                     stats: PlanStats) -> tuple[ApproachPlan | None, str]:
+    """Up to 4 reaches planned in ``scene`` until one passes the rendered-view checks -> ``(plan or None, reason)``."""
+    reason = ""
+    for _ in range(4):
+        try:
+            cand = plan_approach(scene, cfg.approach, rng, stats=stats)
+        except ConfigError as exc:
+            return None, str(exc)
+        ok, reason, _ = _check_views(r, cand, cfg, K)
+        if ok:
+            return cand, reason
+        # a reach the planner accepted but the rendered views reject counts as rejected too
+        stats.accepted -= 1
+        stats.reject("views: " + _reason_key(reason))
+    return None, reason
+
+
+def _seed_meta(seed_seq: np.random.SeedSequence) -> int | list[int]:
+    """The seed as written in meta.json: an int, or the list of ints of a ``(seed, index)`` seed."""
+    return [int(x) for x in seed_seq.entropy] if not np.isscalar(seed_seq.entropy) else int(seed_seq.entropy)
+
+
+def _write_sequence(r: SceneRenderer, scene: Scene, plan: ApproachPlan, cfg: SequenceConfig, K: Intrinsics,
+                    out_dir: Path, meta_run: dict[str, Any]) -> Path:
+    """Render every frame of ``plan`` and write the sequence folder (atomically) -> ``out_dir``.
+
+    ``meta_run`` holds meta.json's ``seed`` and ``planning`` entries.
+    """
+    T_w_mj = inverse(plan.T_mj_cam[0])
+    T_world_cams = np.einsum("ij,njk->nik", T_w_mj, plan.T_mj_cam)
+    T_world_cams[0] = np.eye(4)
+    writer = SequenceWriter(out_dir, K, fps=cfg.approach.fps, image_format=cfg.image_format)
+    seg_dir = writer.extra_dir / "truth" / "seg"
+    seg_dir.mkdir(parents=True)
+    try:
+        # encode files on a helper thread while the next frame renders (OpenCV releases the GIL)
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            futures = []
+            for k, T in enumerate(plan.T_mj_cam):
+                o = r.render(T)
+                futures.append(pool.submit(_write_frame, writer, seg_dir, k, o.rgb, o.depth_m,
+                                           o.labels.astype(np.uint16), T_world_cams[k]))
+            for f in futures:
+                f.result()
+        truth = writer.extra_dir / "truth"
+        (truth / "objects.json").write_text(json.dumps(_objects_truth(scene, plan, T_w_mj), indent=1))
+        (truth / "trajectory.json").write_text(
+            json.dumps(_trajectory_truth(plan, T_world_cams, T_w_mj, cfg.approach.fps), indent=1, default=_jd))
+        meta = {
+            "generator": "byogg.sim.sequences",
+            "seed": meta_run["seed"],
+            "camera": str(cfg.camera),
+            "target": scene.target.name,
+            "target_split": scene.target.model.split,
+            "objects": [o.name for o in scene.objects],
+            "scene": scene.info,
+            "approach": plan.params,
+            "planning": meta_run["planning"],
+            "max_depth_m": cfg.max_depth_m,
+            "ground_truth": "truth/ (seg, objects.json, trajectory.json); poses.txt",
+            "config": describe(cfg),
+        }
+        return writer.finish(meta=json.loads(json.dumps(meta, default=_jd)))
+    except BaseException:
+        writer.abort()
+        raise
 
 
 def _reason_key(message: str) -> str:
@@ -325,7 +342,7 @@ def _reason_key(message: str) -> str:
     return re.sub(r"\s+", " ", re.sub(r"-?\d+(\.\d+)?", "N", message.split(" (")[0])).strip()
 
 
-def _write_frame(writer, seg_dir: Path, k: int, rgb, depth_m, seg_u16, T_world_cam, cv2) -> None:
+def _write_frame(writer: SequenceWriter, seg_dir: Path, k: int, rgb, depth_m, seg_u16, T_world_cam) -> None:
     writer.add(rgb, depth_m=depth_m, T_world_cam=T_world_cam)
     if not cv2.imwrite(str(seg_dir / f"{k:06d}.png"), seg_u16):
         raise OSError(f"{seg_dir}: could not write segmentation frame {k}")
@@ -361,17 +378,12 @@ def run_parallel(fn, tasks: list, *, workers: int, progress: bool, desc: str, to
 
     ``fn`` returns the number of units it completed (the bar advances by it).
     """
-    from tqdm import tqdm
-
     bar = tqdm(total=total, initial=done, desc=desc, unit=unit, disable=not progress, dynamic_ncols=True)
     try:
         if workers <= 1 or len(tasks) <= 1:
             for t in tasks:
                 bar.update(fn(t))
         else:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-
             ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as ex:
                 futs = [ex.submit(fn, t) for t in tasks]
@@ -402,8 +414,8 @@ def generate_sequences(n: int, seed: int, out: str | Path, cfg: SequenceConfig |
     Returns:
         The sequence folders, in index order (existing ones included).
     """
-    if n < 0 or workers < 1:
-        raise ConfigError(f"n/workers: expected n >= 0 and workers >= 1, got {n}, {workers}")
+    check_int("n", n, min_value=0)
+    check_int("workers", workers, min_value=1)
     cfg = cfg or SequenceConfig()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
