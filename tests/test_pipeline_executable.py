@@ -1,4 +1,5 @@
-"""Pipeline + executable preference: the hand's optional executable_mask steers the selection."""
+"""Pipeline + executable preference: a PlanningHandModel's executable_mask steers the selection, a plain
+HandModel does not."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import pytest
 
 from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import rot_y, rot_z
+from byogg.hand.base import PlanningHandModel
 from byogg.hand.hannes import HannesConfig, HannesHand
 from byogg.pipeline import Pipeline
 from byogg.selection import SelectionConfig
@@ -64,7 +66,7 @@ class StraightAhead:
 
 
 class PlainHand:
-    """A hand model without ``executable_mask`` (only the HandModel protocol)."""
+    """A hand model without ``solve`` and ``executable_mask`` (only the HandModel protocol)."""
 
     def __init__(self) -> None:
         self._h = HannesHand()
@@ -99,7 +101,8 @@ def test_pipeline_picks_the_executable_grasp_with_the_hannes_hand() -> None:
     assert abs(cmd.wps_deg + 30.0) < 0.1
 
 
-def test_pipeline_without_the_method_or_with_the_flag_off_behaves_as_before() -> None:
+def test_pipeline_with_a_plain_hand_or_with_the_flag_off_keeps_the_nearest_grasp() -> None:
+    assert isinstance(HannesHand(), PlanningHandModel) and not isinstance(PlainHand(), PlanningHandModel)
     pipe, sel, cmd = _run(PlainHand())
     assert pipe.executable_mask(np.eye(4)) is None
     assert sel.index == 0 and sel.triggered and not sel.executable_preferred

@@ -1,7 +1,7 @@
 """The approach-to-grasp pipeline: wires the stages together.
 
 It takes component *instances*, never names or paths (``Pipeline.from_config`` builds them
-from the registries). The stages it calls, per DESIGN.md §1:
+from the registries). The stages it calls (the data flow of a run, ``docs/design.md``):
 
 * on the trigger (reference frame F0): depth D0 -> point cloud -> grasp candidates, and the
   odometry starts at F0 (world = F0 camera frame); when the generator returns nothing, the cloud is
@@ -16,9 +16,11 @@ from the registries). The stages it calls, per DESIGN.md §1:
   new reference's pose in it is the odometry's, its grasps are carried into F0 (:attr:`Reference.T_world_ref`).
   The authors' controller ends the run when the trigger frame gives no grasp (``search_every_frames = 0``);
 * on every later frame: odometry pose -> nearest grasp -> distance trigger; with
-  ``selection.prefer_executable`` and a hand model that offers ``executable_mask(grasps,
-  T_world_cam)`` (optional, not part of :class:`byogg.hand.base.HandModel`), the nearest grasp the
-  hand executes as planned, at the current camera pose (a hand without the method: as before);
+  ``selection.prefer_executable`` and a hand that is a :class:`byogg.hand.base.PlanningHandModel` (an
+  optional capability on top of :class:`~byogg.hand.base.HandModel`, checked with ``isinstance``), the
+  nearest grasp the hand executes as planned, at the current camera pose. With a plain ``HandModel`` (only
+  ``home`` and ``map_grasp``) :meth:`Pipeline.executable_mask` is None and the selection does not prefer
+  executable grasps: it keeps the grasp its rule (distance or arrival) chose;
 * when the trigger fires: the candidate grasp -> hand command (always inside the limits).
 """
 
@@ -34,14 +36,14 @@ from numpy.typing import NDArray
 
 from byogg.components import registries
 from byogg.depth.base import DepthEstimator
-from byogg.errors import ConfigError
 from byogg.geometry.se3 import inverse, transform_points
 from byogg.grasp.base import GraspGenerator
-from byogg.hand.base import HandModel
+from byogg.hand.base import HandModel, PlanningHandModel
 from byogg.odometry.base import Odometry
 from byogg.pointcloud import CloudConfig, depth_to_cloud
 from byogg.selection import Selection, SelectionConfig, select_nearest, select_on_arrival
 from byogg.types import DepthMap, GraspSet, HandCommand, OdometryResult, PointCloud, RgbFrame
+from byogg.validate import check_int
 
 __all__ = ["StageSpec", "PipelineConfig", "Reference", "TrackStep", "Pipeline"]
 
@@ -55,14 +57,12 @@ class StageSpec:
 
 
 def _check_grasp_attempts(n: Any) -> int:
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ConfigError(f"grasp_attempts: expected an integer >= 1, got {n!r}")
+    check_int("grasp_attempts", n, min_value=1)
     return n
 
 
 def _check_search_every(n: Any) -> int:
-    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-        raise ConfigError(f"search_every_frames: expected an integer >= 0 (0: off), got {n!r}")
+    check_int("search_every_frames", n, min_value=0)  # 0: off
     return n
 
 
@@ -130,7 +130,12 @@ class TrackStep:
 
 
 class Pipeline:
-    """The stages of one controller, with their state during an approach."""
+    """The stages of one controller, with their state during an approach.
+
+    ``hand`` is any :class:`~byogg.hand.base.HandModel`; one that is also a
+    :class:`~byogg.hand.base.PlanningHandModel` makes the selection prefer the grasps it executes as planned
+    (with ``selection.prefer_executable``, :meth:`executable_mask`), a plain one does not.
+    """
 
     def __init__(
         self,
@@ -326,12 +331,14 @@ class Pipeline:
     def executable_mask(self, T_world_cam: NDArray[np.float64]) -> NDArray[np.bool_] | None:
         """(N,) bool: the reference grasps the hand executes as planned from ``T_world_cam``.
 
-        None when ``selection.prefer_executable`` is off or the hand model has no ``executable_mask``.
+        None when ``selection.prefer_executable`` is off, before :meth:`on_trigger`, or when the hand is not
+        a :class:`~byogg.hand.base.PlanningHandModel` (then the selection keeps the nearest grasp).
         """
-        fn = getattr(self.hand, "executable_mask", None)
-        if self.reference is None or not self.selection_cfg.prefer_executable or fn is None:
+        if self.reference is None or not self.selection_cfg.prefer_executable:
             return None
-        return fn(self.reference.grasps, T_world_cam)
+        if not isinstance(self.hand, PlanningHandModel):
+            return None
+        return self.hand.executable_mask(self.reference.grasps, T_world_cam)
 
     def map_grasp(self, index: int, T_world_cam: NDArray[np.float64]) -> tuple[HandCommand, float]:
         """Hand command for grasp ``index`` seen from ``T_world_cam``; returns (command, elapsed ms)."""

@@ -1,4 +1,4 @@
-"""The forearm-swing wrist plan (byogg.hand.forearm_plan, HannesConfig.wrist_plan = "forearm_swing")."""
+"""The forearm-swing wrist plan (byogg.hand.hannes.plans, HannesConfig.wrist_plan = "forearm_swing")."""
 
 from __future__ import annotations
 
@@ -10,8 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from byogg.errors import ConfigError, ShapeError
 from byogg.geometry.se3 import rot_y, rot_z, so3_exp, so3_log
-from byogg.hand.forearm_plan import forearm_plans
-from byogg.hand.hannes import HannesConfig, HannesHand
+from byogg.hand.hannes import HannesConfig, HannesHand, forearm_plans
 from byogg.types import Grasp, GraspSet
 
 FLIP = np.diag([-1.0, -1.0, 1.0])
@@ -39,7 +38,7 @@ def test_plan_recovers_a_known_wrist_and_swing():
     """Target = swing * forearm * wrist(q) * grasp frame: at q's FE the family returns q's PS and that swing."""
     rng = np.random.default_rng(0)
     h = hand()
-    R_eg = h._R_ee_grasp()
+    R_eg = h.R_ee_grasp
     for i in range(40):
         R_wf = Rotation.random(random_state=i).as_matrix()
         q = (rng.uniform(-85, 85), float(rng.choice(np.arange(-48.0, 33.0, 1.0))))
@@ -54,7 +53,7 @@ def test_every_plan_is_a_pure_swing_onto_the_grasp():
     """For each (variant, FE) of the family, the forearm rotation left is about an axis across the forearm,
     of the reported angle, and it puts the hand's grasp frame exactly on the (symmetric) grasp."""
     h = hand()
-    R_eg = h._R_ee_grasp()
+    R_eg = h.R_ee_grasp
     fe = np.radians(np.linspace(-49, 33, 9))
     R_wg = Rotation.random(6, random_state=2).as_matrix()
     R_wf = Rotation.random(random_state=3).as_matrix()
@@ -79,7 +78,7 @@ def test_solve_finds_the_no_swing_plan_when_the_wrist_alone_reaches_the_grasp():
     T[:3, :3] = R_wc
     R_wf = R_wc @ kin.rotation_base_cam(h.q_home_rad).T
     for q in [(-40.0, 10.0), (-5.0, -30.0), (-70.0, 25.0)]:
-        R_wg = R_wf @ R_be(q) @ h._R_ee_grasp()
+        R_wg = R_wf @ R_be(q) @ h.R_ee_grasp
         g = Grasp(contact_m=np.zeros(3), approach=R_wg[:, 2], baseline=R_wg[:, 0], width_m=0.06, score=1.0)
         m = h.solve(g, T)
         assert m.valid_input and m.ik is not None and m.ik.success
@@ -98,7 +97,7 @@ def test_solve_prefers_a_plan_the_right_hand_rule_does_not_mirror():
     T = np.eye(4)
     T[:3, :3] = R_wf @ kin.rotation_base_cam(hand().q_home_rad)
     h_on, h_off = hand(), hand(right_hand_fold_wps=False)
-    R_wg = R_wf @ R_be((40.0, 0.0)) @ h_on._R_ee_grasp()
+    R_wg = R_wf @ R_be((40.0, 0.0)) @ h_on.R_ee_grasp
     g = Grasp(contact_m=np.zeros(3), approach=R_wg[:, 2], baseline=R_wg[:, 0], width_m=0.06, score=1.0)
     off = h_off.solve(g, T)
     assert off.command.wps_deg == pytest.approx(40.0, abs=1.0) and off.forearm_swing_rad < math.radians(0.5)

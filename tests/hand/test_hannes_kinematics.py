@@ -31,7 +31,7 @@ def test_smoke_defaults(kin: HannesKinematics) -> None:
 
 
 def test_R_e2c_matches_reference_columns(kin: HannesKinematics) -> None:
-    # reference/byogg-reference-implementation.md §6.1: x_c, y_c, z_c in the hand frame.
+    # the camera axes x_c, y_c, z_c in the hand frame (byogg.hand.hannes.kinematics docstring).
     R = kin.R_ee_cam
     np.testing.assert_allclose(R[:, 0], [0, 0, -1], atol=1e-12)
     np.testing.assert_allclose(R[:, 1], [-0.966, -0.259, 0], atol=1e-3)

@@ -171,7 +171,7 @@ def test_camera_already_at_desired_orientation_keeps_current_wrist(hand: HannesH
 
 
 def test_uses_R_wc_not_R_cw(hand: HannesHand) -> None:
-    """The grasp is re-expressed in the current camera frame with R_wc^T (reference §5.5)."""
+    """The grasp is re-expressed in the current camera frame with R_wc^T (the authors' no-encoder path uses R_cw)."""
     rng = np.random.default_rng(6)
     for _ in range(5):
         R_wc = random_rotation(rng)

@@ -34,9 +34,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from byogg.errors import ConfigError, ShapeError
+from byogg.errors import ShapeError
 from byogg.geometry.se3 import so3_log
 from byogg.types import IKResult
+from byogg.validate import check_int, check_one_of, check_positive, fail
 
 __all__ = [
     "STOP_RULES",
@@ -85,20 +86,23 @@ class OrientationIKConfig:
         gains = tuple(float(g) for g in self.gains_per_s)
         object.__setattr__(self, "gains_per_s", gains)
         object.__setattr__(self, "controlled_axes", tuple(int(a) for a in self.controlled_axes))
-        if not gains or not all(math.isfinite(g) and g > 0 for g in gains):
-            raise ConfigError(f"ik.gains_per_s: expected finite values > 0, got {self.gains_per_s}")
-        if not (math.isfinite(self.dt_s) and self.dt_s > 0):
-            raise ConfigError(f"ik.dt_s: expected a finite value > 0, got {self.dt_s}")
-        if isinstance(self.max_steps, bool) or int(self.max_steps) != self.max_steps or self.max_steps < 1:
-            raise ConfigError(f"ik.max_steps: expected an integer >= 1, got {self.max_steps}")
-        object.__setattr__(self, "max_steps", int(self.max_steps))
-        if not (math.isfinite(self.tol_rad) and self.tol_rad > 0):
-            raise ConfigError(f"ik.tol_rad: expected a finite value > 0, got {self.tol_rad}")
-        if self.stop_rule not in STOP_RULES:
-            raise ConfigError(f"ik.stop_rule: expected one of {STOP_RULES}, got {self.stop_rule!r}")
+        if not gains:
+            fail("ik.gains_per_s", "at least one value", self.gains_per_s)
+        for i, g in enumerate(gains):
+            check_positive(f"ik.gains_per_s[{i}]", g)
+        check_positive("ik.dt_s", self.dt_s)
+        steps = self.max_steps
+        if isinstance(steps, float) and steps.is_integer():  # 200.0 from JSON or a command line
+            steps = int(steps)
+        check_int("ik.max_steps", steps, min_value=1)
+        object.__setattr__(self, "max_steps", int(steps))
+        check_positive("ik.tol_rad", self.tol_rad)
+        check_one_of("ik.stop_rule", self.stop_rule, STOP_RULES)
         axes = self.controlled_axes
-        if not axes or len(set(axes)) != len(axes) or not all(0 <= a <= 2 for a in axes):
-            raise ConfigError(f"ik.controlled_axes: expected distinct values in {{0, 1, 2}}, got {axes}")
+        if not axes or len(set(axes)) != len(axes):
+            fail("ik.controlled_axes", "distinct values in {0, 1, 2}", axes)
+        for i, a in enumerate(axes):
+            check_int(f"ik.controlled_axes[{i}]", a, min_value=0, max_value=2)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -200,6 +204,32 @@ def orientation_error_cam(R_base_cam: F64, R_base_target: F64) -> F64:
     return so3_log(R_base_cam.T @ R_base_target)
 
 
+def _checked_inputs(
+    n: int, q0_rad: F64, R_base_target: F64, cfg: OrientationIKConfig
+) -> tuple[F64, F64, F64]:
+    """``(q0 (n,), R_base_target (3, 3), gains (n,))`` as float arrays, checked (see :func:`solve_orientation`)."""
+    q = np.asarray(q0_rad, dtype=np.float64).reshape(-1)
+    R_t = np.asarray(R_base_target, dtype=np.float64)
+    if q.shape != (n,) or not np.all(np.isfinite(q)):
+        raise ShapeError(
+            f"q0_rad: expected ({n},) finite values, got {np.shape(q0_rad)}", expected=(n,), actual=q.shape
+        )
+    if R_t.shape != (3, 3) or not np.all(np.isfinite(R_t)):
+        raise ShapeError(
+            f"R_base_target: expected (3, 3) finite values, got {R_t.shape}",
+            expected=(3, 3),
+            actual=R_t.shape,
+        )
+    gains = np.asarray(cfg.gains_per_s, dtype=np.float64)
+    if gains.size == 1:
+        gains = np.full(n, gains[0])
+    if gains.shape != (n,):
+        raise ShapeError(
+            f"config.gains_per_s: expected {n} values, got {gains.size}", expected=(n,), actual=gains.shape
+        )
+    return q, R_t, gains
+
+
 def solve_orientation(
     kinematics: OrientationKinematics,
     R_base_target: F64,
@@ -237,26 +267,7 @@ def solve_orientation(
     """
     cfg = config or OrientationIKConfig()
     limits = np.asarray(kinematics.q_limits_rad, dtype=np.float64)
-    n = limits.shape[0]
-    q = np.asarray(q0_rad, dtype=np.float64).reshape(-1)
-    R_t = np.asarray(R_base_target, dtype=np.float64)
-    if q.shape != (n,) or not np.all(np.isfinite(q)):
-        raise ShapeError(
-            f"q0_rad: expected ({n},) finite values, got {np.shape(q0_rad)}", expected=(n,), actual=q.shape
-        )
-    if R_t.shape != (3, 3) or not np.all(np.isfinite(R_t)):
-        raise ShapeError(
-            f"R_base_target: expected (3, 3) finite values, got {R_t.shape}",
-            expected=(3, 3),
-            actual=R_t.shape,
-        )
-    gains = np.asarray(cfg.gains_per_s, dtype=np.float64)
-    if gains.size == 1:
-        gains = np.full(n, gains[0])
-    if gains.shape != (n,):
-        raise ShapeError(
-            f"config.gains_per_s: expected {n} values, got {gains.size}", expected=(n,), actual=gains.shape
-        )
+    q, R_t, gains = _checked_inputs(limits.shape[0], q0_rad, R_base_target, cfg)
     k_step = gains * cfg.dt_s
     lo, hi = limits[:, 0], limits[:, 1]
     axes = list(cfg.controlled_axes)
