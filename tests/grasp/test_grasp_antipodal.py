@@ -83,7 +83,7 @@ def check_common(scene: Scene, grasps: GraspSet, *, min_count: int = 20, obj: in
     sdf = scene.object_sdf(grasps.contacts_m)
     dist = np.abs(sdf[:, obj])
     assert dist.max() < 0.015, "every contact within 1.5 cm of the object surface"
-    assert np.all(np.argmin(np.abs(sdf), axis=1) == obj) if sdf.shape[1] > 1 else True
+    assert np.all(np.argmin(np.abs(sdf), axis=1) == obj), "every contact nearest to the grasped object"
     assert scene.table_distance(grasps.contacts_m).min() > 0.005, "contacts are not on the table"
     # approach from the camera side
     ray = grasps.centres_m() / np.linalg.norm(grasps.centres_m(), axis=1, keepdims=True)
@@ -105,7 +105,7 @@ def test_protocol_and_registry(generator):
     assert GRASP.get_config_cls("antipodal") is AntipodalConfig
     gen = GRASP.create("antipodal", friction_coef=0.5, n_seeds=64)
     assert gen.cfg.friction_coef == 0.5 and gen.cfg.n_seeds == 64
-    assert "analytic" in GRASP.entry("antipodal").summary or "antipodal" in GRASP.entry("antipodal").summary
+    assert GRASP.entry("antipodal").summary.startswith("analytic antipodal parallel-jaw grasps")
 
 
 @pytest.mark.parametrize(
@@ -236,6 +236,7 @@ def test_wall_behind_the_objects_is_not_grasped(generator):
 
 def test_determinism(cylinder_scene, generator, cylinder_grasps):
     again = generator.generate(cylinder_scene.cloud, rng=np.random.default_rng(0))
+    assert len(again) >= 20
     for f in ("contacts_m", "approaches", "baselines", "widths_m", "scores"):
         np.testing.assert_array_equal(getattr(again, f), getattr(cylinder_grasps, f))
     other = generator.generate(cylinder_scene.cloud, rng=np.random.default_rng(1))
@@ -247,7 +248,7 @@ def test_friction_cone_restricts_baselines(box_scene, box_grasps):
     gen = AntipodalGraspGenerator(AntipodalConfig(friction_coef=0.1))
     g = gen.generate(box_scene.cloud, rng=np.random.default_rng(0))
     box = box_scene.objects[0]
-    assert len(g) > 0
+    assert len(g) >= 20
     tight, loose = face_normal_angles(g, box), face_normal_angles(box_grasps, box)
     assert np.percentile(tight, 90) < np.percentile(loose, 90)
     assert np.percentile(tight, 90) < math.degrees(math.atan(0.1)) + 6
@@ -256,6 +257,7 @@ def test_friction_cone_restricts_baselines(box_scene, box_grasps):
 def test_narrow_palm_config_is_used(clutter_scene):
     cfg = dataclasses.replace(AntipodalConfig(), gripper=ParallelJawGripper(palm_width_m=0.09))
     g = AntipodalGraspGenerator(cfg).generate(clutter_scene.cloud, rng=np.random.default_rng(0))
+    assert len(g) >= 50
     hits = brute_force_collisions(clutter_scene.cloud.points_cam_m.astype(np.float64), g, cfg.gripper)
     assert hits.max() <= TOLERANCE_POINTS
 
@@ -265,9 +267,10 @@ def test_only_ray_approaches():
     g = AntipodalGraspGenerator(AntipodalConfig(approaches=("ray",))).generate(
         scene.cloud, rng=np.random.default_rng(0)
     )
+    assert len(g) >= 10
+    check_invariants(g)
     ray = g.centres_m() / np.linalg.norm(g.centres_m(), axis=1, keepdims=True)
-    if len(g):
-        assert np.einsum("ij,ij->i", g.approaches, ray).min() > math.cos(math.radians(10))
+    assert np.einsum("ij,ij->i", g.approaches, ray).min() > math.cos(math.radians(10))
 
 
 # ----------------------------------------------------------------------------- selection

@@ -1,11 +1,11 @@
 """Box model of the parallel-jaw gripper of the Contact-GraspNet representation (Franka Panda).
 
-CONVENTIONS (DESIGN.md §2, :class:`byogg.types.GraspConvention`): the gripper frame has axes
+CONVENTIONS (``docs/design.md``, Conventions; :class:`byogg.types.GraspConvention`): the gripper frame has axes
 ``x = b`` (baseline, closing direction), ``y = a x b``, ``z = a`` (approach) and its origin at
 the gripper base, ``c + (w/2) b - base_to_contact_m * a``. Column vectors,
 ``p_grasp = inv(T_cam_grasp) @ p_cam``. Metres.
 
-Three axis-aligned boxes in that frame (Panda dimensions; CGN control points, reference §4.4):
+Three axis-aligned boxes in that frame (Panda dimensions, as Contact-GraspNet's gripper control points):
 
 * two fingers: ``x`` in ``[w/2, w/2 + t]`` and ``[-w/2 - t, -w/2]`` (t = finger thickness),
   ``|y| <= finger_width_m / 2``, ``z`` in ``[finger_base_z_m, finger_tip_z_m]``
