@@ -21,7 +21,6 @@ from byogg.sim.analytic import (
     make_demo_scene,
     render,
 )
-from byogg.sim.profiles import minimum_jerk
 
 K_QVGA = Intrinsics(fx=300.0, fy=300.0, cx=159.5, cy=119.5, width_px=320, height_px=240)
 
@@ -154,11 +153,6 @@ def test_approach_trajectory_deterministic_and_validated(demo):
         approach_trajectory(g, n_frames=1, rng=np.random.default_rng(0))
     with pytest.raises(ConfigError, match="standoff_m"):
         approach_trajectory(g, standoff_m=10.0, rng=np.random.default_rng(0))
-
-
-def test_minimum_jerk_profile():
-    s = minimum_jerk(np.array([0.0, 0.5, 1.0]))
-    np.testing.assert_allclose(s, [0.0, 0.5, 1.0])
 
 
 def test_make_demo_scene_target_visible(demo):

@@ -23,20 +23,7 @@ from byogg.sim.approach import (
     target_surface_samples,
 )
 from byogg.sim.objects import PAPER_OBJECTS
-from byogg.sim.profiles import minimum_jerk
 from byogg.sim.scene import SceneConfig, build_scene
-
-
-def test_minimum_jerk_profile():
-    t = np.linspace(0, 1, 101)
-    s = minimum_jerk(t)
-    assert s[0] == 0 and s[-1] == pytest.approx(1.0) and float(minimum_jerk(0.5)) == pytest.approx(0.5)
-    v = np.gradient(s, t)
-    a = np.gradient(v, t)
-    assert np.all(np.diff(s) >= 0)
-    assert abs(v[0]) < 1e-2 and abs(v[-1]) < 1e-2  # rest to rest
-    assert abs(a[1]) < 0.15 * np.abs(a).max() and abs(a[-2]) < 0.15 * np.abs(a).max()  # no jump in acceleration
-    assert v.max() == pytest.approx(1.875, abs=1e-3)  # peak speed 15/8 at the middle
 
 
 @pytest.mark.parametrize("z", [[0, 1, -0.3], [1, 0, -1.5], [0.2, -0.7, -0.1]])

@@ -19,6 +19,18 @@ def test_minimum_jerk_values():
     assert minimum_jerk([-0.5, 1.5]).tolist() == [0.0, 1.0]  # clipped to [0, 1]
 
 
+def test_minimum_jerk_rest_to_rest():
+    t = np.linspace(0, 1, 101)
+    s = minimum_jerk(t)
+    assert s[0] == 0 and s[-1] == pytest.approx(1.0) and float(minimum_jerk(0.5)) == pytest.approx(0.5)
+    v = np.gradient(s, t)
+    a = np.gradient(v, t)
+    assert np.all(np.diff(s) >= 0)
+    assert abs(v[0]) < 1e-2 and abs(v[-1]) < 1e-2  # rest to rest
+    assert abs(a[1]) < 0.15 * np.abs(a).max() and abs(a[-2]) < 0.15 * np.abs(a).max()  # no jump in acceleration
+    assert v.max() == pytest.approx(1.875, abs=1e-3)  # peak speed 15/8 at the middle
+
+
 def test_minimum_jerk_pose_halfway():
     T0 = make_T(np.eye(3), [0.0, 0.0, 0.0])
     T1 = make_T(rot_z(math.pi / 2), [0.2, -0.4, 0.6])

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from byogg.sim.hannes_mjcf import SimHannes
-from byogg.sim.profiles import minimum_jerk, minimum_jerk_pose  # minimum_jerk_pose re-exported for sim.trials
+from byogg.sim.profiles import minimum_jerk, minimum_jerk_pose
 from byogg.validate import check_positive, check_range
 
 __all__ = [
@@ -32,7 +32,6 @@ __all__ = [
     "lift_and_hold",
     "move_forearm",
     "move_forearm_along",
-    "minimum_jerk_pose",
 ]
 
 

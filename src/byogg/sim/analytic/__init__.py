@@ -38,7 +38,6 @@ from byogg.sim.analytic.primitives import Box, Cylinder, Plane, Primitive, Scene
 from byogg.sim.analytic.raycast import cast_ray, render, render_sequence
 from byogg.sim.analytic.texture import Texture
 from byogg.sim.analytic.trajectory import approach_trajectory, look_at
-from byogg.sim.profiles import minimum_jerk  # re-export for byogg.sim.trials (home: profiles)
 
 __all__ = [
     "Texture",
@@ -53,7 +52,6 @@ __all__ = [
     "render",
     "render_sequence",
     "look_at",
-    "minimum_jerk",
     "approach_trajectory",
     "make_demo_scene",
     "cast_ray",
