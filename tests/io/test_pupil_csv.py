@@ -92,6 +92,21 @@ def test_byogg_trial_table(tmp_path):
     assert [s.recording for s in again] == [s.recording for s in specs]
 
 
+def test_skipped_row_keeps_the_window_values_it_parsed(tmp_path):
+    """A row whose stop_s is not a number is skipped with the start_s that did parse (shown in pupil_trials.csv)."""
+    p = tmp_path / "trials.csv"
+    p.write_text(
+        "subject,method,trial,recording,start_s,stop_s\n"
+        "A1,ours,1,r1,1.5,abc\n"  # stop is not a number
+        "A1,ours,2,r2,2.5,inf\n"  # stop is not finite
+    )
+    specs, skipped, _ = read_trial_table(p)
+    assert specs == [] and [s.spec.trial for s in skipped] == ["1", "2"]
+    assert all("not numbers" in s.reason for s in skipped)
+    assert skipped[0].spec.start_s == 1.5 and skipped[0].spec.stop_s is None
+    assert skipped[1].spec.start_s == 2.5 and skipped[1].spec.stop_s == float("inf")
+
+
 def test_trial_logger_csv(tmp_path):
     p = tmp_path / "chrono.csv"
     p.write_text(

@@ -23,8 +23,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
+from PIL import Image, UnidentifiedImageError
 
 from byogg.errors import InputError, SequenceError
 from byogg.geometry.camera import Intrinsics
@@ -49,8 +51,6 @@ DEFAULT_FPS = 30.0
 
 
 def _image_size(path: Path) -> tuple[int, int]:
-    from PIL import Image, UnidentifiedImageError
-
     try:
         with Image.open(path) as im:
             return im.size
@@ -180,8 +180,6 @@ class Sequence:
             for i in range(start, len(self.rgb_paths)):
                 yield self.frame(i)
             return
-        import cv2
-
         cap = cv2.VideoCapture(str(self.root))
         try:
             i = 0
@@ -336,8 +334,6 @@ def open_sequence(
 
 
 def _open_video(path: Path, intrinsics_path: str | Path | None, fps: float | None) -> Sequence:
-    import cv2
-
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise SequenceError(f"{path}: not a sequence folder or a video file ({', '.join(VIDEO_SUFFIXES)})")
     cap = cv2.VideoCapture(str(path))
