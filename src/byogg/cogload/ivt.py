@@ -255,6 +255,47 @@ def _mean_dir(d: NDArray[np.float64]) -> NDArray[np.float64]:
     return _normalise(d[ok].sum(axis=0)[None])[0]
 
 
+def _merge_fixations(
+    label: NDArray[np.int8], runs: list[list[int]], t: NDArray[np.float64], d: NDArray[np.float64], dt: float,
+    cfg: IVTConfig,
+) -> tuple[list[list[int]], int]:
+    """Merge fixation runs ``[start, stop)`` separated by a short gap with a small angle; relabels the gaps."""
+    n_merged = 0
+    if cfg.merge_max_gap_s > 0 and len(runs) > 1:
+        merged = [runs[0]]
+        cur_dir = _mean_dir(d[runs[0][0]: runs[0][1]])
+        for r in runs[1:]:
+            prev = merged[-1]
+            gap_s = t[r[0]] - t[prev[1] - 1] - dt
+            nxt_dir = _mean_dir(d[r[0]: r[1]])
+            ang = float(angle_deg(cur_dir, nxt_dir))
+            if gap_s <= cfg.merge_max_gap_s + 1e-9 and np.isfinite(ang) and ang <= cfg.merge_max_angle_deg:
+                label[prev[1]: r[0]] = FIXATION
+                prev[1] = r[1]
+                cur_dir = _mean_dir(d[prev[0]: prev[1]])
+                n_merged += 1
+            else:
+                merged.append(r)
+                cur_dir = nxt_dir
+        runs = merged
+    return runs, n_merged
+
+
+def _discard_short(
+    label: NDArray[np.int8], runs: list[list[int]], t: NDArray[np.float64], dt: float, cfg: IVTConfig
+) -> tuple[list[tuple[int, int]], int]:
+    """Drop fixation runs shorter than ``min_fixation_s`` (relabelled unclassified): (kept runs, count dropped)."""
+    n_discarded = 0
+    kept = []
+    for s, e in runs:
+        if cfg.min_fixation_s > 0 and (t[e - 1] - t[s] + dt) < cfg.min_fixation_s - 1e-9:
+            label[s:e] = UNCLASSIFIED
+            n_discarded += 1
+        else:
+            kept.append((s, e))
+    return kept, n_discarded
+
+
 def classify_ivt(
     t_s: NDArray[np.float64],
     gaze_dir_left: NDArray[np.float64],
@@ -317,36 +358,9 @@ def classify_ivt(
     label[vel < cfg.velocity_threshold_degps] = FIXATION
     label[vel >= cfg.velocity_threshold_degps] = SACCADE
 
-    # 6. merge adjacent fixations
-    runs = [list(r) for r in runs_of(label == FIXATION)]
-    n_merged = 0
-    if cfg.merge_max_gap_s > 0 and len(runs) > 1:
-        merged = [runs[0]]
-        cur_dir = _mean_dir(d[runs[0][0]: runs[0][1]])
-        for r in runs[1:]:
-            prev = merged[-1]
-            gap_s = t[r[0]] - t[prev[1] - 1] - dt
-            nxt_dir = _mean_dir(d[r[0]: r[1]])
-            ang = float(angle_deg(cur_dir, nxt_dir))
-            if gap_s <= cfg.merge_max_gap_s + 1e-9 and np.isfinite(ang) and ang <= cfg.merge_max_angle_deg:
-                label[prev[1]: r[0]] = FIXATION
-                prev[1] = r[1]
-                cur_dir = _mean_dir(d[prev[0]: prev[1]])
-                n_merged += 1
-            else:
-                merged.append(r)
-                cur_dir = nxt_dir
-        runs = merged
-
-    # 7. discard short fixations
-    n_discarded = 0
-    kept = []
-    for s, e in runs:
-        if cfg.min_fixation_s > 0 and (t[e - 1] - t[s] + dt) < cfg.min_fixation_s - 1e-9:
-            label[s:e] = UNCLASSIFIED
-            n_discarded += 1
-        else:
-            kept.append((s, e))
+    # 6. merge adjacent fixations; 7. discard short fixations (both relabel ``label`` in place)
+    runs, n_merged = _merge_fixations(label, [list(r) for r in runs_of(label == FIXATION)], t, d, dt, cfg)
+    kept, n_discarded = _discard_short(label, runs, t, dt, cfg)
     fix = np.asarray(kept, dtype=np.int64).reshape(-1, 2)
     for a in (label, vel, d, fix):
         a.flags.writeable = False

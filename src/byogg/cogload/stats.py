@@ -53,6 +53,8 @@ def mann_whitney(a: NDArray[np.float64], b: NDArray[np.float64]) -> MannWhitney:
         >>> r.u, r.rank_biserial_r
         (9.0, 1.0)
     """
+    # scipy.stats is imported here, not at the top: it is slow to import (longer than byogg), and every
+    # `byogg` command imports this module through the `analyze` command.
     from scipy.stats import mannwhitneyu
 
     a = np.asarray(a, dtype=np.float64)

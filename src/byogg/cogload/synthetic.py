@@ -160,27 +160,15 @@ def _poisson_intervals(rng: np.random.Generator, t0: float, t1: float, rate: flo
     return out
 
 
-def synthetic_recording(rng: np.random.Generator, cfg: SyntheticGazeConfig | None = None, *,
-                        source: str = "synthetic") -> SyntheticRecording:
-    """One synthetic recording (see the module docstring for the model).
-
-    Args:
-        rng: random generator (the only source of randomness).
-        cfg: parameters.
-        source: the ``source`` string of the returned recording.
+def _true_gaze(
+    rng: np.random.Generator, cfg: SyntheticGazeConfig, rel: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """The true gaze (combined, noiseless) at times ``rel`` (N,) s: fixations with drift, minimum-jerk saccades.
 
     Returns:
-        The recording and its truth.
+        (yaw (N,) deg, pitch (N,) deg, saccade velocity / peak velocity (N,), on a fixation (N,)).
     """
-    cfg = cfg or SyntheticGazeConfig()
-    fs = cfg.sample_rate_hz
-    n = int(round(cfg.duration_s * fs))
-    t = cfg.t0_s + np.arange(n) / fs
-    if cfg.timestamp_jitter_s > 0:
-        t = t + np.clip(rng.normal(0, cfg.timestamp_jitter_s, n), -0.4 / fs, 0.4 / fs)
-    rel = t - cfg.t0_s
-
-    # gaze: fixations and saccades (true, noiseless, combined)
+    n = len(rel)
     yaw = np.zeros(n)
     pitch = np.zeros(n)
     vnorm = np.zeros(n)  # saccade velocity / peak velocity
@@ -218,19 +206,14 @@ def synthetic_recording(rng: np.random.Generator, cfg: SyntheticGazeConfig | Non
             vnorm[tail] = np.maximum(vnorm[tail], 0.5 * np.exp(-(rel[tail] - tt - sd) / cfg.saccade_artefact_tail_s))
         cur = nxt
         tt += sd
+    return yaw, pitch, vnorm, fix
 
-    # true pupil
-    f = rng.uniform(0.05, 0.2)
-    phase = rng.uniform(0, 2 * np.pi)
-    shape = 1.0 + cfg.pupil_fluctuation_frac * np.sin(2 * np.pi * f * rel + phase)
-    true_l = cfg.pupil_left_mm * shape
-    true_r = cfg.pupil_right_mm * shape
 
-    # measured
-    art = 1.0 + cfg.saccade_artefact_frac * vnorm
-    pl = true_l * art + rng.normal(0, cfg.pupil_noise_mm, n)
-    pr = true_r * art + rng.normal(0, cfg.pupil_noise_mm, n)
-    drag = np.zeros(n)
+def _blinks(
+    rng: np.random.Generator, cfg: SyntheticGazeConfig, rel: NDArray[np.float64]
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Empty samples (drop-outs and blinks) at times ``rel`` (N,) s, and the eyelid ramp (N,) in [0, 1] around blinks."""
+    n = len(rel)
     empty = rng.random(n) < cfg.dropout_fraction
     edge_drop = np.zeros(n)
     for b0, b1 in _poisson_intervals(rng, 0.0, cfg.duration_s, cfg.blink_rate_hz, cfg.blink_duration_s,
@@ -243,6 +226,43 @@ def synthetic_recording(rng: np.random.Generator, cfg: SyntheticGazeConfig | Non
             ramp[pre] = 1.0 - (b0 - rel[pre]) / cfg.blink_edge_s
             ramp[post] = 1.0 - (rel[post] - b1) / cfg.blink_edge_s
             edge_drop = np.maximum(edge_drop, ramp)
+    return empty, edge_drop
+
+
+def synthetic_recording(rng: np.random.Generator, cfg: SyntheticGazeConfig | None = None, *,
+                        source: str = "synthetic") -> SyntheticRecording:
+    """One synthetic recording (see the module docstring for the model).
+
+    Args:
+        rng: random generator (the only source of randomness).
+        cfg: parameters.
+        source: the ``source`` string of the returned recording.
+
+    Returns:
+        The recording and its truth.
+    """
+    cfg = cfg or SyntheticGazeConfig()
+    fs = cfg.sample_rate_hz
+    n = int(round(cfg.duration_s * fs))
+    t = cfg.t0_s + np.arange(n) / fs
+    if cfg.timestamp_jitter_s > 0:
+        t = t + np.clip(rng.normal(0, cfg.timestamp_jitter_s, n), -0.4 / fs, 0.4 / fs)
+    rel = t - cfg.t0_s
+
+    yaw, pitch, vnorm, fix = _true_gaze(rng, cfg, rel)
+
+    # true pupil
+    f = rng.uniform(0.05, 0.2)
+    phase = rng.uniform(0, 2 * np.pi)
+    shape = 1.0 + cfg.pupil_fluctuation_frac * np.sin(2 * np.pi * f * rel + phase)
+    true_l = cfg.pupil_left_mm * shape
+    true_r = cfg.pupil_right_mm * shape
+
+    # measured
+    art = 1.0 + cfg.saccade_artefact_frac * vnorm
+    pl = true_l * art + rng.normal(0, cfg.pupil_noise_mm, n)
+    pr = true_r * art + rng.normal(0, cfg.pupil_noise_mm, n)
+    empty, edge_drop = _blinks(rng, cfg, rel)
     pl *= 1.0 - cfg.blink_edge_drop_frac * edge_drop
     pr *= 1.0 - cfg.blink_edge_drop_frac * edge_drop
     drag = cfg.blink_edge_gaze_deg * edge_drop

@@ -9,8 +9,7 @@ the VO depths of the patches whose source frame is F0:
 with rho the VO inverse depth of each patch centre, and the metric translation
 ``t* = alpha* t_VO`` (rotations untouched).
 
-The authors' code (``compute_scale_factor``, pooling branch; see
-``reference/byogg-reference-implementation.md`` §5.2) works at DPVO's 1/4 resolution:
+The authors' code (``compute_scale_factor``, pooling branch) works at DPVO's 1/4 resolution:
 D0 (480x640) is 4x4 average-pooled to D̄ (120x160), D̄ is read at the integer patch
 centres (x, y) of the 1/4-resolution feature map, patches with 0.2 m <= D̄ <= 1.2 m are
 kept, and the scale is the median of D̄ * rho. This module does the same, with these

@@ -28,7 +28,7 @@ def _trim_bins(devs: list[list[float]], abs_tol: float, min_n: int) -> tuple[int
         med.append(m)
         bad.append(abs(m) > max(abs_tol, 3.0 * se))
     k = 0
-    while k < len(bad) and any(bad[k: k + 3]):
+    while k < len(bad) and any(bad[k : k + 3]):
         k += 1
     return k, med
 
@@ -77,8 +77,8 @@ def estimate_edge_trim(
                 continue
             core = used.copy()
             for s, e in rr:
-                core[s: min(e, s + ks)] = False
-                core[max(s, e - ke): e] = False
+                core[s : min(e, s + ks)] = False
+                core[max(s, e - ke) : e] = False
             level = float(np.median(p[core] if core.any() else p[used]))
             dev = p / level - 1.0
             for s, e in rr:
@@ -96,5 +96,11 @@ def estimate_edge_trim(
             break
         ks, ke = ks_new, ke_new
     pct = lambda v: tuple(round(100.0 * x, 3) if np.isfinite(x) else float("nan") for x in v[:nb])  # noqa: E731
-    return EdgeTrim(start_s=ks * dt, end_s=ke * dt, estimated=True, profile_start_pct=pct(ms),
-                    profile_end_pct=pct(me), n_profiles=n_fix)
+    return EdgeTrim(
+        start_s=ks * dt,
+        end_s=ke * dt,
+        estimated=True,
+        profile_start_pct=pct(ms),
+        profile_end_pct=pct(me),
+        n_profiles=n_fix,
+    )

@@ -191,7 +191,14 @@ class PupilAnalysis:
             "trials_without_baseline": sum(t.spec.subject not in self.baselines for t in self.trials),
         }
         for eye in ("left", "right"):
-            for k in ("n_used", "n_missing", "n_out_of_range", "n_not_fixation", "n_near_blink", "n_edge_trim"):
+            for k in (
+                "n_used",
+                "n_missing",
+                "n_out_of_range",
+                "n_not_fixation",
+                "n_near_blink",
+                "n_edge_trim",
+            ):
                 c[f"samples_{k[2:]}_{eye}"] = int(sum(getattr(getattr(t, eye), k) for t in self.trials))
         c["recording_lines_corrupt"] = int(sum(r.get("n_corrupt", 0) for r in self.recordings.values()))
         c["recording_samples_empty"] = int(sum(r.get("n_empty", 0) for r in self.recordings.values()))

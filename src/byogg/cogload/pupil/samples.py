@@ -14,7 +14,9 @@ from byogg.cogload.recording import GazeRecording
 __all__ = ["fixation_mask", "usable_pupil_mask"]
 
 
-def fixation_mask(rec: GazeRecording, cfg: PupilConfig) -> tuple[NDArray[np.bool_] | None, str, dict[str, Any]]:
+def fixation_mask(
+    rec: GazeRecording, cfg: PupilConfig
+) -> tuple[NDArray[np.bool_] | None, str, dict[str, Any]]:
     """Which samples of ``rec`` are on fixations.
 
     Returns:
@@ -27,22 +29,43 @@ def fixation_mask(rec: GazeRecording, cfg: PupilConfig) -> tuple[NDArray[np.bool
     if how == "none":
         return None, "none", {}
     if how in ("auto", "recording") and rec.fixation is not None:
-        return np.asarray(rec.fixation, dtype=bool), "recording", {"n_fixation_samples": int(np.sum(rec.fixation))}
+        return (
+            np.asarray(rec.fixation, dtype=bool),
+            "recording",
+            {"n_fixation_samples": int(np.sum(rec.fixation))},
+        )
     if how == "recording":
-        return None, "unavailable", {"reason": "the recording has no fixation classification (--fixations recording)"}
+        return (
+            None,
+            "unavailable",
+            {"reason": "the recording has no fixation classification (--fixations recording)"},
+        )
     if not rec.has_gaze_direction:
-        return None, "unavailable", {
-            "reason": "the recording has neither a fixation classification nor a gaze direction, so fixations "
-                      "cannot be detected (export Pro Lab's 'Eye movement type' or gaze direction columns, or "
-                      "pass --fixations none to use every sample)"
-        }
-    res = classify_ivt(rec.t_s, rec.gaze_dir_left, rec.gaze_dir_right, cfg.ivt, gaze_dir_combined=rec.gaze_dir_combined)
-    info = {"n_fixations": int(len(res.fixations)), "n_fixation_samples": int(np.sum(res.is_fixation)),
-            "n_gap_filled": res.n_gap_filled, "n_merged": res.n_merged, "n_discarded_short": res.n_discarded}
+        return (
+            None,
+            "unavailable",
+            {
+                "reason": "the recording has neither a fixation classification nor a gaze direction, so fixations "
+                "cannot be detected (export Pro Lab's 'Eye movement type' or gaze direction columns, or "
+                "pass --fixations none to use every sample)"
+            },
+        )
+    res = classify_ivt(
+        rec.t_s, rec.gaze_dir_left, rec.gaze_dir_right, cfg.ivt, gaze_dir_combined=rec.gaze_dir_combined
+    )
+    info = {
+        "n_fixations": int(len(res.fixations)),
+        "n_fixation_samples": int(np.sum(res.is_fixation)),
+        "n_gap_filled": res.n_gap_filled,
+        "n_merged": res.n_merged,
+        "n_discarded_short": res.n_discarded,
+    }
     return res.is_fixation, "ivt", info
 
 
-def _near_invalid(t: NDArray[np.float64], invalid: NDArray[np.bool_], margin_s: float, dt: float) -> NDArray[np.bool_]:
+def _near_invalid(
+    t: NDArray[np.float64], invalid: NDArray[np.bool_], margin_s: float, dt: float
+) -> NDArray[np.bool_]:
     """Samples within ``margin_s`` of an invalid sample or of a hole in the timestamps."""
     n = len(t)
     if margin_s <= 0 or n == 0:
@@ -110,5 +133,11 @@ def usable_pupil_mask(
             trim[s:e] = (seg < seg[0] + ts - 1e-9) | (seg > seg[-1] - te + 1e-9)
         trim &= rest
     rest &= ~trim
-    return {"missing": missing, "out_of_range": out, "not_fixation": not_fix, "near_blink": near,
-            "edge_trim": trim, "used": rest}
+    return {
+        "missing": missing,
+        "out_of_range": out,
+        "not_fixation": not_fix,
+        "near_blink": near,
+        "edge_trim": trim,
+        "used": rest,
+    }

@@ -23,7 +23,9 @@ from byogg.cogload.recording import GazeRecording
 __all__ = ["normalise_to_baseline", "trial_pupil"]
 
 
-def _eye(masks: dict[str, NDArray[np.bool_]], sl: slice, p: NDArray[np.float64], cfg: PupilConfig) -> EyePupil:
+def _eye(
+    masks: dict[str, NDArray[np.bool_]], sl: slice, p: NDArray[np.float64], cfg: PupilConfig
+) -> EyePupil:
     used = masks["used"][sl]
     vals = p[sl][used]
     if len(vals) >= cfg.min_samples:
@@ -73,32 +75,48 @@ def trial_pupil(
         return SkippedTrial(spec=spec, reason=f"stop_s ({b:g}) is not after start_s ({a:g})")
     if b < t0 or a > t1:
         return SkippedTrial(
-            spec=spec, reason=f"trial window [{a:.3f}, {b:.3f}] s is outside the recording ({t0:.3f}..{t1:.3f} s)"
+            spec=spec,
+            reason=f"trial window [{a:.3f}, {b:.3f}] s is outside the recording ({t0:.3f}..{t1:.3f} s)",
         )
     notes: list[str] = []
     ca, cb = max(a, t0), min(b, t1)
     dt = rec.sample_interval_s if len(t) > 1 else 0.0
     if (ca - a) + (b - cb) > max(2.0 * dt, 0.01 * (b - a)):  # more than a rounding of the window's ends
         cover = (cb - ca) / (b - a)
-        notes.append(f"window [{a:.3f}, {b:.3f}] s clipped to the recording ({t0:.3f}..{t1:.3f} s): "
-                     f"{100 * cover:.0f}% covered")
+        notes.append(
+            f"window [{a:.3f}, {b:.3f}] s clipped to the recording ({t0:.3f}..{t1:.3f} s): "
+            f"{100 * cover:.0f}% covered"
+        )
     i0, i1 = int(np.searchsorted(t, ca, "left")), int(np.searchsorted(t, cb, "right"))
     sl = slice(i0, i1)
     n = i1 - i0
     if n == 0:
         return SkippedTrial(spec=spec, reason=f"no samples in the trial window [{ca:.3f}, {cb:.3f}] s")
     if masks is None:
-        masks = (usable_pupil_mask(t, rec.pupil_left_mm, fixation, cfg),
-                 usable_pupil_mask(t, rec.pupil_right_mm, fixation, cfg))
+        masks = (
+            usable_pupil_mask(t, rec.pupil_left_mm, fixation, cfg),
+            usable_pupil_mask(t, rec.pupil_right_mm, fixation, cfg),
+        )
     left = _eye(masks[0], sl, rec.pupil_left_mm, cfg)
     right = _eye(masks[1], sl, rec.pupil_right_mm, cfg)
     for name, e in (("left", left), ("right", right)):
         if not np.isfinite(e.mm):
-            notes.append(f"{name} eye: {e.n_used} usable samples (< {cfg.min_samples}), no value "
-                         f"({e.n_missing} missing, {e.n_not_fixation} not on fixations, {e.n_near_blink} near blinks)")
+            notes.append(
+                f"{name} eye: {e.n_used} usable samples (< {cfg.min_samples}), no value "
+                f"({e.n_missing} missing, {e.n_not_fixation} not on fixations, {e.n_near_blink} near blinks)"
+            )
     frac = float(np.mean(fixation[sl])) if fixation is not None else float("nan")
-    return TrialPupil(spec=spec, start_s=ca, stop_s=cb, n_samples=n, fixation_fraction=frac,
-                      fixation_source=fixation_source, left=left, right=right, notes=tuple(notes))
+    return TrialPupil(
+        spec=spec,
+        start_s=ca,
+        stop_s=cb,
+        n_samples=n,
+        fixation_fraction=frac,
+        fixation_source=fixation_source,
+        left=left,
+        right=right,
+        notes=tuple(notes),
+    )
 
 
 def normalise_to_baseline(
@@ -123,8 +141,10 @@ def normalise_to_baseline(
         base = [tr for tr in ts if method_key(tr.spec.method) == key]
         if not base:
             methods = sorted({tr.spec.method for tr in ts})
-            messages.append(f"subject {subj}: no '{baseline}' trials (methods: {', '.join(methods)}); its % values "
-                            f"are left empty (mm values and statistics are still given)")
+            messages.append(
+                f"subject {subj}: no '{baseline}' trials (methods: {', '.join(methods)}); its % values "
+                f"are left empty (mm values and statistics are still given)"
+            )
             continue
         lv = {}
         for eye in ("left", "right"):
@@ -132,7 +152,9 @@ def normalise_to_baseline(
             ok = np.isfinite(vals)
             lv[eye] = float(vals[ok].mean()) if ok.any() else float("nan")
             if not ok.any():
-                messages.append(f"subject {subj}: no '{baseline}' trial has a {eye}-eye value; {eye} % left empty")
+                messages.append(
+                    f"subject {subj}: no '{baseline}' trial has a {eye}-eye value; {eye} % left empty"
+                )
         levels[subj] = BaselineLevel(left_mm=lv["left"], right_mm=lv["right"], n_trials=len(base))
     out = []
     for tr in trials:
