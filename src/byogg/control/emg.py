@@ -67,7 +67,6 @@ __all__ = [
     "EmgFingerControl",
     "detect_events",
     "split_channels",
-    "check_positive",
 ]
 
 logger = logging.getLogger(__name__)
