@@ -136,7 +136,7 @@ def _table_kind(path: Path, header: list[str], low: dict[str, int], method: str 
 def read_trial_table(
     path: str | Path, *, method: str | None = None, recordings_dir: str | Path | None = None
 ) -> tuple[list[TrialSpec], list[SkippedTrial], list[str]]:
-    """Read a trial table (byogg's or the trial logger's, see the module docstring).
+    """Read a trial table (byogg's or the trial logger's, the formats are in :mod:`byogg.io.pupil_csv`).
 
     Args:
         path: the table.

@@ -27,7 +27,7 @@ def split_fragment(spec: str | Path) -> tuple[Path, str | None]:
 
 
 def load_recording(spec: str | Path) -> GazeRecording:
-    """Load any accepted recording by path (see the module docstring).
+    """Load any accepted recording by path (the formats are in :mod:`byogg.io.tobii`).
 
     A folder is a Glasses 3 recording; ``*.gz`` or ``gazedata`` a bare Glasses 3 gaze file;
     ``*.tsv`` / ``*.txt`` a Pro Lab export (``file.tsv#Recording name`` picks one recording);
