@@ -106,31 +106,14 @@ def _gaze_sample(
     return ts, p_l, d_l, p_r, d_r, _vec(data.get("gaze3d"), 3)
 
 
-def read_g3_gazedata(
-    path: str | Path,
-    *,
-    source: str | None = None,
-    meta: dict[str, Any] | None = None,
-    events: Sequence[GazeEvent] = (),
-) -> GazeRecording:
-    """Read a Glasses 3 ``gazedata.gz`` (gzip or plain newline-delimited JSON).
+def _read_samples(
+    path: Path, c: Counter
+) -> tuple[list[float], list[float], list[float], list[Any], list[Any], list[Any]]:
+    """The gaze samples of a gaze data file in order (t, pupil left/right, direction left/right, gaze3d).
 
-    Args:
-        path: the gaze data file.
-        source: name for messages and outputs (default: the path).
-        meta: extra metadata to keep (e.g. from ``recording.g3``).
-        events: events to attach.
-
-    Returns:
-        The recording; skipped lines are counted in ``report``.
-
-    Raises:
-        InputError: the file is missing, or holds no gaze sample at all.
+    Corrupt lines, other record types and samples whose time is not after the previous one are
+    counted in ``c``.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: gaze data file not found")
-    c = Counter()
     t, pl, pr, dl, dr, g3 = [], [], [], [], [], []
     nan3 = np.full(3, np.nan)
     last_t = -math.inf
@@ -168,6 +151,35 @@ def read_g3_gazedata(
         c.messages.append(
             f"{path.name}: {c.out_of_order} sample(s) with a timestamp not after the previous one dropped"
         )
+    return t, pl, pr, dl, dr, g3
+
+
+def read_g3_gazedata(
+    path: str | Path,
+    *,
+    source: str | None = None,
+    meta: dict[str, Any] | None = None,
+    events: Sequence[GazeEvent] = (),
+) -> GazeRecording:
+    """Read a Glasses 3 ``gazedata.gz`` (gzip or plain newline-delimited JSON).
+
+    Args:
+        path: the gaze data file.
+        source: name for messages and outputs (default: the path).
+        meta: extra metadata to keep (e.g. from ``recording.g3``).
+        events: events to attach.
+
+    Returns:
+        The recording; skipped lines are counted in ``report``.
+
+    Raises:
+        InputError: the file is missing, or holds no gaze sample at all.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: gaze data file not found")
+    c = Counter()
+    t, pl, pr, dl, dr, g3 = _read_samples(path, c)
     if not t:
         why = f"; {c.corrupt} corrupt line(s), e.g. {c.examples[0]}" if c.examples else ""
         raise InputError(f"{path}: no gaze samples found{why}")
@@ -281,6 +293,50 @@ def read_g3_recording(folder: str | Path) -> GazeRecording:
     return rec
 
 
+def _eye_json(d: NDArray[np.float64], ok: bool, p: float, okp: bool, ox: float) -> str:
+    """The JSON object of one eye: origin and direction when ``ok``, pupil when ``okp``; ``{}`` when neither."""
+    parts = []
+    if ok:
+        parts.append(
+            f'"gazeorigin":[{ox:.1f},-10.0,-25.0],"gazedirection":[{d[0]:.6f},{d[1]:.6f},{d[2]:.6f}]'
+        )
+    if okp:
+        parts.append(f'"pupildiameter":{p:.4f}')
+    return "{" + ",".join(parts) + "}"
+
+
+def _gaze_lines(rec: GazeRecording, g3: NDArray[np.float64]) -> list[str]:
+    """The ``gazedata`` lines of ``rec`` with binocular gaze points ``g3`` (N, 3) mm (an empty sample as ``"data": {}``)."""
+    n = len(rec)
+    ok_l, ok_r, ok_g = (
+        np.isfinite(rec.gaze_dir_left).all(1),
+        np.isfinite(rec.gaze_dir_right).all(1),
+        np.isfinite(g3).all(1),
+    )
+    okp_l, okp_r = np.isfinite(rec.pupil_left_mm), np.isfinite(rec.pupil_right_mm)
+    lines = []
+    for i in range(n):
+        if not (ok_l[i] or ok_r[i] or okp_l[i] or okp_r[i] or ok_g[i]):
+            lines.append(f'{{"type":"gaze","timestamp":{rec.t_s[i]:.6f},"data":{{}}}}')
+            continue
+        parts = []
+        if ok_g[i]:
+            g = g3[i]
+            z = g[2] if g[2] != 0 else 1.0
+            parts.append(
+                f'"gaze2d":[{0.5 + 0.5 * g[0] / z:.6f},{0.5 + 0.5 * g[1] / z:.6f}],'
+                f'"gaze3d":[{g[0]:.3f},{g[1]:.3f},{g[2]:.3f}]'
+            )
+        parts.append(
+            '"eyeleft":' + _eye_json(rec.gaze_dir_left[i], ok_l[i], rec.pupil_left_mm[i], okp_l[i], 30.0)
+        )
+        parts.append(
+            '"eyeright":' + _eye_json(rec.gaze_dir_right[i], ok_r[i], rec.pupil_right_mm[i], okp_r[i], -30.0)
+        )
+        lines.append(f'{{"type":"gaze","timestamp":{rec.t_s[i]:.6f},"data":{{{",".join(parts)}}}}}')
+    return lines
+
+
 def write_g3_recording(
     folder: str | Path,
     rec: GazeRecording,
@@ -314,43 +370,7 @@ def write_g3_recording(
         if gaze3d_mm is not None
         else (rec.gaze_dir_combined * 600.0 if rec.gaze_dir_combined is not None else np.full((n, 3), np.nan))
     )
-    ok_l, ok_r, ok_g = (
-        np.isfinite(rec.gaze_dir_left).all(1),
-        np.isfinite(rec.gaze_dir_right).all(1),
-        np.isfinite(g3).all(1),
-    )
-    okp_l, okp_r = np.isfinite(rec.pupil_left_mm), np.isfinite(rec.pupil_right_mm)
-
-    def eye(i: int, d: NDArray[np.float64], ok: bool, p: float, okp: bool, ox: float) -> str:
-        parts = []
-        if ok:
-            parts.append(
-                f'"gazeorigin":[{ox:.1f},-10.0,-25.0],"gazedirection":[{d[0]:.6f},{d[1]:.6f},{d[2]:.6f}]'
-            )
-        if okp:
-            parts.append(f'"pupildiameter":{p:.4f}')
-        return "{" + ",".join(parts) + "}"
-
-    lines = []
-    for i in range(n):
-        if not (ok_l[i] or ok_r[i] or okp_l[i] or okp_r[i] or ok_g[i]):
-            lines.append(f'{{"type":"gaze","timestamp":{rec.t_s[i]:.6f},"data":{{}}}}')
-            continue
-        parts = []
-        if ok_g[i]:
-            g = g3[i]
-            z = g[2] if g[2] != 0 else 1.0
-            parts.append(
-                f'"gaze2d":[{0.5 + 0.5 * g[0] / z:.6f},{0.5 + 0.5 * g[1] / z:.6f}],'
-                f'"gaze3d":[{g[0]:.3f},{g[1]:.3f},{g[2]:.3f}]'
-            )
-        parts.append(
-            '"eyeleft":' + eye(i, rec.gaze_dir_left[i], ok_l[i], rec.pupil_left_mm[i], okp_l[i], 30.0)
-        )
-        parts.append(
-            '"eyeright":' + eye(i, rec.gaze_dir_right[i], ok_r[i], rec.pupil_right_mm[i], okp_r[i], -30.0)
-        )
-        lines.append(f'{{"type":"gaze","timestamp":{rec.t_s[i]:.6f},"data":{{{",".join(parts)}}}}}')
+    lines = _gaze_lines(rec, g3)
     with gzip.open(folder / "gazedata.gz", "wt", encoding="utf-8", compresslevel=5) as fh:
         fh.write("\n".join(lines) + "\n")
     with gzip.open(folder / "eventdata.gz", "wt", encoding="utf-8") as fh:
