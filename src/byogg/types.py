@@ -2,7 +2,7 @@
 
 Every numpy field is checked (shape, dtype, finite) and made read-only in
 ``__post_init__``: frozen dataclasses do not protect array contents. Field names carry
-units and frames (DESIGN.md §2). In a run the world frame is the camera frame of the
+units and frames (docs/design.md, "Conventions"). In a run the world frame is the camera frame of the
 reference frame F0, so "cam" arrays of F0 are also world arrays.
 """
 
@@ -180,7 +180,7 @@ class Grasp:
 
     @property
     def T_grasp(self) -> NDArray[np.float64]:
-        """(4, 4) gripper-base pose in the frame of the set (DESIGN.md §2)."""
+        """(4, 4) gripper-base pose in the frame of the set: columns ``[b, a x b, a]``, origin ``c + (w/2) b - base_to_contact_m a``."""
         a, b = self.approach, self.baseline
         T = np.eye(4)
         T[:3, 0] = b

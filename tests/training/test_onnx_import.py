@@ -1,6 +1,7 @@
 """A trainable `tiny` network from an exported ONNX file: BatchNorm unfolded, the same function, errors; the CLI."""
 
 import copy
+import hashlib
 import json
 
 import numpy as np
@@ -14,6 +15,7 @@ from byogg.errors import WeightsError  # noqa: E402
 from byogg.geometry.camera import HANNES_640x480  # noqa: E402
 from byogg.io.calibration import write_intrinsics  # noqa: E402
 from byogg.io.images import write_depth_png, write_rgb  # noqa: E402
+from byogg.io.toml import read_toml  # noqa: E402
 from byogg.training.export import compare_onnx, export_onnx  # noqa: E402
 from byogg.training.onnx_import import tiny_from_onnx  # noqa: E402
 from byogg.training.tiny_net import TinyDepthNet, TinyNetConfig  # noqa: E402
@@ -141,6 +143,15 @@ def test_cli_import_then_fine_tune_then_export_keeps_the_chain(tmp_path, capsys,
         == 0
     )
     assert "BatchNorm measured on 6 images" in capsys.readouterr().out
+    settings = read_toml(ckpt.with_suffix(".toml"))  # the settings and the network, beside the checkpoint
+    assert settings["import_onnx"] == {
+        "onnx": str(path),
+        "onnx_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "data": [str(data)],
+        "images": 16,
+        "out": str(ckpt),
+    }
+    assert settings["model"]["name"] == "tiny" and TinyNetConfig(**settings["model"]["params"]) == CFG
     cfg = tmp_path / "ft.toml"
     params = "\n".join(f"{k} = {json.dumps(v)}" for k, v in CFG.to_dict().items())
     cfg.write_text(

@@ -235,7 +235,7 @@ def test_depth_folder_and_errors(planes, tmp_path):
 
 
 def test_config_file_and_errors(tmp_path):
-    cfg = load_train_config(ROOT / "configs" / "tiny_depth.toml")
+    cfg = load_train_config(ROOT / "configs" / "history" / "tiny_depth.toml")
     assert cfg.model.name == "tiny" and cfg.loss.sig_lambda == 0.85 and cfg.data.input_size_wh == (128, 96)
     with pytest.raises(ConfigError, match="unknown key"):
         train_config_from_dict({"train": {"epoch": 3}})

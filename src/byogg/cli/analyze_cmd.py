@@ -1,12 +1,12 @@
 """``byogg analyze ...``: offline analyses of study data.
 
-``analyze`` is a click group; ``analyze pupil`` is the cognitive-load analysis. Other analyses
-(e.g. ``analyze trials``) add themselves to the same group::
+``analyze`` is a click group: ``analyze pupil`` is the cognitive-load analysis, ``analyze trials``
+the GSR/AGT tables of user trials. Another analysis adds itself to the same group::
 
     from byogg.cli.analyze_cmd import analyze
 
-    @analyze.command("trials")
-    def analyze_trials(...): ...
+    @analyze.command("mine")
+    def analyze_mine(...): ...
 
 Every command is thin: the work is a Python function (here :func:`run_pupil_study`).
 """
@@ -21,8 +21,23 @@ from typing import Any
 
 import click
 
+from byogg import __version__
 from byogg.cogload.ivt import EYE_SELECTIONS, NOISE_REDUCTIONS, IVTConfig
-from byogg.cogload.pupil import FIXATION_SOURCES, STATISTICS, PupilAnalysis, PupilConfig, SkippedTrial
+from byogg.cogload.pupil import (
+    FIXATION_SOURCES,
+    STATISTICS,
+    PupilAnalysis,
+    PupilConfig,
+    SkippedTrial,
+    analyze_pupil,
+)
+from byogg.cogload.stats import MethodComparison, MethodSummary, compare_methods, summarise_methods
+from byogg.errors import InputError
+from byogg.eval.trials import analyze_trials
+from byogg.io.outputs import check_out_dir, write_json
+from byogg.io.pupil_csv import dataclass_rows, read_trial_table, write_pupil_trials_csv, write_rows_csv
+from byogg.io.tobii import load_recordings
+from byogg.viz.pupil import write_pupil_figure
 
 __all__ = ["analyze", "analyze_pupil_cmd", "run_pupil_study", "PupilStudyResult"]
 
@@ -76,17 +91,10 @@ def run_pupil_study(
     ``pupil_report.json`` (settings, counts, skipped trials, messages) and ``pupil_dilation.png``.
 
     Raises:
-        InputError: a trial table cannot be read at all.
+        InputError: ``out`` cannot be made (checked first), or a trial table cannot be read at all.
     """
-    from byogg import __version__
-    from byogg.cogload.pupil import analyze_pupil
-    from byogg.cogload.stats import MethodComparison, MethodSummary, compare_methods, summarise_methods
-    from byogg.io.outputs import write_json
-    from byogg.io.pupil_csv import dataclass_rows, read_trial_table, write_pupil_trials_csv, write_rows_csv
-    from byogg.io.tobii import load_recordings
-
+    out = check_out_dir(out)
     cfg = cfg or PupilConfig()
-    out = Path(out)
     specs, table_skipped, messages = [], [], []
     for tbl in trial_tables:
         s, sk, m = read_trial_table(tbl, method=method, recordings_dir=recordings_dir)
@@ -112,8 +120,6 @@ def run_pupil_study(
     files["stats"] = write_rows_csv(out / "pupil_stats.csv", [f.name for f in dataclasses.fields(MethodComparison)],
                                     dataclass_rows(comp))
     if plot:
-        from byogg.viz.pupil import write_pupil_figure
-
         files["figure"] = write_pupil_figure(out / "pupil_dilation.png", res.trials, baseline=baseline,
                                              include_baseline=include_baseline_in_plot)
     all_skipped = table_skipped + list(res.skipped)
@@ -195,8 +201,6 @@ def analyze_pupil_cmd(trial_tables: tuple[Path, ...], baseline: str, out: Path, 
 
     Writes OUT/pupil_trials.csv, pupil_summary.csv, pupil_stats.csv, pupil_report.json and pupil_dilation.png.
     """
-    from byogg.errors import InputError
-
     ivt = IVTConfig(gap_fill_max_s=gap_fill_max_s, eye_selection=eye_selection, noise_reduction=noise_reduction,
                     noise_window_samples=noise_window_samples, velocity_window_s=velocity_window_s,
                     velocity_threshold_degps=velocity_threshold_degps, merge_max_gap_s=merge_max_gap_s,
@@ -207,8 +211,6 @@ def analyze_pupil_cmd(trial_tables: tuple[Path, ...], baseline: str, out: Path, 
     r = run_pupil_study(trial_tables, out, cfg, baseline=baseline, method=method, recordings_dir=recordings_dir,
                         plot=plot, include_baseline_in_plot=plot_baseline)
     a = r.analysis
-    from byogg.cogload.stats import summarise_methods
-
     summ = {(s.subject, s.method, s.eye): s for s in summarise_methods(a.trials, baseline)}
     click.echo(f"{'subject':<12} {'method':<14} {'n':>3} {'left %':>8} {'right %':>8} {'fixations':>9}")
     for (subj, meth) in dict.fromkeys((s, m) for s, m, _ in summ):
@@ -254,8 +256,7 @@ def analyze_trials_cmd(csvs: tuple[Path, ...], out: Path, method: str | None, pl
     summary.md (trials only one of them held, exact McNemar p, time difference). Runs that would share a label
     keep apart by their folder name.
     """
-    from byogg.eval.trials import analyze_trials
-
+    check_out_dir(out)
     res = analyze_trials(csvs, out, method=method, plot=plot)
     click.echo(Path(res.files["summary_md"]).read_text().rstrip())
     for k, p in res.files.items():

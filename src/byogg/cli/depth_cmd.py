@@ -3,10 +3,19 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 from pathlib import Path
 from typing import Any
 
 import click
+from tqdm import tqdm
+
+from byogg.depth import DEPTH
+from byogg.errors import ConfigError, InputError
+from byogg.io.images import write_depth_png
+from byogg.io.outputs import AtomicDir, check_out_dir
+from byogg.io.sequence import open_image_folder
+from byogg.types import RgbFrame
 
 __all__ = ["depth_cmd", "make_estimator", "model_weights_options"]
 
@@ -23,6 +32,7 @@ def model_weights_options(fn: Any) -> Any:
         "--model", "model", default="tiny", show_default=True, help="Depth estimator (see `byogg list depth`)."
     )(fn)
 
+
 _WEIGHT_FIELDS = ("weights", "weights_path", "checkpoint", "checkpoint_path")
 
 
@@ -32,9 +42,6 @@ def make_estimator(name: str, weights: Path | None) -> Any:
     Raises:
         UnknownComponentError: unknown name. ConfigError: ``--weights`` for a component without weights.
     """
-    from byogg.depth import DEPTH
-    from byogg.errors import ConfigError
-
     params: dict[str, Any] = {}
     if weights is not None:
         cls = DEPTH.get_config_cls(name)
@@ -48,8 +55,6 @@ def make_estimator(name: str, weights: Path | None) -> Any:
 
 def _check_unique_stems(folder: Path, files: list[Path]) -> None:
     """Raise InputError when two images of ``folder`` share a stem (their outputs would collide)."""
-    from byogg.errors import InputError
-
     stems = [p.stem for p in files]
     if len(set(stems)) != len(stems):
         dup = next(s for s in stems if stems.count(s) > 1)
@@ -77,15 +82,7 @@ def depth_cmd(
     rgb_dir: Path, model: str, weights: Path | None, intrinsics_path: Path, out: Path, no_progress: bool
 ) -> None:
     """Predict metric depth for every image in RGB_DIR (all one size): OUT/<name>.png, same size, millimetres."""
-    import sys
-
-    from tqdm import tqdm
-
-    from byogg.io.images import write_depth_png
-    from byogg.io.outputs import AtomicDir
-    from byogg.io.sequence import open_image_folder
-    from byogg.types import RgbFrame
-
+    check_out_dir(out)
     seq = open_image_folder(rgb_dir, intrinsics_path)  # one size, one camera; errors name the file
     files = seq.rgb_paths
     _check_unique_stems(rgb_dir, files)

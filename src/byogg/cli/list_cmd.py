@@ -6,14 +6,14 @@ import dataclasses
 
 import click
 
+from byogg.components import registries
+
 
 @click.command("list")
 @click.argument("stage", required=False, type=click.Choice(["depth", "grasps", "odometry", "hand"]))
 @click.option("--params/--no-params", default=False, help="Show each component's parameters and defaults.")
 def list_cmd(stage: str | None, params: bool) -> None:
     """Show the registered components of every stage (or of STAGE) and which extra each needs."""
-    from byogg.components import registries
-
     for name, reg in registries().items():
         if stage and name != stage:
             continue

@@ -13,6 +13,15 @@ import sys
 import click
 
 from byogg import __version__
+from byogg.cli.analyze_cmd import analyze
+from byogg.cli.demo_cmd import demo_cmd
+from byogg.cli.depth_cmd import depth_cmd
+from byogg.cli.eval_cmd import eval_group
+from byogg.cli.list_cmd import list_cmd
+from byogg.cli.run_cmd import run_cmd
+from byogg.cli.sim_cmd import sim_group
+from byogg.cli.synth import synth
+from byogg.cli.train_cmd import train_group
 from byogg.errors import (
     ByoggError,
     ConfigError,
@@ -35,34 +44,18 @@ def cli(verbose: int) -> None:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
 
 
-def _register_commands() -> None:
-    from byogg.cli.eval_cmd import eval_group
-    from byogg.cli.list_cmd import list_cmd
-    from byogg.cli.run_cmd import run_cmd
-
-    cli.add_command(list_cmd)
-    cli.add_command(run_cmd)
-    cli.add_command(eval_group)
-    from byogg.cli.demo_cmd import demo_cmd
-
-    cli.add_command(demo_cmd)
-    from byogg.cli.synth import synth
-
-    cli.add_command(synth)
-    from byogg.cli.analyze_cmd import analyze
-
-    cli.add_command(analyze)
-    from byogg.cli.sim_cmd import sim_group
-
-    cli.add_command(sim_group)
-    from byogg.cli.depth_cmd import depth_cmd
-    from byogg.cli.train_cmd import train_group
-
-    cli.add_command(train_group)
-    cli.add_command(depth_cmd)
-
-
-_register_commands()
+for _command in (
+    analyze,
+    demo_cmd,
+    depth_cmd,
+    eval_group,
+    list_cmd,
+    run_cmd,
+    sim_group,
+    synth,
+    train_group,
+):
+    cli.add_command(_command)
 
 
 def main(argv: list[str] | None = None) -> int:

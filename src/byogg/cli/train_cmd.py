@@ -1,10 +1,31 @@
-"""``byogg train ...``: train the learned depth models (needs the ``torch`` extra)."""
+"""``byogg train ...``: train the learned depth models (needs the ``torch`` extra).
+
+The ``byogg.training`` modules other than ``config`` and ``data`` import torch at their top: each
+command imports them inside, once ``require_package`` has found torch, so a missing extra is one line
+and ``byogg --help`` stays fast.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import json
+import math
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import click
+
+from byogg.errors import ConfigError, InputError, require_package
+from byogg.io.atomic import atomic_path
+from byogg.io.outputs import check_out_dir, write_json
+from byogg.io.toml import write_toml
+from byogg.training.config import load_train_config, train_config_from_dict
+from byogg.training.data import DepthFolder, list_pairs
+
+_IMPORT_HEADER = """The settings of this checkpoint (byogg train import-onnx); [model] is the network read from
+the ONNX file's recipe. Repeat it with:
+  byogg train import-onnx ONNX --data DATA [--data DATA ...] --images N --out CHECKPOINT"""
 
 
 @click.group("train")
@@ -16,11 +37,10 @@ def train_group() -> None:
 @click.option(
     "--data",
     "data",
-    required=True,
     multiple=True,
     type=click.Path(path_type=Path),
     help="Training folder (byogg synth depth-dataset layout: rgb/, depth/, intrinsics.txt); repeat it to "
-    "train on several folders (of one camera or several), read in the order given.",
+    "train on several folders (of one camera or several), read in the order given (default: data.train).",
 )
 @click.option(
     "--config", "config_path", required=True, type=click.Path(path_type=Path), help="Training recipe (TOML)."
@@ -29,7 +49,8 @@ def train_group() -> None:
     "--out",
     required=True,
     type=click.Path(path_type=Path),
-    help="Run folder: last.pt, best.pt, metrics.csv, config.json, model.onnx; an existing run is resumed.",
+    help="Run folder: config.toml, last.pt, best.pt, metrics.csv, config.json, model.onnx; an existing run is "
+    "resumed.",
 )
 @click.option(
     "--val",
@@ -42,6 +63,14 @@ def train_group() -> None:
 @click.option(
     "--device", default=None, type=click.Choice(["auto", "cpu", "cuda"]), help="Override train.device."
 )
+@click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Set a key of the config (dotted, a TOML value: train.lr=5e-4, model.params.decoder_rays=true); "
+    "repeatable; --data, --val, --epochs and --device win over it.",
+)
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def train_depth_cmd(
     data: tuple[Path, ...],
@@ -50,24 +79,24 @@ def train_depth_cmd(
     val: Path | None,
     epochs: int | None,
     device: str | None,
+    overrides: tuple[str, ...],
     no_progress: bool,
 ) -> None:
-    """Train a monocular metric depth network (SigLoss + gradient matching; resumable)."""
-    from dataclasses import replace
+    """Train a monocular metric depth network (SigLoss + gradient matching; resumable).
 
-    from byogg.errors import require_package
-
+    OUT/config.toml records the resolved config: `byogg train depth --config OUT/config.toml --out RUN`
+    repeats the run.
+    """
+    check_out_dir(out)
     require_package("torch", "torch")
-    from byogg.training.config import load_train_config
-    from byogg.training.data import list_pairs
-    from byogg.training.train import train_depth
+    from byogg.training.train import train_depth  # torch (see the module docstring)
 
-    cfg = load_train_config(config_path)
+    cfg = load_train_config(config_path, overrides)
     if val is not None:
         cfg = replace(cfg, data=replace(cfg.data, val=str(val)))
     if cfg.data.val:
         list_pairs(cfg.data.val)
-    for folder in data:
+    for folder in data or [f for f in _folders(cfg.data.train) if f]:
         list_pairs(folder)
     if epochs is not None or device is not None:
         cfg = replace(
@@ -81,18 +110,27 @@ def train_depth_cmd(
     )
     if res["onnx"]:
         click.echo(f"onnx: {res['onnx']}")
-    click.echo(f"run: {out}/ (last.pt, best.pt, metrics.csv, config.json)")
+    click.echo(f"run: {out}/ (config.toml, last.pt, best.pt, metrics.csv, config.json)")
 
 
-def _folders(train: str | list[str]) -> list[str]:
+def _check_out_file(out: Path) -> None:
+    """Check, before any work, that the file ``out`` can be written (its folder exists or can be made).
+
+    Raises:
+        InputError: ``out`` is a folder, or its folder cannot be made.
+    """
+    if out.is_dir():
+        raise InputError(f"--out {out}: expected a file, got a folder")
+    check_out_dir(out.parent, what=f"--out {out}: its folder")
+
+
+def _folders(train: str | list[str] | tuple[str, ...]) -> list[str]:
     """The training folders a run's config records (one string, or a list)."""
     return [train] if isinstance(train, str) else list(train)
 
 
 def _data_command(folder: str, role: str) -> dict:
     """How a depth-dataset folder was made, from its meta.json (None fields when it has none)."""
-    import json
-
     meta_path = Path(folder) / "meta.json"
     meta = json.loads(meta_path.read_text()) if folder and meta_path.is_file() else {}
     out = {
@@ -143,15 +181,10 @@ def train_export_cmd(
     checkpoint: Path, out: Path, size: tuple[int, int] | None, test_metrics: Path | None
 ) -> None:
     """Export a `tiny` checkpoint (best.pt / last.pt) to ONNX, check it against torch, write OUT.json (the recipe)."""
-    import json
-
-    from byogg.errors import ConfigError, InputError, require_package
-    from byogg.io.outputs import write_json
-
+    _check_out_file(out)
     require_package("torch", "torch")
     require_package("onnx", "torch")
-    from byogg.training.config import train_config_from_dict
-    from byogg.training.export import export_onnx
+    from byogg.training.export import export_onnx  # torch (see the module docstring)
     from byogg.training.models import build_model, load_checkpoint
 
     if not checkpoint.is_file():
@@ -195,7 +228,26 @@ def train_export_cmd(
         "(CONFIG = 'config' below; the shipped weights: configs/tiny_depth*.toml in stages, see docs/depth.md)",
         "torch": state.get("torch"),
     }
-    # a multi-stage recipe: record the stage it started from, and that stage's own start, and so on
+    _record_init_chain(recipe, saved, load_checkpoint)
+    if test_metrics is not None:
+        ev = json.loads(test_metrics.read_text())
+        recipe["test"] = ev
+        recipe["data"].append(_data_command(ev.get("data", ""), "test"))
+    write_json(out.with_suffix(".json"), recipe)
+    click.echo(
+        f"onnx: {out} ({out.stat().st_size / 1e6:.2f} MB, {n_params / 1e6:.2f} M params, "
+        f"max |onnx - torch| = {diff:.2e} m); recipe: {out.with_suffix('.json')}"
+    )
+
+
+def _record_init_chain(recipe: dict[str, Any], saved: dict[str, Any], load_checkpoint: Any) -> None:
+    """Record in ``recipe`` the stage a multi-stage run started from, that stage's own start, and so on.
+
+    ``recipe["init_from"]`` (nested) holds each earlier checkpoint's file, epoch, best and config (at
+    most 8 levels; an imported ONNX file's own recipe ends the chain), ``recipe["seeds"]`` their seeds.
+    ``load_checkpoint`` is :func:`byogg.training.models.load_checkpoint` (a torch module, imported by
+    the caller).
+    """
     parent, seeds, level = recipe, recipe["seeds"], 0
     init = saved["model"].get("encoder_checkpoint") or saved["model"].get("decoder_checkpoint")
     while init and Path(init).is_file() and level < 8:
@@ -226,15 +278,6 @@ def train_export_cmd(
             break
         pm = prev["config"].get("model", {})
         init = pm.get("encoder_checkpoint") or pm.get("decoder_checkpoint")
-    if test_metrics is not None:
-        ev = json.loads(test_metrics.read_text())
-        recipe["test"] = ev
-        recipe["data"].append(_data_command(ev.get("data", ""), "test"))
-    write_json(out.with_suffix(".json"), recipe)
-    click.echo(
-        f"onnx: {out} ({out.stat().st_size / 1e6:.2f} MB, {n_params / 1e6:.2f} M params, "
-        f"max |onnx - torch| = {diff:.2e} m); recipe: {out.with_suffix('.json')}"
-    )
 
 
 @train_group.command("import-onnx")
@@ -250,25 +293,25 @@ def train_export_cmd(
 @click.option(
     "--images", default=256, show_default=True, type=click.IntRange(min=16), help="Calibration images."
 )
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="Checkpoint to write (.pt).")
+@click.option(
+    "--out",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Checkpoint to write (.pt); its settings go beside it (OUT with the suffix .toml).",
+)
 def train_import_onnx_cmd(onnx_file: Path, data: tuple[Path, ...], images: int, out: Path) -> None:
     """A training checkpoint from an exported `tiny` ONNX file (e.g. the shipped weights), to fine-tune it.
 
     The export folded BatchNorm into the convolutions; it is unfolded with statistics measured on the
     calibration images (byogg.training.onnx_import). Use OUT as model.encoder_checkpoint and
-    decoder_checkpoint (decoder = "checkpoint") of a training config.
+    decoder_checkpoint (decoder = "checkpoint") of a training config. OUT.toml (beside it) records the
+    settings and the network.
     """
-    import hashlib
-    import math
-
-    from byogg.errors import InputError, require_package
-
+    _check_out_file(out)
     require_package("torch", "torch")
     require_package("onnx", "torch")
-    import torch
+    import torch  # the torch extra (see the module docstring)
 
-    from byogg.io.atomic import atomic_path
-    from byogg.training.data import DepthFolder
     from byogg.training.export import compare_onnx
     from byogg.training.onnx_import import net_config_of_recipe, recipe_of, tiny_from_onnx
 
@@ -309,7 +352,18 @@ def train_import_onnx_cmd(onnx_file: Path, data: tuple[Path, ...], images: int, 
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(out) as tmp:
         torch.save(obj, tmp)
+    settings = {
+        "import_onnx": {
+            "onnx": str(onnx_file),
+            "onnx_sha256": obj["imported_from"]["onnx_sha256"],
+            "data": [str(f) for f in data],
+            "images": images,
+            "out": str(out),
+        },
+        "model": {"name": "tiny", "params": cfg.to_dict()},
+    }
+    write_toml(out.with_suffix(".toml"), settings, header=_IMPORT_HEADER)
     click.echo(
         f"checkpoint: {out} (from {onnx_file}, BatchNorm measured on {x.shape[0]} images, "
-        f"max |torch - onnx| = {diff:.2e} m)"
+        f"max |torch - onnx| = {diff:.2e} m); settings: {out.with_suffix('.toml')}"
     )

@@ -1,6 +1,6 @@
 """Checkpoint layouts of the learned depth models, and strict loading with one-line errors.
 
-Layouts (see ``shared/reference/learned-models.md`` §C.1 and the BYOGG reference §2):
+Layouts:
 
 * BYOGG authors (``dinov2_dpt``): ``torch.load(f)["model.state_dict"]`` (also accepted:
   ``{"model": {"state_dict": ...}}``, ``{"state_dict": ...}``, a bare state dict) holding the whole
@@ -314,7 +314,7 @@ def load_dinov2_backbone_weights(vit: Any, path: str | Path) -> None:
     Raises:
         WeightsError: missing file, unreadable file, or a different layout.
     """
-    from byogg.depth.vit import SwiGLUFFN, resample_patch_embed
+    from byogg.depth.vit import SwiGLUFFN, resample_patch_embed  # imports torch (as the caller does)
 
     obj = read_checkpoint(path, layout=DINOV2_BACKBONE_LAYOUT, source=DINOV2_BACKBONE_SOURCE)
     sd = unwrap_state_dict(obj, path=path, layout=DINOV2_BACKBONE_LAYOUT)

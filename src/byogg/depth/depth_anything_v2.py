@@ -29,6 +29,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.depth.base import DEPTH
+from byogg.depth.checkpoints import (
+    DEPTH_ANYTHING_V2_LAYOUT,
+    DEPTH_ANYTHING_V2_SOURCE,
+    load_depth_anything_v2_weights,
+)
 from byogg.depth.learned_common import (
     banded_depth_map,
     build_network,
@@ -39,6 +44,7 @@ from byogg.depth.learned_common import (
 from byogg.depth.vit_archs import ENCODERS
 from byogg.errors import ConfigError, require_package
 from byogg.types import DepthMap, RgbFrame
+from byogg.validate import check_one_of, check_positive, fail
 
 __all__ = [
     "DepthAnythingV2Config",
@@ -86,20 +92,17 @@ class DepthAnythingV2Config:
 
     def __post_init__(self) -> None:
         c = "depth.depth_anything_v2"
-        if self.encoder not in ENCODERS:
-            raise ConfigError(f"{c}.encoder: expected one of {list(ENCODERS)}, got {self.encoder!r}")
-        if self.variant not in ("metric", "relative"):
-            raise ConfigError(f"{c}.variant: expected 'metric' or 'relative', got {self.variant!r}")
+        check_one_of(f"{c}.encoder", self.encoder, ENCODERS)
+        check_one_of(f"{c}.variant", self.variant, ("metric", "relative"))
         if not 0 <= self.min_depth_m < self.max_depth_m:
-            raise ConfigError(
-                f"{c}: expected 0 <= min_depth_m < max_depth_m, got {self.min_depth_m}, {self.max_depth_m}"
-            )
+            fail(f"{c}.min_depth_m, max_depth_m", "0 <= min < max", (self.min_depth_m, self.max_depth_m))
         if int(self.input_size) != self.input_size or self.input_size < 14:
-            raise ConfigError(f"{c}.input_size: expected an integer >= 14, got {self.input_size}")
-        if self.disparity_scale is not None and not self.disparity_scale > 0:
-            raise ConfigError(f"{c}.disparity_scale: expected > 0, got {self.disparity_scale}")
-        if self.disparity_scale is not None and self.variant == "metric":
-            raise ConfigError(f"{c}: disparity_scale/disparity_shift apply to variant 'relative' only")
+            fail(f"{c}.input_size", "an integer >= 14", self.input_size)
+        if self.disparity_scale is not None:
+            check_positive(f"{c}.disparity_scale", self.disparity_scale)
+            if self.variant == "metric":
+                fail(f"{c}.disparity_scale", "None for variant 'metric' (it applies to 'relative' only)",
+                     self.disparity_scale)
         check_device_name(self.device, component="depth_anything_v2")
 
 
@@ -153,12 +156,7 @@ class DepthAnythingV2Depth:
     def __init__(self, cfg: DepthAnythingV2Config | None = None) -> None:
         self.cfg = cfg = cfg or DepthAnythingV2Config()
         require_package("torch", "torch")
-        from byogg.depth.checkpoints import (
-            DEPTH_ANYTHING_V2_LAYOUT,
-            DEPTH_ANYTHING_V2_SOURCE,
-            load_depth_anything_v2_weights,
-        )
-        from byogg.depth.nets import DepthAnythingV2Net
+        from byogg.depth.nets import DepthAnythingV2Net  # imports torch: only when the component is created
 
         def build() -> Any:
             return DepthAnythingV2Net(cfg.encoder, variant=cfg.variant, max_depth=cfg.max_depth_m)

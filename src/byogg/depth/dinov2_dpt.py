@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.depth.base import DEPTH
+from byogg.depth.checkpoints import DINOV2_DPT_LAYOUT, DINOV2_DPT_SOURCE, load_dinov2_dpt_weights
 from byogg.depth.learned_common import (
     banded_depth_map,
     build_network,
@@ -33,8 +34,9 @@ from byogg.depth.learned_common import (
     resize_back,
 )
 from byogg.depth.vit_archs import ENCODERS
-from byogg.errors import ConfigError, InputError, require_package
+from byogg.errors import InputError, require_package
 from byogg.types import DepthMap, RgbFrame
+from byogg.validate import check_one_of, check_range, fail
 
 __all__ = [
     "Dinov2DptConfig",
@@ -82,29 +84,20 @@ class Dinov2DptConfig:
 
     def __post_init__(self) -> None:
         c = "depth.dinov2_dpt"
-        if self.encoder not in ENCODERS:
-            raise ConfigError(f"{c}.encoder: expected one of {list(ENCODERS)}, got {self.encoder!r}")
-        if self.num_register_tokens not in (0, 4):
-            raise ConfigError(f"{c}.num_register_tokens: expected 0 or 4, got {self.num_register_tokens}")
-        if self.patch_size not in (14, 16):
-            raise ConfigError(f"{c}.patch_size: expected 14 or 16, got {self.patch_size}")
+        check_one_of(f"{c}.encoder", self.encoder, ENCODERS)
+        check_one_of(f"{c}.num_register_tokens", self.num_register_tokens, (0, 4))
+        check_one_of(f"{c}.patch_size", self.patch_size, (14, 16))
         try:
             hw = tuple(int(v) for v in self.input_hw)
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"{c}.input_hw: expected (height, width), got {self.input_hw!r}") from exc
+        except (TypeError, ValueError):
+            hw = ()
         if len(hw) != 2 or min(hw) <= 0 or hw[0] % self.patch_size or hw[1] % self.patch_size:
-            raise ConfigError(
-                f"{c}.input_hw: expected (height, width), positive multiples of patch_size {self.patch_size}, "
-                f"got {self.input_hw!r}"
-            )
+            fail(f"{c}.input_hw", f"(height, width), positive multiples of patch_size {self.patch_size}", self.input_hw)
         object.__setattr__(self, "input_hw", hw)
         if not 0 <= self.min_depth_m < self.max_depth_m:
-            raise ConfigError(
-                f"{c}: expected 0 <= min_depth_m < max_depth_m, got {self.min_depth_m}, {self.max_depth_m}"
-            )
+            fail(f"{c}.min_depth_m, max_depth_m", "0 <= min < max", (self.min_depth_m, self.max_depth_m))
         check_device_name(self.device, component="dinov2_dpt")
-        if not 0 <= self.max_aspect_error < 1:
-            raise ConfigError(f"{c}.max_aspect_error: expected in [0, 1), got {self.max_aspect_error}")
+        check_range(f"{c}.max_aspect_error", self.max_aspect_error, 0.0, 1.0, hi_open=True)
 
 
 def preprocess_dinov2_dpt(image_rgb_u8: NDArray[np.uint8]) -> NDArray[np.float32]:
@@ -154,8 +147,7 @@ class Dinov2DptDepth:
     def __init__(self, cfg: Dinov2DptConfig | None = None) -> None:
         self.cfg = cfg = cfg or Dinov2DptConfig()
         require_package("torch", "torch")
-        from byogg.depth.checkpoints import DINOV2_DPT_LAYOUT, DINOV2_DPT_SOURCE, load_dinov2_dpt_weights
-        from byogg.depth.nets import Dinov2DPTNet
+        from byogg.depth.nets import Dinov2DPTNet  # imports torch: only when the component is created
 
         def build() -> Any:
             return Dinov2DPTNet(

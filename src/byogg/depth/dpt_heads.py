@@ -18,7 +18,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from byogg.errors import ConfigError, require_package
+from byogg.errors import require_package
+from byogg.validate import check_one_of
 
 torch = require_package("torch", "torch")
 from torch import nn  # noqa: E402
@@ -123,10 +124,7 @@ class DepthAnythingDPTHead(nn.Module):
         patch_size: int = 14,
     ) -> None:
         super().__init__()
-        if output not in ("relative", "metric"):
-            raise ConfigError(
-                f"depth_anything_v2 head: output expected 'relative' or 'metric', got {output!r}"
-            )
+        check_one_of("depth_anything_v2 head.output", output, ("relative", "metric"))
         self.output = output
         self.max_depth = float(max_depth)
         self.patch_size = patch_size
@@ -210,10 +208,7 @@ class _ReassembleBlocks(nn.Module):
 
     def __init__(self, in_channels: int, out_channels: Sequence[int], readout_type: str) -> None:
         super().__init__()
-        if readout_type not in ("ignore", "add", "project"):
-            raise ConfigError(
-                f"dinov2_dpt head: readout_type expected ignore/add/project, got {readout_type!r}"
-            )
+        check_one_of("dinov2_dpt head.readout_type", readout_type, ("ignore", "add", "project"))
         self.readout_type = readout_type
         self.projects = nn.ModuleList([_ConvModule(in_channels, c, 1) for c in out_channels])
         self.resize_layers = _resize_layers(out_channels)

@@ -26,7 +26,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from byogg.errors import ConfigError, InputError
+from byogg.errors import InputError
+from byogg.validate import check_positive, fail
 
 __all__ = ["guided_filter", "grey_guide"]
 
@@ -65,9 +66,8 @@ def guided_filter(guide: np.ndarray, src: np.ndarray, radius_px: int, eps: float
             f"guided_filter: expected two (H, W) images of one shape, got {I.shape} and {p.shape}"
         )
     if int(radius_px) != radius_px or radius_px < 1:
-        raise ConfigError(f"guided_filter: radius_px must be an integer >= 1, got {radius_px}")
-    if not eps > 0:
-        raise ConfigError(f"guided_filter: eps must be > 0, got {eps}")
+        fail("guided_filter.radius_px", "an integer >= 1", radius_px)
+    check_positive("guided_filter.eps", eps)
     r = int(radius_px)
     mean_I, mean_p = _box(I, r), _box(p, r)
     cov_Ip = _box(I * p, r) - mean_I * mean_p

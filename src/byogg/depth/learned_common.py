@@ -1,4 +1,5 @@
-"""Helpers shared by the learned (torch) depth estimators. torch is imported inside the functions."""
+"""Helpers shared by the learned (torch) depth estimators. torch is imported inside the functions
+(``require_package``), so that ``import byogg.depth`` works without the torch extra."""
 
 from __future__ import annotations
 
@@ -6,7 +7,10 @@ from typing import Any
 
 import numpy as np
 
+from byogg.depth.checkpoints import check_weights_file
 from byogg.errors import ConfigError, InputError, require_package
+from byogg.types import DepthMap
+from byogg.validate import fail
 
 __all__ = ["resolve_device", "check_device_name", "check_image_rgb_u8", "random_init", "resize_back"]
 
@@ -36,9 +40,7 @@ def check_device_name(device: str, *, component: str) -> None:
     if not (
         device in ("auto", "cpu") or device == "cuda" or (device.startswith("cuda:") and device[5:].isdigit())
     ):
-        raise ConfigError(
-            f"depth.{component}.device: expected 'auto', 'cpu', 'cuda' or 'cuda:N', got {device!r}"
-        )
+        fail(f"depth.{component}.device", "'auto', 'cpu', 'cuda' or 'cuda:N'", device)
 
 
 def check_image_rgb_u8(image: Any, *, component: str) -> np.ndarray:
@@ -95,8 +97,6 @@ def build_network(
     Returns:
         ``(net in eval mode, torch device)``.
     """
-    from byogg.depth.checkpoints import check_weights_file
-
     if random_weights:
         net = random_init(build, seed)
     else:
@@ -109,8 +109,6 @@ def build_network(
 
 def banded_depth_map(depth_m: np.ndarray, intrinsics: Any, min_m: float, max_m: float) -> Any:
     """A :class:`~byogg.types.DepthMap` valid where ``min_m < depth < max_m`` (0 elsewhere)."""
-    from byogg.types import DepthMap
-
     valid = np.isfinite(depth_m) & (depth_m > min_m) & (depth_m < max_m)
     return DepthMap(
         depth_m=np.where(valid, depth_m, 0.0).astype(np.float32), valid_mask=valid, intrinsics=intrinsics

@@ -5,8 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from byogg.depth.base import DEPTH
-from byogg.errors import ConfigError, InputError
+from byogg.errors import InputError
 from byogg.types import DepthMap, RgbFrame
+from byogg.validate import check_range, fail
 
 __all__ = ["SensorDepthConfig", "SensorDepth"]
 
@@ -26,12 +27,9 @@ class SensorDepthConfig:
     min_valid_fraction: float = 0.01
 
     def __post_init__(self) -> None:
-        if not (0 <= self.min_depth_m < self.max_depth_m):
-            raise ConfigError(
-                f"depth.sensor: expected 0 <= min_depth_m < max_depth_m, got {self.min_depth_m}, {self.max_depth_m}"
-            )
-        if not (0 <= self.min_valid_fraction < 1):
-            raise ConfigError(f"depth.sensor.min_valid_fraction: expected in [0, 1), got {self.min_valid_fraction}")
+        if not (0 <= self.min_depth_m < self.max_depth_m):  # max_depth_m may be inf (no upper bound)
+            fail("depth.sensor.min_depth_m, max_depth_m", "0 <= min < max", (self.min_depth_m, self.max_depth_m))
+        check_range("depth.sensor.min_valid_fraction", self.min_valid_fraction, 0.0, 1.0, hi_open=True)
 
 
 class SensorDepth:

@@ -28,14 +28,16 @@ from typing import Any
 
 import cv2
 import numpy as np
+import onnxruntime as ort
 from numpy.typing import NDArray
 
 from byogg.depth.base import DEPTH
 from byogg.depth.guided import grey_guide, guided_filter
 from byogg.depth.learned_common import check_image_rgb_u8
-from byogg.errors import ConfigError, InputError, WeightsError
+from byogg.errors import InputError, WeightsError
 from byogg.geometry.camera import Intrinsics
 from byogg.types import DepthMap, RgbFrame
+from byogg.validate import check_int, check_positive, fail
 
 __all__ = [
     "TinyDepthConfig",
@@ -90,20 +92,14 @@ class TinyDepthConfig:
         if self.input_size_wh is not None:
             wh = tuple(int(v) for v in self.input_size_wh)
             if len(wh) != 2 or min(wh) < 32:
-                raise ConfigError(
-                    f"depth.tiny.input_size_wh: expected (width, height) >= 32 px, got {self.input_size_wh}"
-                )
+                fail("depth.tiny.input_size_wh", "(width, height) >= 32 px", self.input_size_wh)
             object.__setattr__(self, "input_size_wh", wh)
-        if self.threads < 0:
-            raise ConfigError(f"depth.tiny.threads: expected >= 0, got {self.threads}")
+        check_int("depth.tiny.threads", self.threads, min_value=0)
         if int(self.guide_radius_px) != self.guide_radius_px or self.guide_radius_px < 0:
-            raise ConfigError(f"depth.tiny.guide_radius_px: expected an integer >= 0, got {self.guide_radius_px}")
-        if not self.guide_eps > 0:
-            raise ConfigError(f"depth.tiny.guide_eps: expected > 0, got {self.guide_eps}")
-        if not 0 <= self.min_depth_m < self.max_depth_m:
-            raise ConfigError(
-                f"depth.tiny: expected 0 <= min_depth_m < max_depth_m, got {self.min_depth_m}, {self.max_depth_m}"
-            )
+            fail("depth.tiny.guide_radius_px", "an integer >= 0", self.guide_radius_px)
+        check_positive("depth.tiny.guide_eps", self.guide_eps)
+        if not 0 <= self.min_depth_m < self.max_depth_m:  # max_depth_m may be inf (no upper bound)
+            fail("depth.tiny.min_depth_m, max_depth_m", "0 <= min < max", (self.min_depth_m, self.max_depth_m))
 
     @property
     def weights_path(self) -> Path:
@@ -167,8 +163,6 @@ class TinyDepth:
     """Monocular metric depth with the embedded ONNX network (CPU, onnxruntime)."""
 
     def __init__(self, cfg: TinyDepthConfig | None = None) -> None:
-        import onnxruntime as ort
-
         self.cfg = cfg or TinyDepthConfig()
         path = self.cfg.weights_path
         if not path.is_file():

@@ -30,6 +30,7 @@ from collections.abc import Sequence
 
 from byogg.depth.vit_archs import PRETRAIN_GRID, VIT_ARCHS
 from byogg.errors import ConfigError, ShapeError, require_package
+from byogg.validate import check_int, check_one_of
 
 torch = require_package("torch", "torch")
 from torch import nn  # noqa: E402
@@ -219,10 +220,8 @@ class DinoVisionTransformer(nn.Module):
         interpolate_antialias: bool | None = None,
     ) -> None:
         super().__init__()
-        if ffn not in ("mlp", "swiglu"):
-            raise ConfigError(f"vit.ffn: expected 'mlp' or 'swiglu', got {ffn!r}")
-        if num_register_tokens < 0:
-            raise ConfigError(f"vit.num_register_tokens: expected >= 0, got {num_register_tokens}")
+        check_one_of("vit.ffn", ffn, ("mlp", "swiglu"))
+        check_int("vit.num_register_tokens", num_register_tokens, min_value=0)
         self.embed_dim = self.num_features = embed_dim
         self.patch_size = patch_size
         self.num_register_tokens = num_register_tokens
@@ -355,8 +354,7 @@ def build_dinov2_vit(
     Raises:
         ConfigError: unknown encoder name.
     """
-    if encoder not in VIT_ARCHS:
-        raise ConfigError(f"vit.encoder: expected one of {sorted(VIT_ARCHS)}, got {encoder!r}")
+    check_one_of("vit.encoder", encoder, VIT_ARCHS)
     a = VIT_ARCHS[encoder]
     return DinoVisionTransformer(
         embed_dim=a.embed_dim,

@@ -1,6 +1,6 @@
 """Quality of ``byogg run`` outputs against a sequence's ground truth.
 
-Per run (DESIGN.md §3-4 contracts, plus the simulator's ``truth/``):
+Per run (the run folder and sequence contracts of docs/design.md, plus the simulator's ``truth/``):
 
 * ``ate_m``: RMSE of camera positions of ``trajectory.txt`` against ``poses.txt`` re-based on
   the trigger frame F0, with no alignment (both live in F0's camera frame);
@@ -18,16 +18,18 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from byogg.errors import InputError
 from byogg.eval.trajectory import ate
+from byogg.hand.hannes import HannesHand
 from byogg.io.calibration import read_intrinsics
 from byogg.io.images import read_depth_png
 from byogg.io.trajectory import read_tum
 
 __all__ = ["RunQuality", "evaluate_run", "summarise"]
-
 
 
 @dataclass(frozen=True)
@@ -52,8 +54,6 @@ def evaluate_run(seq: str | Path, out: str | Path) -> RunQuality:
     Raises:
         InputError: missing ground truth (poses.txt) or run outputs.
     """
-    import cv2
-
     seq, out = Path(seq), Path(out)
     if not (seq / "poses.txt").is_file():
         raise InputError(f"{seq}: evaluation needs ground-truth poses.txt")
@@ -79,8 +79,6 @@ def evaluate_run(seq: str | Path, out: str | Path) -> RunQuality:
         K = read_intrinsics(seq / "intrinsics.txt", size_wh=(depth.shape[1], depth.shape[0]))
         v, u = np.nonzero((seg == tid) & (depth > 0))
         if len(u):
-            from scipy.spatial import cKDTree
-
             tree = cKDTree(K.unproject(np.stack([u, v], 1).astype(float), depth[v, u]))
             if res["selected"] is not None:
                 contact = float(tree.query(np.asarray(res["selected"]["contact_m"]))[0])
@@ -90,8 +88,6 @@ def evaluate_run(seq: str | Path, out: str | Path) -> RunQuality:
     hand = res.get("hand")
     in_limits = True
     if hand is not None:
-        from byogg.hand.hannes import HannesHand
-
         lim = HannesHand().limits  # the model's own command ranges (one source of truth)
         ranges = {"wps_cmd": lim.wps_cmd, "wfe_cmd": lim.wfe_cmd, "fingers_cmd": lim.fingers_cmd}
         in_limits = all(isinstance(hand[k], int) and lo <= hand[k] <= hi for k, (lo, hi) in ranges.items())

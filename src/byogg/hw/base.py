@@ -2,7 +2,7 @@
 
 A driver moves the real (or simulated) hand in *command units* (the integers the Hannes
 firmware takes; authors: WPS -100..100, WFE 0..100, fingers 0 open .. ~100 closed, home
-WPS 0 / WFE 50 / fingers 0 / thumb lateral; reference §6.4-6.5). Every method except
+WPS 0 / WFE 50 / fingers 0 / thumb lateral). Every method except
 ``connect``/``close`` raises :class:`~byogg.errors.DeviceNotConnectedError` when the
 driver is not connected. Drivers are context managers (``with driver: ...`` connects and,
 on exit, sends the hand home and disconnects).

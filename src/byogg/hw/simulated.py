@@ -28,9 +28,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from byogg.errors import ConfigError, DeviceNotConnectedError, InputError
+from byogg.errors import DeviceNotConnectedError, InputError
 from byogg.hw.base import PROSTHESIS, THUMB_PRESHAPES, ProsthesisState
 from byogg.types import HandCommand
+from byogg.validate import check_int, check_one_of, fail
 
 __all__ = ["SimulatedProsthesisConfig", "CommandRecord", "SimulatedProsthesis"]
 
@@ -41,7 +42,7 @@ _LIMIT_POLICIES = ("clamp", "refuse")
 
 def _check_range(name: str, rng: tuple[int, int]) -> None:
     if len(rng) != 2 or not all(isinstance(v, int) for v in rng) or not rng[0] < rng[1]:
-        raise ConfigError(f"{name}: expected (low, high) integers with low < high, got {rng!r}")
+        fail(name, "(low, high) integers with low < high", rng)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -81,13 +82,9 @@ class SimulatedProsthesisConfig:
             ("home_wfe_cmd", self.wfe_cmd_range),
             ("home_fingers_cmd", self.fingers_cmd_range),
         ):
-            v = getattr(self, name)
-            if not isinstance(v, int) or not rng[0] <= v <= rng[1]:
-                raise ConfigError(f"{name}: expected an integer in {rng[0]}..{rng[1]}, got {v!r}")
-        if not self.thumb_preshapes or self.home_thumb not in self.thumb_preshapes:
-            raise ConfigError(f"home_thumb: expected one of {self.thumb_preshapes}, got {self.home_thumb!r}")
-        if self.limit_policy not in _LIMIT_POLICIES:
-            raise ConfigError(f"limit_policy: expected one of {_LIMIT_POLICIES}, got {self.limit_policy!r}")
+            check_int(name, getattr(self, name), min_value=rng[0], max_value=rng[1])
+        check_one_of("home_thumb", self.home_thumb, self.thumb_preshapes)
+        check_one_of("limit_policy", self.limit_policy, _LIMIT_POLICIES)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

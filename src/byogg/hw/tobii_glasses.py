@@ -1,7 +1,7 @@
 """Start and stop Tobii Pro Glasses 3 recordings from the trial logger (REST API, standard library only).
 
 The glasses serve a REST API on their own address (``http://<serial or IP>/rest/...``); the
-authors' trial logger (``chrono``, reference §8) uses three calls, and so does this adapter:
+authors' trial logger (``chrono``) uses three calls, and so does this adapter:
 
 - ``POST /rest/recorder!start`` with the JSON body ``[]`` -> ``true`` when a recording started;
 - ``GET /rest/recorder.folder`` -> the current recording's folder name (a JSON string; ``null``
@@ -33,8 +33,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
-from byogg.errors import ByoggError, ConfigError, DeviceNotConnectedError
+from byogg.errors import ByoggError, DeviceNotConnectedError
 from byogg.registry import Registry
+from byogg.validate import check_int, check_range, fail
 
 __all__ = [
     "GazeRecorder",
@@ -108,11 +109,10 @@ class TobiiGlasses3Config:
     def __post_init__(self) -> None:
         h = self.host
         if not isinstance(h, str) or not h or "/" in h or " " in h or h.startswith("http"):
-            raise ConfigError(f"TobiiGlasses3Config.host: expected a hostname or IP address (no scheme or path), got {h!r}")
-        if self.port is not None and not (isinstance(self.port, int) and 0 < self.port < 65536):
-            raise ConfigError(f"TobiiGlasses3Config.port: expected 1..65535, got {self.port!r}")
-        if not (isinstance(self.timeout_s, (int, float)) and 0 < self.timeout_s <= 120):
-            raise ConfigError(f"TobiiGlasses3Config.timeout_s: expected (0, 120] s, got {self.timeout_s!r}")
+            fail("TobiiGlasses3Config.host", "a hostname or IP address (no scheme or path)", h)
+        if self.port is not None:
+            check_int("TobiiGlasses3Config.port", self.port, min_value=1, max_value=65535)
+        check_range("TobiiGlasses3Config.timeout_s", self.timeout_s, 0.0, 120.0, lo_open=True, unit="s")
 
     @property
     def base_url(self) -> str:

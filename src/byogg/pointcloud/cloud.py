@@ -1,4 +1,4 @@
-"""Depth map -> point cloud for the grasp generator (paper Methods; reference §3).
+"""Depth map -> point cloud for the grasp generator (the paper's Methods).
 
 Pipeline of the authors' grasper (``GraspEstimator.extract_point_clouds`` +
 ``regularize_pc_point_count``), reimplemented as one pure function:
@@ -24,8 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from byogg.errors import ConfigError, ShapeError
+from byogg.errors import ShapeError
 from byogg.types import DepthMap, PointCloud
+from byogg.validate import check_int, check_one_of, check_positive, fail
 
 __all__ = ["CloudConfig", "depth_to_cloud", "sample_pixels", "SAMPLING_MODES"]
 
@@ -58,22 +59,15 @@ class CloudConfig:
     sampling: str = "inv_depth_mass"
 
     def __post_init__(self) -> None:
-        if (
-            not isinstance(self.n_points, (int, np.integer))
-            or isinstance(self.n_points, bool)
-            or self.n_points < 1
-        ):
-            raise ConfigError(f"cloud.n_points: expected an integer >= 1, got {self.n_points!r}")
-        if not (np.isfinite(self.z_min_m) and self.z_min_m >= 0.0):
-            raise ConfigError(f"cloud.z_min_m: expected a finite value >= 0 m, got {self.z_min_m!r}")
+        check_int("cloud.n_points", self.n_points, min_value=1)
+        check_positive("cloud.z_min_m", self.z_min_m, allow_zero=True)
+        # the far and side bounds may be inf (no crop)
         if not (self.z_max_m > self.z_min_m):
-            raise ConfigError(f"cloud.z_max_m: expected > z_min_m={self.z_min_m} m, got {self.z_max_m!r}")
+            fail("cloud.z_max_m", f"> z_min_m={self.z_min_m} m", self.z_max_m)
         for name in ("x_abs_max_m", "y_abs_max_m"):
-            val = getattr(self, name)
-            if not (val > 0):
-                raise ConfigError(f"cloud.{name}: expected > 0 m, got {val!r}")
-        if self.sampling not in SAMPLING_MODES:
-            raise ConfigError(f"cloud.sampling: expected one of {SAMPLING_MODES}, got {self.sampling!r}")
+            if not (getattr(self, name) > 0):
+                fail(f"cloud.{name}", "> 0 m", getattr(self, name))
+        check_one_of("cloud.sampling", self.sampling, SAMPLING_MODES)
 
 
 def sample_pixels(
@@ -96,18 +90,20 @@ def sample_pixels(
 
     Returns:
         (min(n, N),) int64 sorted, distinct indices.
+
+    Raises:
+        ConfigError: ``sampling`` is not one of :data:`SAMPLING_MODES`.
     """
+    check_one_of("cloud.sampling", sampling, SAMPLING_MODES)
     count = int(depth_m.shape[0])
     if n >= count:
         return np.arange(count, dtype=np.int64)
     if sampling == "uniform":
         idx = rng.choice(count, size=n, replace=False)
-    elif sampling == "inv_depth_mass":
+    else:  # "inv_depth_mass"
         logits = 1.0 / np.asarray(depth_m, dtype=np.float64)
         keys = (logits - logits.max()) + rng.gumbel(size=count)
         idx = np.argpartition(keys, count - n)[count - n :]
-    else:  # pragma: no cover - CloudConfig validates
-        raise ConfigError(f"cloud.sampling: expected one of {SAMPLING_MODES}, got {sampling!r}")
     return np.sort(idx.astype(np.int64))
 
 

@@ -1,8 +1,8 @@
 """Nearest-grasp selection and the end-of-approach (distance) trigger.
 
-Each frame, the candidate is the grasp whose centre (DESIGN.md §2) is nearest to the current
-camera position, among grasps within ``pool_radius_m``; the approach ends when that distance
-falls below ``trigger_distance_m`` (5 cm in the paper's text, 8 cm in the authors' code).
+Each frame, the candidate is the grasp whose centre (:attr:`byogg.types.GraspSet.centres_m`) is
+nearest to the current camera position, among grasps within ``pool_radius_m``; the approach ends
+when that distance falls below ``trigger_distance_m`` (5 cm in the paper's text, 8 cm in the authors' code).
 The grasp score is not used, as in the paper.
 
 Beyond the paper, an *arrival* rule (``arrival_distance_m > 0``) ends the approach when the hand
@@ -32,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from byogg.errors import ConfigError, ShapeError
+from byogg.errors import ShapeError
+from byogg.validate import check_bool, check_range, fail
 
 __all__ = ["SelectionConfig", "Selection", "select_nearest", "surface_ahead", "select_on_arrival"]
 
@@ -68,21 +69,13 @@ class SelectionConfig:
     executable_radius_m: float = 0.05
 
     def __post_init__(self) -> None:
-        if not isinstance(self.prefer_executable, bool):
-            raise ConfigError(f"selection.prefer_executable: expected a bool, got {self.prefer_executable!r}")
-        if not (0 < self.pool_radius_m < 10):
-            raise ConfigError(f"selection.pool_radius_m: expected in (0, 10) m, got {self.pool_radius_m}")
+        check_bool("selection.prefer_executable", self.prefer_executable)
+        check_range("selection.pool_radius_m", self.pool_radius_m, 0.0, 10.0, lo_open=True, hi_open=True, unit="m")
         if not (0 < self.trigger_distance_m <= self.pool_radius_m):
-            raise ConfigError(
-                f"selection.trigger_distance_m: expected in (0, pool_radius_m={self.pool_radius_m}] m, got {self.trigger_distance_m}"
-            )
-        if not (0 <= self.arrival_distance_m < 1):
-            raise ConfigError(
-                f"selection.arrival_distance_m: expected in [0, 1) m, got {self.arrival_distance_m}"
-            )
+            fail("selection.trigger_distance_m", f"in (0, pool_radius_m={self.pool_radius_m}] m", self.trigger_distance_m)
+        check_range("selection.arrival_distance_m", self.arrival_distance_m, 0.0, 1.0, hi_open=True, unit="m")
         for name in ("arrival_pool_m", "arrival_object_m", "arrival_ray_radius_m", "executable_radius_m"):
-            if not (0 < getattr(self, name) < 1):
-                raise ConfigError(f"selection.{name}: expected in (0, 1) m, got {getattr(self, name)}")
+            check_range(f"selection.{name}", getattr(self, name), 0.0, 1.0, lo_open=True, hi_open=True, unit="m")
 
 
 @dataclass(frozen=True, slots=True)

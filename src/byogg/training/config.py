@@ -1,24 +1,37 @@
-"""Training configuration (TOML), e.g. ``configs/tiny_depth.toml``.
+"""Training configuration (TOML), e.g. ``configs/tiny_depth_stage12.toml``; plain data (no torch).
 
 Sections: ``[model]`` (name, encoder frozen/finetune, decoder random/checkpoint, checkpoints, ``params``
 for the model's own config), ``[data]`` (train/val folders, input size), ``[train]`` (epochs, batch,
-lr, seed, ...), ``[loss]`` (:class:`~byogg.training.losses.DepthLossConfig`), ``[augment]``
-(:class:`~byogg.training.data.AugmentConfig`), ``[eval]`` (the validation band).
+lr, seed, ...), ``[loss]`` (:class:`DepthLossConfig`, the weights of
+:class:`byogg.training.losses.DepthLoss`), ``[augment]`` (:class:`~byogg.training.data.AugmentConfig`),
+``[eval]`` (the validation band). Any key can be overridden with a dotted ``--set``
+(``train.epochs=2``); :func:`train_config_table` is the inverse of :func:`train_config_from_dict`,
+the ``config.toml`` a run folder holds.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from byogg.errors import ConfigError, InputError
-from byogg.io.toml import dataclass_from_table, read_toml
+from byogg.io.toml import apply_overrides, dataclass_from_table, read_toml, to_table
 from byogg.training.data import AugmentConfig
-from byogg.training.losses import DepthLossConfig
+from byogg.validate import check_int, check_one_of, check_positive, check_unit_interval, fail
 
-__all__ = ["ModelSpec", "DataSpec", "OptimSpec", "TrainConfig", "load_train_config", "train_config_from_dict"]
+__all__ = [
+    "DepthLossConfig",
+    "ModelSpec",
+    "DataSpec",
+    "OptimSpec",
+    "TrainConfig",
+    "load_train_config",
+    "train_config_from_dict",
+    "train_config_table",
+]
 
 MODELS = ("tiny", "dinov2_dpt")
 
@@ -44,15 +57,14 @@ class ModelSpec:
     params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.name not in MODELS:
-            raise ConfigError(f"model.name: expected one of {list(MODELS)}, got {self.name!r}")
-        if self.encoder not in ("finetune", "frozen"):
-            raise ConfigError(f"model.encoder: expected 'finetune' or 'frozen', got {self.encoder!r}")
-        if self.decoder not in ("random", "checkpoint"):
-            raise ConfigError(f"model.decoder: expected 'random' or 'checkpoint', got {self.decoder!r}")
+        check_one_of("model.name", self.name, MODELS)
+        check_one_of("model.encoder", self.encoder, ("finetune", "frozen"))
+        check_one_of("model.decoder", self.decoder, ("random", "checkpoint"))
         if self.decoder == "checkpoint" and not self.decoder_checkpoint:
-            raise ConfigError(
-                "model.decoder = 'checkpoint' needs model.decoder_checkpoint (a file with decode_head.* weights)"
+            fail(
+                "model.decoder_checkpoint",
+                "a file with decode_head.* weights when model.decoder = 'checkpoint'",
+                self.decoder_checkpoint,
             )
 
 
@@ -79,14 +91,14 @@ class DataSpec:
         if not isinstance(self.train, str):
             folders = tuple(self.train)
             if not folders or not all(isinstance(f, str) and f for f in folders):
-                raise ConfigError(f"data.train: expected a folder or a list of folders, got {self.train!r}")
+                fail("data.train", "a folder or a list of folders", self.train)
             object.__setattr__(self, "train", folders[0] if len(folders) == 1 else folders)
         wh = tuple(int(v) for v in self.input_size_wh)
         if len(wh) != 2 or min(wh) < 32:
-            raise ConfigError(f"data.input_size_wh: expected (width, height) >= 32, got {self.input_size_wh}")
+            fail("data.input_size_wh", "(width, height) >= 32", self.input_size_wh)
         object.__setattr__(self, "input_size_wh", wh)
-        if self.limit_train < 0 or self.limit_val < 0:
-            raise ConfigError("data.limit_train / limit_val: expected >= 0")
+        check_int("data.limit_train", self.limit_train, min_value=0)
+        check_int("data.limit_val", self.limit_val, min_value=0)
 
 
 @dataclass(frozen=True)
@@ -128,20 +140,46 @@ class OptimSpec:
     channels_last: bool = False
 
     def __post_init__(self) -> None:
-        if self.precision not in ("fp32", "bf16"):
-            raise ConfigError(f"train.precision: expected 'fp32' or 'bf16', got {self.precision!r}")
-        if self.epochs < 1 or self.batch_size < 1:
-            raise ConfigError(
-                f"train: epochs and batch_size must be >= 1, got {self.epochs}, {self.batch_size}"
-            )
-        if not self.lr > 0 or self.encoder_lr_mult < 0 or self.weight_decay < 0:
-            raise ConfigError("train: lr must be > 0, encoder_lr_mult and weight_decay >= 0")
-        if self.warmup_steps < 0 or not 0 <= self.min_lr_ratio <= 1 or self.grad_clip < 0:
-            raise ConfigError("train: warmup_steps >= 0, min_lr_ratio in [0, 1], grad_clip >= 0")
-        if self.device not in ("auto", "cpu", "cuda"):
-            raise ConfigError(f"train.device: expected 'auto', 'cpu' or 'cuda', got {self.device!r}")
-        if self.num_threads < 0 or self.checkpoint_every_steps < 0:
-            raise ConfigError("train: num_threads and checkpoint_every_steps must be >= 0")
+        check_one_of("train.precision", self.precision, ("fp32", "bf16"))
+        check_int("train.epochs", self.epochs, min_value=1)
+        check_int("train.batch_size", self.batch_size, min_value=1)
+        check_positive("train.lr", self.lr)
+        check_positive("train.encoder_lr_mult", self.encoder_lr_mult, allow_zero=True)
+        check_positive("train.weight_decay", self.weight_decay, allow_zero=True)
+        check_int("train.warmup_steps", self.warmup_steps, min_value=0)
+        check_unit_interval("train.min_lr_ratio", self.min_lr_ratio)
+        check_positive("train.grad_clip", self.grad_clip, allow_zero=True)
+        check_one_of("train.device", self.device, ("auto", "cpu", "cuda"))
+        check_int("train.num_threads", self.num_threads, min_value=0)
+        check_int("train.checkpoint_every_steps", self.checkpoint_every_steps, min_value=0)
+
+
+@dataclass(frozen=True)
+class DepthLossConfig:
+    """Weights of the training loss ``sig_weight * SigLoss + grad_weight * gradient matching``.
+
+    Attributes:
+        sig_weight: weight of :func:`sig_loss`.
+        sig_lambda: its scale-invariance ``lambda`` (0.85, the authors').
+        grad_weight: weight of :func:`gradient_matching_loss` (0 disables it).
+        grad_scales: its number of scales.
+        max_depth_m: ground truth above is ignored (and 0 = no value always is).
+    """
+
+    sig_weight: float = 1.0
+    sig_lambda: float = 0.85
+    grad_weight: float = 0.5
+    grad_scales: int = 4
+    max_depth_m: float = 3.0
+
+    def __post_init__(self) -> None:
+        check_positive("loss.sig_weight", self.sig_weight, allow_zero=True)
+        check_positive("loss.grad_weight", self.grad_weight, allow_zero=True)
+        if self.sig_weight + self.grad_weight == 0:
+            fail("loss.sig_weight, loss.grad_weight", "not both 0", (self.sig_weight, self.grad_weight))
+        check_unit_interval("loss.sig_lambda", self.sig_lambda)
+        check_int("loss.grad_scales", self.grad_scales, min_value=1)
+        check_positive("loss.max_depth_m", self.max_depth_m)
 
 
 @dataclass(frozen=True)
@@ -174,7 +212,7 @@ def train_config_from_dict(data: dict[str, Any]) -> TrainConfig:
         raise ConfigError(f"eval: unknown key(s) {sorted(set(ev) - {'band_m'})}; valid: ['band_m']")
     band = tuple(float(v) for v in ev.get("band_m", (0.2, 2.0)))
     if len(band) != 2 or not 0 < band[0] < band[1]:
-        raise ConfigError(f"eval.band_m: expected [min, max] with 0 < min < max, got {list(band)}")
+        fail("eval.band_m", "[min, max] with 0 < min < max", list(band))
     return TrainConfig(
         model=_section(ModelSpec, data.get("model"), "model"),
         data=_section(DataSpec, data.get("data"), "data"),
@@ -185,14 +223,21 @@ def train_config_from_dict(data: dict[str, Any]) -> TrainConfig:
     )
 
 
-def load_train_config(path: str | Path) -> TrainConfig:
-    """Read a TOML training config.
+def train_config_table(cfg: TrainConfig) -> dict[str, Any]:
+    """The TOML table of ``cfg`` (sections ``model`` ... ``eval``): ``train_config_from_dict`` of it is ``cfg``."""
+    table = {name: to_table(getattr(cfg, name)) for name in ("model", "data", "train", "loss", "augment")}
+    table["eval"] = {"band_m": list(cfg.eval_band_m)}
+    return table
+
+
+def load_train_config(path: str | Path, overrides: Iterable[str] = ()) -> TrainConfig:
+    """Read a TOML training config, then set each dotted ``KEY=VALUE`` of ``overrides`` (``--set``).
 
     Raises:
-        InputError: missing or unparsable file. ConfigError: unknown keys or bad values.
+        InputError: missing or unparsable file. ConfigError: unknown keys, bad values or a malformed override.
     """
     data = read_toml(path, error=InputError)
     try:
-        return train_config_from_dict(data)
+        return train_config_from_dict(apply_overrides(data, overrides))
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None

@@ -1,6 +1,6 @@
 """Reading a depth-dataset folder for training, and the augmentations.
 
-Folder layout (``byogg synth depth-dataset``, DESIGN.md §3 style): ``rgb/*.png|jpg``, ``depth/*.png``
+Folder layout (``byogg synth depth-dataset``, the sequence contract of docs/design.md): ``rgb/*.png|jpg``, ``depth/*.png``
 (uint16 mm, 0 = no value, same stem), ``intrinsics.txt`` (one camera for all images of a folder); read and
 checked by :func:`byogg.io.sequence.open_depth_dataset`. Folders of different cameras train together: each
 image keeps its folder's intrinsics, scaled to the training size.
@@ -16,11 +16,13 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from tqdm import tqdm
 
 from byogg.depth.tiny import resize_rgb
-from byogg.errors import ConfigError, InputError
+from byogg.errors import InputError
 from byogg.geometry.camera import Intrinsics
 from byogg.io.sequence import open_depth_dataset
+from byogg.validate import check_positive, check_range, check_unit_interval
 
 __all__ = ["DepthFolder", "AugmentConfig", "augment", "list_pairs"]
 
@@ -57,8 +59,6 @@ class DepthFolder:
         limit: int | None = None,
         progress: bool = False,
     ) -> None:
-        from tqdm import tqdm
-
         roots = [root] if isinstance(root, (str, Path)) else list(root)
         if not roots:
             raise InputError("depth dataset: no folder given")
@@ -122,12 +122,9 @@ class AugmentConfig:
 
     def __post_init__(self) -> None:
         for name in ("p_flip", "p_zoom", "brightness", "contrast", "saturation", "channel_gain"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ConfigError(f"augment.{name}: expected in [0, 1], got {getattr(self, name)}")
-        if self.noise_std < 0 or self.max_zoom < 1:
-            raise ConfigError(
-                f"augment: expected noise_std >= 0 and max_zoom >= 1, got {self.noise_std}, {self.max_zoom}"
-            )
+            check_unit_interval(f"augment.{name}", getattr(self, name))
+        check_positive("augment.noise_std", self.noise_std, allow_zero=True)
+        check_range("augment.max_zoom", self.max_zoom, 1.0)
 
 
 def augment(

@@ -11,6 +11,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import onnxruntime as ort
 import torch
 from torch import nn
 
@@ -75,7 +76,7 @@ def export_onnx(
 
 
 def _add_metadata(path: Path, entries: dict[str, str]) -> None:
-    import onnx
+    import onnx  # the torch extra's onnx package, needed only when exporting
 
     m = onnx.load(os.fspath(path))
     for k, v in entries.items():
@@ -88,8 +89,6 @@ def compare_onnx(
     model: nn.Module, onnx_path: str | Path, image: torch.Tensor, intrinsics: torch.Tensor
 ) -> float:
     """Max absolute difference between ``model`` and the ONNX file on one input (onnxruntime, CPU)."""
-    import onnxruntime as ort
-
     sess = ort.InferenceSession(os.fspath(onnx_path), providers=["CPUExecutionProvider"])
     with torch.no_grad():
         ref = model.eval()(image, intrinsics).numpy()

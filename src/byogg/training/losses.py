@@ -5,11 +5,9 @@ Shapes: ``pred`` and ``gt`` (N, 1, H, W) metres; ``valid`` (N, 1, H, W) bool (gr
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 
-from byogg.errors import ConfigError
+from byogg.training.config import DepthLossConfig
 
 __all__ = ["sig_loss", "gradient_matching_loss", "DepthLossConfig", "DepthLoss"]
 
@@ -56,35 +54,6 @@ def gradient_matching_loss(
         total = total + (gx + gy) / n
         used += 1
     return total / max(used, 1)
-
-
-@dataclass(frozen=True)
-class DepthLossConfig:
-    """Weights of the training loss ``sig_weight * SigLoss + grad_weight * gradient matching``.
-
-    Attributes:
-        sig_weight: weight of :func:`sig_loss`.
-        sig_lambda: its scale-invariance ``lambda`` (0.85, the authors').
-        grad_weight: weight of :func:`gradient_matching_loss` (0 disables it).
-        grad_scales: its number of scales.
-        max_depth_m: ground truth above is ignored (and 0 = no value always is).
-    """
-
-    sig_weight: float = 1.0
-    sig_lambda: float = 0.85
-    grad_weight: float = 0.5
-    grad_scales: int = 4
-    max_depth_m: float = 3.0
-
-    def __post_init__(self) -> None:
-        if self.sig_weight < 0 or self.grad_weight < 0 or self.sig_weight + self.grad_weight == 0:
-            raise ConfigError(
-                f"loss: weights must be >= 0 and not both 0, got {self.sig_weight}, {self.grad_weight}"
-            )
-        if not 0 <= self.sig_lambda <= 1:
-            raise ConfigError(f"loss.sig_lambda: expected in [0, 1], got {self.sig_lambda}")
-        if self.grad_scales < 1 or self.max_depth_m <= 0:
-            raise ConfigError("loss: grad_scales must be >= 1 and max_depth_m > 0")
 
 
 class DepthLoss:

@@ -14,10 +14,14 @@ from typing import Any
 
 import torch
 from torch import nn
+from torch.torch_version import TorchVersion
 
 from byogg.depth.checkpoints import load_strict, unwrap_state_dict
-from byogg.errors import ConfigError, MissingDependencyError, WeightsError
+from byogg.depth.dinov2_dpt import AUTHORS_MEAN_255, AUTHORS_STD_255
+from byogg.depth.nets import Dinov2DPTNet
+from byogg.errors import ConfigError, WeightsError
 from byogg.training.config import ModelSpec
+from byogg.training.tiny_net import TinyDepthNet, TinyNetConfig
 
 __all__ = ["build_model", "load_part", "read_state_dict", "load_checkpoint", "ImageOnlyAdapter"]
 
@@ -73,11 +77,6 @@ def _build_dinov2_dpt(params: dict[str, Any]) -> nn.Module:
         raise ConfigError(
             f"model.params: unknown key(s) {unknown} for dinov2_dpt; valid: {sorted(_DINOV2_DPT_PARAMS)}"
         )
-    try:
-        from byogg.depth.dinov2_dpt import AUTHORS_MEAN_255, AUTHORS_STD_255
-        from byogg.depth.nets import Dinov2DPTNet
-    except ImportError as exc:
-        raise MissingDependencyError(f"model 'dinov2_dpt' is not available here ({exc})") from None
     p = dict(params)
     net = Dinov2DPTNet(
         p.pop("encoder", "vits"),
@@ -97,12 +96,9 @@ def build_model(spec: ModelSpec) -> tuple[nn.Module, dict[str, Any]]:
     """The network of ``spec`` (initialised as it asks) and the plain-data description to store with it.
 
     Raises:
-        ConfigError: bad ``params``. MissingDependencyError: ``dinov2_dpt`` is not available.
-        WeightsError: a checkpoint that does not fit.
+        ConfigError: bad ``params``. WeightsError: a checkpoint that does not fit.
     """
     if spec.name == "tiny":
-        from byogg.training.tiny_net import TinyDepthNet, TinyNetConfig
-
         try:
             cfg = TinyNetConfig(**spec.params)
         except TypeError as exc:
@@ -131,8 +127,6 @@ _LAYOUT = "a byogg training checkpoint ('model': backbone.* / decode_head.*) or 
 
 def load_checkpoint(path: str | Path) -> Any:
     """``torch.load`` in weights-only mode (tensors and plain data; torch's version string allowed), on the CPU."""
-    from torch.torch_version import TorchVersion
-
     with torch.serialization.safe_globals([TorchVersion]):
         return torch.load(path, map_location="cpu", weights_only=True)
 

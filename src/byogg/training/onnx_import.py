@@ -71,7 +71,7 @@ def net_config_of_recipe(recipe: dict[str, Any], source: str | Path = "recipe") 
 
 def _onnx_convs(path: Path) -> list[tuple[np.ndarray, np.ndarray | None]]:
     """(weight, bias or None) of every Conv node, in graph order."""
-    import onnx
+    import onnx  # the torch extra's onnx package, needed only when importing
     from onnx import numpy_helper
 
     try:

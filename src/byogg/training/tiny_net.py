@@ -37,7 +37,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from byogg.errors import ConfigError
+from byogg.validate import check_positive, fail
 
 __all__ = ["TinyNetConfig", "TinyDepthNet", "TinyEncoder", "TinyDecoder"]
 
@@ -71,20 +71,15 @@ class TinyNetConfig:
         object.__setattr__(self, "encoder_channels", tuple(int(c) for c in self.encoder_channels))
         object.__setattr__(self, "encoder_blocks", tuple(int(c) for c in self.encoder_blocks))
         object.__setattr__(self, "decoder_channels", tuple(int(c) for c in self.decoder_channels))
-        if len(self.encoder_channels) != 5 or len(self.encoder_blocks) != 5:
-            raise ConfigError(
-                f"tiny net: expected 5 encoder stages, got {self.encoder_channels}, {self.encoder_blocks}"
-            )
-        if len(self.decoder_channels) != 4:
-            raise ConfigError(f"tiny net: expected 4 decoder levels, got {self.decoder_channels}")
-        if min(self.encoder_channels + self.decoder_channels) < 1 or min(self.encoder_blocks) < 0:
-            raise ConfigError("tiny net: channels must be >= 1 and blocks >= 0")
-        if self.focal_canonical_px <= 0:
-            raise ConfigError(f"tiny net: focal_canonical_px must be > 0, got {self.focal_canonical_px}")
+        if len(self.encoder_channels) != 5 or min(self.encoder_channels) < 1:
+            fail("model.params.encoder_channels", "5 stages of >= 1 channels", self.encoder_channels)
+        if len(self.encoder_blocks) != 5 or min(self.encoder_blocks) < 0:
+            fail("model.params.encoder_blocks", "5 stages of >= 0 blocks", self.encoder_blocks)
+        if len(self.decoder_channels) != 4 or min(self.decoder_channels) < 1:
+            fail("model.params.decoder_channels", "4 levels of >= 1 channels", self.decoder_channels)
+        check_positive("model.params.focal_canonical_px", self.focal_canonical_px)
         if not 0 < self.min_depth_m < self.max_depth_m:
-            raise ConfigError(
-                f"tiny net: expected 0 < min_depth_m < max_depth_m, got {self.min_depth_m}, {self.max_depth_m}"
-            )
+            fail("model.params.min_depth_m, max_depth_m", "0 < min < max", (self.min_depth_m, self.max_depth_m))
 
     def to_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}

@@ -1,10 +1,12 @@
 """The depth training loop: AdamW, warm-up + cosine LR per step, seeded, resumable, metrics per epoch.
 
-``OUT/`` holds ``config.json`` (the resolved recipe), ``last.pt`` (written every epoch and every
-``checkpoint_every_steps``), ``best.pt`` (lowest validation AbsRel; lowest training loss without validation data), ``metrics.csv`` (one row per
-epoch) and, for ``tiny``, ``model.onnx`` (export of best.pt). Running again with the same OUT resumes
-from last.pt: the data order and augmentations of step s of epoch e come from ``(seed, e, s)``, so a
-resumed run sees the same batches as an uninterrupted one.
+``OUT/`` holds ``config.toml`` (the resolved config: ``byogg train depth --config OUT/config.toml``
+repeats the run), ``config.json`` (the same with the model's description, as the checkpoints record
+it), ``last.pt`` (written every epoch and every ``checkpoint_every_steps``), ``best.pt`` (lowest
+validation AbsRel; lowest training loss without validation data), ``metrics.csv`` (one row per
+epoch) and, for ``tiny``, ``model.onnx`` (export of best.pt). Running again with the same OUT
+resumes from last.pt: the data order and augmentations of step s of epoch e come from
+``(seed, e, s)``, so a resumed run sees the same batches as an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -22,13 +24,16 @@ from typing import Any
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from byogg.depth.learned_common import resolve_device
 from byogg.errors import ConfigError, InputError
 from byogg.eval.depth import DepthBand, aggregate_metrics, depth_metrics
 from byogg.io.atomic import atomic_path
-from byogg.training.config import TrainConfig
+from byogg.io.toml import write_toml
+from byogg.training.config import TrainConfig, train_config_table
 from byogg.training.data import DepthFolder, augment
+from byogg.training.export import export_onnx
 from byogg.training.losses import DepthLoss
 from byogg.training.models import build_model, load_checkpoint
 
@@ -107,6 +112,10 @@ def _save(path: Path, obj: dict[str, Any]) -> None:
         torch.save(obj, tmp)
 
 
+_CONFIG_HEADER = """The resolved config of this training run (byogg train depth).
+Repeat the run with: byogg train depth --config config.toml --out RUN"""
+
+
 def _config_doc(cfg: TrainConfig, desc: dict[str, Any], train_dir: str | tuple[str, ...]) -> dict[str, Any]:
     d = cfg.to_dict()
     d["data"]["train"] = train_dir if isinstance(train_dir, str) else list(train_dir)
@@ -135,14 +144,7 @@ def train_depth(
     Raises:
         ConfigError: a resumed run whose model or data differ from the saved recipe.
     """
-    from tqdm import tqdm
-
-    given = data if data else cfg.data.train
-    folders = [str(given)] if isinstance(given, (str, Path)) else [str(f) for f in given]
-    if not any(folders):
-        raise ConfigError("training data: give --data DIR or data.train in the config")
-    train_dir: str | tuple[str, ...] = folders[0] if len(folders) == 1 else tuple(folders)
-    cfg = replace(cfg, data=replace(cfg.data, train=train_dir))
+    cfg, folders = _with_data(cfg, data)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     o = cfg.train
@@ -150,25 +152,16 @@ def train_depth(
         torch.set_num_threads(o.num_threads)
     device = resolve_device(o.device, field="train.device")  # ConfigError when CUDA is asked for but absent
     progress = sys.stderr.isatty() if progress is None else progress
-    band = DepthBand(*cfg.eval_band_m)
 
     torch.manual_seed(o.seed)
     model, desc = build_model(cfg.model)
     model.to(device)
     if o.channels_last:
         model.to(memory_format=torch.channels_last)
-    doc = _config_doc(cfg, desc, train_dir)
-    last = out / "last.pt"
-    state = None
-    if last.is_file():
-        state = load_checkpoint(last)
-        saved = state.get("config", {})
-        for key in ("model", "data", "loss", "augment"):
-            if saved.get(key) != doc.get(key):
-                raise ConfigError(
-                    f"{out}: resuming a run whose [{key}] differs from this config; use a new --out"
-                )
+    doc = _config_doc(cfg, desc, cfg.data.train)
+    saved = _saved_state(out, doc)
     (out / "config.json").write_text(json.dumps(doc, indent=1) + "\n")
+    write_toml(out / "config.toml", train_config_table(cfg), header=_CONFIG_HEADER)
 
     train = DepthFolder(
         folders, cfg.data.input_size_wh, limit=cfg.data.limit_train or None, progress=progress
@@ -180,7 +173,66 @@ def train_depth(
     )
     if len(train) < o.batch_size:
         raise InputError(f"{'+'.join(folders)}: {len(train)} images, fewer than one batch ({o.batch_size})")
+    opt = _optimizer(model, cfg)
+    run = _Run(model, opt, DepthLoss(cfg.loss), train, val, cfg, device, doc, out, progress)
+    if saved is not None:
+        run.resume(saved)
+    last_metrics: dict[str, float] = {}
+    while run.epoch < o.epochs:
+        run.train_epoch()
+        last_metrics = run.end_epoch()
 
+    onnx_path = None
+    if cfg.model.name == "tiny" and (out / "best.pt").is_file():
+        best_state = load_checkpoint(out / "best.pt")
+        model.load_state_dict(best_state["model"])
+        model.to(memory_format=torch.contiguous_format)
+        onnx_path = out / "model.onnx"
+        export_onnx(model.cpu(), onnx_path, cfg.data.input_size_wh)
+    return {
+        "epochs_done": run.epoch,
+        "best": run.best,
+        "last_metrics": last_metrics,
+        "onnx": str(onnx_path) if onnx_path else None,
+    }
+
+
+def _with_data(
+    cfg: TrainConfig, data: str | Path | Sequence[str | Path] | None
+) -> tuple[TrainConfig, list[str]]:
+    """``cfg`` with ``data.train`` set to the training folders (``data``, else the config's), and those folders.
+
+    Raises:
+        ConfigError: no training folder at all.
+    """
+    given = data if data else cfg.data.train
+    folders = [str(given)] if isinstance(given, (str, Path)) else [str(f) for f in given]
+    if not any(folders):
+        raise ConfigError("training data: give --data DIR or data.train in the config")
+    train_dir: str | tuple[str, ...] = folders[0] if len(folders) == 1 else tuple(folders)
+    return replace(cfg, data=replace(cfg.data, train=train_dir)), folders
+
+
+def _saved_state(out: Path, doc: dict[str, Any]) -> dict[str, Any] | None:
+    """The state in ``out/last.pt`` to resume from (None: a new run).
+
+    Raises:
+        ConfigError: the saved run's model, data, loss or augmentations differ from ``doc``.
+    """
+    last = out / "last.pt"
+    if not last.is_file():
+        return None
+    state = load_checkpoint(last)
+    saved = state.get("config", {})
+    for key in ("model", "data", "loss", "augment"):
+        if saved.get(key) != doc.get(key):
+            raise ConfigError(f"{out}: resuming a run whose [{key}] differs from this config; use a new --out")
+    return state
+
+
+def _optimizer(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Optimizer:
+    """AdamW over the decoder (learning-rate factor 1) and, unless frozen, the encoder (``encoder_lr_mult``)."""
+    o = cfg.train
     frozen = cfg.model.encoder == "frozen"
     if frozen:
         for p in model.backbone.parameters():
@@ -194,153 +246,170 @@ def train_depth(
     ]
     if not frozen:
         groups.append({"params": [p for p in model.backbone.parameters()], "lr_mult": o.encoder_lr_mult})
-    opt = torch.optim.AdamW(groups, lr=o.lr, weight_decay=o.weight_decay)
-    loss_fn = DepthLoss(cfg.loss)
+    return torch.optim.AdamW(groups, lr=o.lr, weight_decay=o.weight_decay)
 
-    steps_per_epoch = len(train) // o.batch_size
-    total = steps_per_epoch * o.epochs
-    epoch, step_in_epoch, best = 0, 0, {"score": math.inf, "epoch": None}
-    sums = {"loss": 0.0, "sig": 0.0, "grad": 0.0, "n": 0}
-    if state is not None:
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        epoch, step_in_epoch, best, sums = (
-            state["epoch"],
-            state["step_in_epoch"],
-            state["best"],
-            state["sums"],
-        )
-        log.info("resuming %s at epoch %d step %d", out, epoch, step_in_epoch)
-    metrics_csv = out / "metrics.csv"
-    rows = []
-    if metrics_csv.is_file():
-        with metrics_csv.open() as f:
-            rows = [r for r in csv.DictReader(f) if int(r["epoch"]) <= epoch]
 
-    def checkpoint(path: Path, ep: int, st: int) -> None:
+def _zero_sums() -> dict[str, Any]:
+    return {"loss": 0.0, "sig": 0.0, "grad": 0.0, "n": 0}
+
+
+class _Run:
+    """One training run in progress: where it is (epoch, step, best epoch, the epoch's loss sums),
+    one epoch of steps, the end-of-epoch validation and checkpoints."""
+
+    def __init__(
+        self,
+        model: torch.nn.Module,
+        opt: torch.optim.Optimizer,
+        loss_fn: DepthLoss,
+        train: DepthFolder,
+        val: DepthFolder | None,
+        cfg: TrainConfig,
+        device: torch.device,
+        doc: dict[str, Any],
+        out: Path,
+        progress: bool,
+    ) -> None:
+        self.model, self.opt, self.loss_fn = model, opt, loss_fn
+        self.train, self.val, self.cfg, self.device = train, val, cfg, device
+        self.doc, self.out, self.progress = doc, out, progress
+        self.band = DepthBand(*cfg.eval_band_m)
+        self.steps_per_epoch = len(train) // cfg.train.batch_size
+        self.total = self.steps_per_epoch * cfg.train.epochs
+        self.epoch, self.step_in_epoch = 0, 0
+        self.best: dict[str, Any] = {"score": math.inf, "epoch": None}
+        self.sums = _zero_sums()
+        self.rows: list[dict[str, Any]] = []
+        self.t_epoch = time.perf_counter()
+
+    def resume(self, state: dict[str, Any]) -> None:
+        """Continue from a saved state (last.pt) and the metrics rows of the epochs it finished."""
+        self.model.load_state_dict(state["model"])
+        self.opt.load_state_dict(state["optimizer"])
+        self.epoch, self.step_in_epoch = state["epoch"], state["step_in_epoch"]
+        self.best, self.sums = state["best"], state["sums"]
+        log.info("resuming %s at epoch %d step %d", self.out, self.epoch, self.step_in_epoch)
+        metrics_csv = self.out / "metrics.csv"
+        if metrics_csv.is_file():
+            with metrics_csv.open() as f:
+                self.rows = [r for r in csv.DictReader(f) if int(r["epoch"]) <= self.epoch]
+
+    def checkpoint(self, path: Path, ep: int, st: int) -> None:
         _save(
             path,
             {
-                "model": model.state_dict(),
-                "optimizer": opt.state_dict(),
+                "model": self.model.state_dict(),
+                "optimizer": self.opt.state_dict(),
                 "epoch": ep,
                 "step_in_epoch": st,
-                "best": json.loads(json.dumps(best)),
-                "sums": dict(sums),
-                "config": doc,
+                "best": json.loads(json.dumps(self.best)),
+                "sums": dict(self.sums),
+                "config": self.doc,
                 "torch": str(torch.__version__),
             },
         )
 
-    t_epoch = time.perf_counter()
-    last_metrics: dict[str, float] = {}
-    while epoch < o.epochs:
-        order = np.random.default_rng([o.seed, epoch]).permutation(len(train))
+    def train_epoch(self) -> None:
+        """The remaining steps of the current epoch (data order from ``(seed, epoch)``, augmentations from
+        ``(seed, epoch, step)``); last.pt every ``checkpoint_every_steps``."""
+        o, model, sums = self.cfg.train, self.model, self.sums
+        order = np.random.default_rng([o.seed, self.epoch]).permutation(len(self.train))
         model.train()
-        if frozen:
+        if self.cfg.model.encoder == "frozen":
             model.backbone.eval()
         bar = tqdm(
-            total=steps_per_epoch,
-            initial=step_in_epoch,
-            desc=f"epoch {epoch + 1}/{o.epochs}",
-            disable=not progress,
+            total=self.steps_per_epoch,
+            initial=self.step_in_epoch,
+            desc=f"epoch {self.epoch + 1}/{o.epochs}",
+            disable=not self.progress,
             unit="step",
             file=sys.stderr,
         )
-        while step_in_epoch < steps_per_epoch:
-            g = epoch * steps_per_epoch + step_in_epoch
-            lr = lr_at(g, total, o)
-            for grp in opt.param_groups:
+        while self.step_in_epoch < self.steps_per_epoch:
+            step = self.step_in_epoch
+            lr = lr_at(self.epoch * self.steps_per_epoch + step, self.total, o)
+            for grp in self.opt.param_groups:
                 grp["lr"] = lr * grp["lr_mult"]
-            rng = np.random.default_rng([o.seed, epoch, step_in_epoch])
-            idx = order[step_in_epoch * o.batch_size : (step_in_epoch + 1) * o.batch_size]
-            x, d, K = _batch(train, idx, cfg, rng, device)
+            rng = np.random.default_rng([o.seed, self.epoch, step])
+            idx = order[step * o.batch_size : (step + 1) * o.batch_size]
+            x, d, K = _batch(self.train, idx, self.cfg, rng, self.device)
             if o.channels_last:
                 x = x.contiguous(memory_format=torch.channels_last)
-            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=o.precision == "bf16"):
+            with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=o.precision == "bf16"):
                 pred = model(x, K)
-            loss, parts = loss_fn(pred.float(), d)
-            opt.zero_grad(set_to_none=True)
+            loss, parts = self.loss_fn(pred.float(), d)
+            self.opt.zero_grad(set_to_none=True)
             loss.backward()
             if o.grad_clip:
                 torch.nn.utils.clip_grad_norm_(model.parameters(), o.grad_clip)
-            opt.step()
+            self.opt.step()
             sums["loss"] += float(loss.detach())
             sums["sig"] += parts["sig"]
             sums["grad"] += parts.get("grad", 0.0)
             sums["n"] += 1
-            step_in_epoch += 1
+            self.step_in_epoch += 1
             bar.update(1)
             bar.set_postfix(loss=f"{sums['loss'] / sums['n']:.4f}", lr=f"{lr:.2e}", refresh=False)
-            if not progress and step_in_epoch % 50 == 0:
+            if not self.progress and self.step_in_epoch % 50 == 0:
                 log.info(
                     "epoch %d step %d/%d loss %.4f lr %.2e",
-                    epoch + 1,
-                    step_in_epoch,
-                    steps_per_epoch,
+                    self.epoch + 1,
+                    self.step_in_epoch,
+                    self.steps_per_epoch,
                     sums["loss"] / sums["n"],
                     lr,
                 )
             if (
                 o.checkpoint_every_steps
-                and step_in_epoch % o.checkpoint_every_steps == 0
-                and step_in_epoch < steps_per_epoch
+                and self.step_in_epoch % o.checkpoint_every_steps == 0
+                and self.step_in_epoch < self.steps_per_epoch
             ):
-                checkpoint(last, epoch, step_in_epoch)
+                self.checkpoint(self.out / "last.pt", self.epoch, self.step_in_epoch)
         bar.close()
-        n = max(1, sums["n"])
+
+    def end_epoch(self) -> dict[str, float]:
+        """Validate, record the epoch's row, write best.pt (a better score), last.pt and metrics.csv; returns
+        the validation metrics (empty without validation data)."""
+        o, spe = self.cfg.train, self.steps_per_epoch
+        n = max(1, self.sums["n"])
         row: dict[str, Any] = {
-            "epoch": epoch + 1,
-            "step": (epoch + 1) * steps_per_epoch,
-            "lr": lr_at((epoch + 1) * steps_per_epoch - 1, total, o),
-            "train_loss": sums["loss"] / n,
-            "train_sig": sums["sig"] / n,
-            "train_grad": sums["grad"] / n,
+            "epoch": self.epoch + 1,
+            "step": (self.epoch + 1) * spe,
+            "lr": lr_at((self.epoch + 1) * spe - 1, self.total, o),
+            "train_loss": self.sums["loss"] / n,
+            "train_sig": self.sums["sig"] / n,
+            "train_grad": self.sums["grad"] / n,
         }
-        if val is not None:
-            last_metrics = evaluate_folder(model, val, band, o.batch_size, device)
+        metrics: dict[str, float] = {}
+        if self.val is not None:
+            metrics = evaluate_folder(self.model, self.val, self.band, o.batch_size, self.device)
             for k in ("delta1", "delta2", "delta3", "abs_rel", "rmse", "log10"):
-                row[f"val_{k}"] = last_metrics[k]
-            score = last_metrics["abs_rel"]
+                row[f"val_{k}"] = metrics[k]
+            score = metrics["abs_rel"]
         else:
             score = row["train_loss"]
-        row["epoch_s"] = time.perf_counter() - t_epoch
-        rows.append(row)
-        epoch, step_in_epoch = epoch + 1, 0
-        sums = {"loss": 0.0, "sig": 0.0, "grad": 0.0, "n": 0}
-        if score < best["score"]:
-            best = {
+        row["epoch_s"] = time.perf_counter() - self.t_epoch
+        self.rows.append(row)
+        self.epoch, self.step_in_epoch = self.epoch + 1, 0
+        self.sums = _zero_sums()
+        if score < self.best["score"]:
+            self.best = {
                 "score": float(score),
-                "by": "val_abs_rel" if val is not None else "train_loss",
-                "epoch": epoch,
-                "metrics": last_metrics,
+                "by": "val_abs_rel" if self.val is not None else "train_loss",
+                "epoch": self.epoch,
+                "metrics": metrics,
             }
-            checkpoint(out / "best.pt", epoch, 0)
-        checkpoint(last, epoch, 0)
-        with atomic_path(metrics_csv) as tmp, tmp.open("w", newline="") as f:
+            self.checkpoint(self.out / "best.pt", self.epoch, 0)
+        self.checkpoint(self.out / "last.pt", self.epoch, 0)
+        with atomic_path(self.out / "metrics.csv") as tmp, tmp.open("w", newline="") as f:
             wr = csv.DictWriter(f, fieldnames=CSV_FIELDS, extrasaction="ignore")
             wr.writeheader()
-            wr.writerows(rows)
+            wr.writerows(self.rows)
         msg = " ".join(
             f"{k}={float(v):.4f}" for k, v in row.items() if k not in ("epoch", "step") and v != ""
         )
-        log.info("epoch %d/%d %s", epoch, o.epochs, msg)
-        if progress or not sys.stderr.isatty():
-            print(f"epoch {epoch}/{o.epochs}: {msg}", file=sys.stderr, flush=True)
-        t_epoch = time.perf_counter()
-
-    onnx_path = None
-    if cfg.model.name == "tiny" and (out / "best.pt").is_file():
-        from byogg.training.export import export_onnx
-
-        best_state = load_checkpoint(out / "best.pt")
-        model.load_state_dict(best_state["model"])
-        model.to(memory_format=torch.contiguous_format)
-        onnx_path = out / "model.onnx"
-        export_onnx(model.cpu(), onnx_path, cfg.data.input_size_wh)
-    return {
-        "epochs_done": epoch,
-        "best": best,
-        "last_metrics": last_metrics,
-        "onnx": str(onnx_path) if onnx_path else None,
-    }
+        log.info("epoch %d/%d %s", self.epoch, o.epochs, msg)
+        if self.progress or not sys.stderr.isatty():
+            print(f"epoch {self.epoch}/{o.epochs}: {msg}", file=sys.stderr, flush=True)
+        self.t_epoch = time.perf_counter()
+        return metrics

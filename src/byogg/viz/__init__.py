@@ -1,1 +1,2 @@
-"""Pictures: summary.png (matplotlib, core) and optional rerun logging (viz extra)."""
+"""Pictures and plots: figures drawn with matplotlib (a run's summary.png, the trials' GSR/AGT figure,
+the pupil-dilation figure) and trial videos written with OpenCV."""

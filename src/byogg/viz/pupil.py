@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,7 +52,7 @@ def covariance_ellipse(xy: NDArray[np.float64], coverage: float = 0.68) -> tuple
 def _kde(v: NDArray[np.float64], grid: NDArray[np.float64]) -> NDArray[np.float64] | None:
     if len(v) < 3 or np.std(v) < 1e-9:
         return None
-    from scipy.stats import gaussian_kde
+    from scipy.stats import gaussian_kde  # scipy.stats costs ~0.7 s to import: only when a figure is drawn
 
     return gaussian_kde(v)(grid)
 
@@ -80,6 +81,7 @@ def write_pupil_figure(
     Returns:
         The path written.
     """
+    # matplotlib (and its Agg backend) is loaded only to draw: it costs ~0.4 s, which commands that draw nothing skip
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -105,68 +107,12 @@ def write_pupil_figure(
     if not subjects:
         fig.text(0.5, 0.5, "no trials to plot", ha="center", va="center")
     for si, subj in enumerate(subjects):
-        g = outer[si // ncol, si % ncol].subgridspec(2, 2, width_ratios=(4, 1), height_ratios=(1, 4),
-                                                     wspace=0.05, hspace=0.05)
-        ax = fig.add_subplot(g[1, 0])
-        axt = fig.add_subplot(g[0, 0], sharex=ax)
-        axr = fig.add_subplot(g[1, 1], sharey=ax)
-        axt.axis("off")
-        axr.axis("off")
         st = [t for t in trials if t.spec.subject == subj
               and (include_baseline or method_key(t.spec.method) != bkey)]
-        pts = {m: np.array([[t.pd_left_pct, t.pd_right_pct] for t in st if t.spec.method == m], dtype=np.float64)
-               for m in methods_all}
-        pts = {m: p[np.isfinite(p).all(axis=1)] if len(p) else p.reshape(0, 2) for m, p in pts.items()}
-        pts = {m: p for m, p in pts.items() if len(p)}
-        allp = np.concatenate(list(pts.values())) if pts else np.zeros((0, 2))
-        if len(allp):
-            lo = min(allp.min(), 100.0)
-            hi = max(allp.max(), 100.0)
-            pad = max(3.0, 0.12 * (hi - lo))
-            lo, hi = lo - pad, hi + pad
-        else:
-            lo, hi = 80.0, 120.0
-        grid = np.linspace(lo, hi, 200)
-        # background: effort grows towards the upper right
-        gx, gy = np.meshgrid(grid, grid)
-        ax.imshow((gx + gy), extent=(lo, hi, lo, hi), origin="lower", cmap="Greys", alpha=0.3,
-                  aspect="auto", zorder=0)
-        ax.axvline(100.0, color="0.4", ls="--", lw=0.8, zorder=1)
-        ax.axhline(100.0, color="0.4", ls="--", lw=0.8, zorder=1)
-        n_txt = []
-        for m, p in pts.items():
-            col = colour[m]
-            ax.scatter(p[:, 0], p[:, 1], s=22, color=col, edgecolor="white", linewidth=0.5, zorder=3,
-                       label=f"{m}")
-            if len(p) >= 3:
-                c, w, h, a = covariance_ellipse(p, ellipse_coverage)
-                ax.add_patch(Ellipse(tuple(c), w, h, angle=a, facecolor=col, alpha=0.18, edgecolor=col, lw=1.4,
-                                     zorder=2))
-            ax.scatter([p[:, 0].mean()], [p[:, 1].mean()], marker="X", s=70, color=col, edgecolor="black",
-                       linewidth=0.6, zorder=4)
-            for k, axm in ((0, axt), (1, axr)):
-                dens = _kde(p[:, k], grid)
-                if dens is None:
-                    for v in p[:, k]:
-                        (axm.axvline if k == 0 else axm.axhline)(v, color=col, lw=1.2)
-                elif k == 0:
-                    axm.fill_between(grid, dens, color=col, alpha=0.3)
-                    axm.plot(grid, dens, color=col, lw=1.2)
-                else:
-                    axm.fill_betweenx(grid, dens, color=col, alpha=0.3)
-                    axm.plot(dens, grid, color=col, lw=1.2)
-            n_txt.append(f"{m} {len(p)}")
-        ax.set_xlim(lo, hi)
-        ax.set_ylim(lo, hi)
-        ax.set_xlabel(f"PD left [% of {baseline}]")
-        ax.set_ylabel(f"PD right [% of {baseline}]")
-        ax.text(0.98, 0.98, "more effort", transform=ax.transAxes, ha="right", va="top", fontsize=7, color="0.35")
-        if not pts:
-            has_any = any(t.spec.subject == subj for t in trials)
-            ax.text(0.5, 0.5, f"no '{baseline}' baseline:\nno % values" if has_any else "no trials",
-                    transform=ax.transAxes, ha="center", va="center", fontsize=9)
-        axt.set_title(f"{subj}" + (f"  (trials: {', '.join(n_txt)})" if n_txt else ""), fontsize=9)
-        if pts and not legend_done:
+        ax, drawn = _draw_subject(fig, outer[si // ncol, si % ncol], subj, st, methods_all, colour,
+                                  baseline=baseline, has_trials=any(t.spec.subject == subj for t in trials),
+                                  ellipse_coverage=ellipse_coverage, ellipse_cls=Ellipse)
+        if drawn and not legend_done:
             ax.legend(loc="lower right", fontsize=7, framealpha=0.85)
             legend_done = True
     fig.suptitle(f"Pupil diameter on fixations, % of each subject's {baseline} trials "
@@ -175,3 +121,94 @@ def write_pupil_figure(
     fig.savefig(path, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+def _draw_subject(
+    fig: Any,
+    cell: Any,
+    subj: str,
+    st: Sequence[TrialPupil],
+    methods_all: Sequence[str],
+    colour: dict[str, Any],
+    *,
+    baseline: str,
+    has_trials: bool,
+    ellipse_coverage: float,
+    ellipse_cls: Any,
+) -> tuple[Any, bool]:
+    """One subject's panel in ``cell`` of the figure's grid: the left/right scatter and its two margins.
+
+    Returns:
+        The scatter's axes, and whether any method had points to draw.
+    """
+    g = cell.subgridspec(2, 2, width_ratios=(4, 1), height_ratios=(1, 4), wspace=0.05, hspace=0.05)
+    ax = fig.add_subplot(g[1, 0])
+    axt = fig.add_subplot(g[0, 0], sharex=ax)
+    axr = fig.add_subplot(g[1, 1], sharey=ax)
+    axt.axis("off")
+    axr.axis("off")
+    pts = {m: np.array([[t.pd_left_pct, t.pd_right_pct] for t in st if t.spec.method == m], dtype=np.float64)
+           for m in methods_all}
+    pts = {m: p[np.isfinite(p).all(axis=1)] if len(p) else p.reshape(0, 2) for m, p in pts.items()}
+    pts = {m: p for m, p in pts.items() if len(p)}
+    allp = np.concatenate(list(pts.values())) if pts else np.zeros((0, 2))
+    if len(allp):
+        lo = min(allp.min(), 100.0)
+        hi = max(allp.max(), 100.0)
+        pad = max(3.0, 0.12 * (hi - lo))
+        lo, hi = lo - pad, hi + pad
+    else:
+        lo, hi = 80.0, 120.0
+    grid = np.linspace(lo, hi, 200)
+    # background: effort grows towards the upper right
+    gx, gy = np.meshgrid(grid, grid)
+    ax.imshow((gx + gy), extent=(lo, hi, lo, hi), origin="lower", cmap="Greys", alpha=0.3,
+              aspect="auto", zorder=0)
+    ax.axvline(100.0, color="0.4", ls="--", lw=0.8, zorder=1)
+    ax.axhline(100.0, color="0.4", ls="--", lw=0.8, zorder=1)
+    n_txt = []
+    for m, p in pts.items():
+        _draw_method(ax, axt, axr, p, colour[m], m, grid, ellipse_coverage, ellipse_cls)
+        n_txt.append(f"{m} {len(p)}")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_xlabel(f"PD left [% of {baseline}]")
+    ax.set_ylabel(f"PD right [% of {baseline}]")
+    ax.text(0.98, 0.98, "more effort", transform=ax.transAxes, ha="right", va="top", fontsize=7, color="0.35")
+    if not pts:
+        ax.text(0.5, 0.5, f"no '{baseline}' baseline:\nno % values" if has_trials else "no trials",
+                transform=ax.transAxes, ha="center", va="center", fontsize=9)
+    axt.set_title(f"{subj}" + (f"  (trials: {', '.join(n_txt)})" if n_txt else ""), fontsize=9)
+    return ax, bool(pts)
+
+
+def _draw_method(
+    ax: Any,
+    axt: Any,
+    axr: Any,
+    p: NDArray[np.float64],
+    col: Any,
+    m: str,
+    grid: NDArray[np.float64],
+    ellipse_coverage: float,
+    ellipse_cls: Any,
+) -> None:
+    """One method's (N, 2) left/right points ``p``: scatter, covariance ellipse, mean, margin densities."""
+    ax.scatter(p[:, 0], p[:, 1], s=22, color=col, edgecolor="white", linewidth=0.5, zorder=3, label=f"{m}")
+    if len(p) >= 3:
+        c, w, h, a = covariance_ellipse(p, ellipse_coverage)
+        ax.add_patch(ellipse_cls(tuple(c), w, h, angle=a, facecolor=col, alpha=0.18, edgecolor=col, lw=1.4,
+                                 zorder=2))
+    ax.scatter([p[:, 0].mean()], [p[:, 1].mean()], marker="X", s=70, color=col, edgecolor="black",
+               linewidth=0.6, zorder=4)
+    for k, axm in ((0, axt), (1, axr)):
+        dens = _kde(p[:, k], grid)
+        if dens is None:
+            for v in p[:, k]:
+                (axm.axvline if k == 0 else axm.axhline)(v, color=col, lw=1.2)
+        elif k == 0:
+            axm.fill_between(grid, dens, color=col, alpha=0.3)
+            axm.plot(grid, dens, color=col, lw=1.2)
+        else:
+            axm.fill_betweenx(grid, dens, color=col, alpha=0.3)
+            axm.plot(dens, grid, color=col, lw=1.2)

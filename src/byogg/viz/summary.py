@@ -7,8 +7,10 @@ selected grasp, and a text box with the status and the hand command.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,6 +76,7 @@ def write_summary_png(
         T_world_image: (4, 4) the image's camera in the F0 frame (None: the image is F0).
         image_label: what the image is called in its title.
     """
+    # matplotlib (and its Agg backend) is loaded only to draw: it costs ~0.4 s, which commands that draw nothing skip
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -87,70 +90,13 @@ def write_summary_png(
     ax_top = fig.add_subplot(gs[:, 2])
     ax_txt = fig.add_subplot(gs[1, :2])
 
-    # F0 with grasps.
-    ax_img.imshow(image0_rgb_u8)
     lines = gripper_polylines(grasps)  # (N, L, 3) world (F0)
-    lines_img = lines
-    if T_world_image is not None:  # the image is a later reference frame: draw the grasps in its camera
-        lines_img = transform_points(inverse(T_world_image), lines.reshape(-1, 3)).reshape(lines.shape)
-    for i in range(len(grasps)):
-        if i == selected:
-            continue
-        uv, z = intrinsics.project(lines_img[i])
-        if np.all(z > 0):
-            ax_img.plot(uv[:, 0], uv[:, 1], "-", color=plt.cm.autumn(1 - grasps.scores[i]), lw=0.9, alpha=0.75)
-    if selected is not None:
-        uv, z = intrinsics.project(lines_img[selected])
-        if np.all(z > 0):
-            ax_img.plot(uv[:, 0], uv[:, 1], "-", color="lime", lw=3.0)
-            ax_img.plot(uv[:, 0], uv[:, 1], "-", color="black", lw=0.8)
-    ax_img.set_xlim(0, intrinsics.width_px)
-    ax_img.set_ylim(intrinsics.height_px, 0)
-    ax_img.set_title(f"{image_label} with {len(grasps)} grasp candidates (selected: green)")
-    ax_img.axis("off")
-
-    # Depth.
-    valid = depth0_m > 0
-    vmax = float(np.percentile(depth0_m[valid], 98)) if valid.any() else 1.0
-    dshow = np.where(valid, depth0_m, np.nan)
-    im = ax_depth.imshow(dshow, cmap="turbo_r", vmin=0.0, vmax=max(vmax, 0.1))
-    ax_depth.set_title("depth D0 used for the grasps (white = no value)")
-    ax_depth.axis("off")
-    cb = fig.colorbar(im, ax=ax_depth, orientation="horizontal", fraction=0.05, pad=0.03)
-    cb.set_label("depth [m]")
-
-    # Top view: x right, z forward (F0 camera frame seen from above).
-    if points_m is not None and len(points_m):
-        p = np.asarray(points_m)
-        step = max(1, len(p) // 6000)
-        ax_top.scatter(p[::step, 0], p[::step, 2], s=0.6, c="0.65", linewidths=0)
-    if len(grasps):
-        c = grasps.centres_m()
-        ax_top.scatter(c[:, 0], c[:, 2], s=8, c="tab:orange", label="grasp centres", zorder=3)
-    if gt_T_world_cams is not None and len(gt_T_world_cams):
-        g = np.asarray(gt_T_world_cams)[:, :3, 3]
-        ax_top.plot(g[:, 0], g[:, 2], "--", color="k", lw=1.2, label="ground truth", zorder=4)
-    if len(T_world_cams):
-        P = np.asarray(T_world_cams)[:, :3, 3]
-        ok = np.asarray(tracking_ok, dtype=bool)
-        ax_top.plot(P[:, 0], P[:, 2], "-", color="tab:blue", lw=2.0, label="camera trajectory", zorder=5)
-        if (~ok).any():
-            ax_top.scatter(P[~ok, 0], P[~ok, 2], marker="x", c="red", s=25, label="tracking lost", zorder=6)
-        ax_top.scatter([P[0, 0]], [P[0, 2]], marker="s", c="tab:blue", s=40, zorder=6)
-        ax_top.annotate("F0", (P[0, 0], P[0, 2]), textcoords="offset points", xytext=(6, -4))
-    if selected is not None:
-        L = lines[selected]
-        ax_top.plot(L[:, 0], L[:, 2], "-", color="lime", lw=3, zorder=7)
-        ax_top.plot(L[:, 0], L[:, 2], "-", color="k", lw=0.8, zorder=8)
-    ax_top.set_aspect("equal", adjustable="datalim")
-    ax_top.set_xlabel("x [m] (right)")
-    ax_top.set_ylabel("z [m] (forward from F0)")
-    ax_top.set_title("top view (F0 camera frame)")
-    ax_top.grid(True, alpha=0.3)
+    _draw_image(ax_img, image0_rgb_u8, intrinsics, grasps, selected, lines, T_world_image, image_label,
+                plt.cm.autumn)
+    _draw_depth(fig, ax_depth, depth0_m)
+    _draw_top_view(ax_top, grasps, selected, lines, T_world_cams, tracking_ok, points_m, gt_T_world_cams)
     handles = [Line2D([], [], color="lime", lw=3, label="selected grasp")]
     ax_top.legend(handles=ax_top.get_legend_handles_labels()[0] + handles, loc="upper right", fontsize=8)
-
-    import textwrap
 
     ax_txt.axis("off")
     wrapped = [w for line in text_lines for w in textwrap.wrap(line, 92, subsequent_indent="    ")]
@@ -160,5 +106,90 @@ def write_summary_png(
         fig.suptitle(title, fontsize=14)
     fig.savefig(path, bbox_inches="tight")
     plt.close(fig)
+
+
+def _draw_image(
+    ax: Any,
+    image_rgb_u8: NDArray[np.uint8],
+    intrinsics: Intrinsics,
+    grasps: GraspSet,
+    selected: int | None,
+    lines: NDArray[np.float64],
+    T_world_image: NDArray[np.float64] | None,
+    image_label: str,
+    score_cmap: Any,
+) -> None:
+    """The reference image with the gripper outlines ``lines`` (F0 frame) projected: by score, the selected green."""
+    ax.imshow(image_rgb_u8)
+    lines_img = lines
+    if T_world_image is not None:  # the image is a later reference frame: draw the grasps in its camera
+        lines_img = transform_points(inverse(T_world_image), lines.reshape(-1, 3)).reshape(lines.shape)
+    for i in range(len(grasps)):
+        if i == selected:
+            continue
+        uv, z = intrinsics.project(lines_img[i])
+        if np.all(z > 0):
+            ax.plot(uv[:, 0], uv[:, 1], "-", color=score_cmap(1 - grasps.scores[i]), lw=0.9, alpha=0.75)
+    if selected is not None:
+        uv, z = intrinsics.project(lines_img[selected])
+        if np.all(z > 0):
+            ax.plot(uv[:, 0], uv[:, 1], "-", color="lime", lw=3.0)
+            ax.plot(uv[:, 0], uv[:, 1], "-", color="black", lw=0.8)
+    ax.set_xlim(0, intrinsics.width_px)
+    ax.set_ylim(intrinsics.height_px, 0)
+    ax.set_title(f"{image_label} with {len(grasps)} grasp candidates (selected: green)")
+    ax.axis("off")
+
+
+def _draw_depth(fig: Any, ax: Any, depth_m: NDArray[np.float32]) -> None:
+    """The depth map (0 = no value, drawn white) with a colour bar."""
+    valid = depth_m > 0
+    vmax = float(np.percentile(depth_m[valid], 98)) if valid.any() else 1.0
+    dshow = np.where(valid, depth_m, np.nan)
+    im = ax.imshow(dshow, cmap="turbo_r", vmin=0.0, vmax=max(vmax, 0.1))
+    ax.set_title("depth D0 used for the grasps (white = no value)")
+    ax.axis("off")
+    cb = fig.colorbar(im, ax=ax, orientation="horizontal", fraction=0.05, pad=0.03)
+    cb.set_label("depth [m]")
+
+
+def _draw_top_view(
+    ax: Any,
+    grasps: GraspSet,
+    selected: int | None,
+    lines: NDArray[np.float64],
+    T_world_cams: Sequence[NDArray[np.float64]],
+    tracking_ok: Sequence[bool],
+    points_m: NDArray[np.float32] | None,
+    gt_T_world_cams: NDArray[np.float64] | None,
+) -> None:
+    """Top view, x right and z forward (F0 camera frame seen from above): points, grasp centres, trajectories."""
+    if points_m is not None and len(points_m):
+        p = np.asarray(points_m)
+        step = max(1, len(p) // 6000)
+        ax.scatter(p[::step, 0], p[::step, 2], s=0.6, c="0.65", linewidths=0)
+    if len(grasps):
+        c = grasps.centres_m()
+        ax.scatter(c[:, 0], c[:, 2], s=8, c="tab:orange", label="grasp centres", zorder=3)
+    if gt_T_world_cams is not None and len(gt_T_world_cams):
+        g = np.asarray(gt_T_world_cams)[:, :3, 3]
+        ax.plot(g[:, 0], g[:, 2], "--", color="k", lw=1.2, label="ground truth", zorder=4)
+    if len(T_world_cams):
+        P = np.asarray(T_world_cams)[:, :3, 3]
+        ok = np.asarray(tracking_ok, dtype=bool)
+        ax.plot(P[:, 0], P[:, 2], "-", color="tab:blue", lw=2.0, label="camera trajectory", zorder=5)
+        if (~ok).any():
+            ax.scatter(P[~ok, 0], P[~ok, 2], marker="x", c="red", s=25, label="tracking lost", zorder=6)
+        ax.scatter([P[0, 0]], [P[0, 2]], marker="s", c="tab:blue", s=40, zorder=6)
+        ax.annotate("F0", (P[0, 0], P[0, 2]), textcoords="offset points", xytext=(6, -4))
+    if selected is not None:
+        L = lines[selected]
+        ax.plot(L[:, 0], L[:, 2], "-", color="lime", lw=3, zorder=7)
+        ax.plot(L[:, 0], L[:, 2], "-", color="k", lw=0.8, zorder=8)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m] (right)")
+    ax.set_ylabel("z [m] (forward from F0)")
+    ax.set_title("top view (F0 camera frame)")
+    ax.grid(True, alpha=0.3)
 
 

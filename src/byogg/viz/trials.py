@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from byogg.io.atomic import atomic_path
@@ -82,6 +83,7 @@ def write_trials_figure(
         objects, subjects, methods: the orders to draw.
         title: figure title.
     """
+    # matplotlib (and its Agg backend) is loaded only to draw: it costs ~0.4 s, which commands that draw nothing skip
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -111,8 +113,6 @@ def write_trial_video(
     fps: float = 15.0,
 ) -> tuple[Path | None, Path | None]:
     """``trial_NNNN.mp4`` (observer view) and ``trial_NNNN_strip.png`` (8 observer frames, palm frames below)."""
-    import cv2
-
     out_dir.mkdir(parents=True, exist_ok=True)
     mp4 = strip = None
     if frames:
