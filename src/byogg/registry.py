@@ -24,6 +24,7 @@ import dataclasses
 import importlib.util
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from importlib.metadata import entry_points
 from typing import Any, Generic, TypeVar
 
 from byogg.errors import ConfigError, RegistryError, UnknownComponentError
@@ -93,8 +94,6 @@ class Registry(Generic[T]):
         if self._plugins_loaded:
             return
         self._plugins_loaded = True
-        from importlib.metadata import entry_points
-
         for ep in entry_points(group=f"byogg.{self.stage}"):
             if ep.name not in self._entries:
                 ep.load()  # the plugin module registers itself on import
