@@ -148,7 +148,7 @@ def test_connect_and_close_are_idempotent() -> None:
     ],
 )
 def test_config_validation(field: str, value) -> None:
-    with pytest.raises(ConfigError, match=field):
+    with pytest.raises(ConfigError, match=rf"^{field}: expected .+, got "):
         SimulatedProsthesisConfig(**{field: value})
 
 

@@ -220,5 +220,5 @@ def test_exception_image_size_mismatch():
     ],
 )
 def test_exception_config(kwargs, field):
-    with pytest.raises(ConfigError, match=field):
+    with pytest.raises(ConfigError, match=rf"^cloud\.{field}: expected .+, got "):
         CloudConfig(**kwargs)

@@ -36,6 +36,23 @@ def test_bad_config():
         SelectionConfig(pool_radius_m=-1)
 
 
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("pool_radius_m", 10.0),
+        ("trigger_distance_m", 0.0),
+        ("arrival_distance_m", 1.0),
+        ("arrival_pool_m", 0.0),
+        ("arrival_ray_radius_m", float("nan")),
+        ("executable_radius_m", 1.0),
+        ("prefer_executable", 1),
+    ],
+)
+def test_config_rules_name_the_field(field, value):
+    with pytest.raises(ConfigError, match=rf"^selection\.{field}: expected .+, got "):
+        SelectionConfig(**{field: value})
+
+
 # ---- the arrival rule -------------------------------------------------------------------------------
 
 
