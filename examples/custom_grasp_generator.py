@@ -19,6 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from byogg.grasp.base import GRASP
+from byogg.pipeline import PipelineConfig, StageSpec
+from byogg.run.config import RunConfig
+from byogg.run.outputs import summary_lines
+from byogg.run.replay import run_to_dir
 from byogg.types import GraspSet, PointCloud
 
 
@@ -48,11 +52,6 @@ def _make(cfg: NearestTopConfig) -> NearestTopGenerator:
 
 
 if __name__ == "__main__":
-    from byogg.pipeline import PipelineConfig, StageSpec
-    from byogg.run.config import RunConfig
-    from byogg.run.outputs import summary_lines
-    from byogg.run.replay import run_to_dir
-
     seq, out = sys.argv[1], sys.argv[2]
     res = run_to_dir(seq, out, RunConfig(pipeline=PipelineConfig(grasps=StageSpec("nearest_top"))))
     print("\n".join(summary_lines(res)))

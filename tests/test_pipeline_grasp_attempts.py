@@ -85,9 +85,9 @@ def test_attempts_are_deterministic_and_configurable():
     for x, y in zip(a.clouds, b.clouds, strict=True):
         np.testing.assert_array_equal(x, y)
     assert PipelineConfig().grasp_attempts == 3
-    assert run_config_from_dict({"grasp_attempts": 1}).pipeline.grasp_attempts == 1
+    assert run_config_from_dict({"pipeline": {"grasp_attempts": 1}}).pipeline.grasp_attempts == 1
     for bad in (0, 2.5, "3"):
         with pytest.raises(ConfigError, match="grasp_attempts"):
-            run_config_from_dict({"grasp_attempts": bad})
+            run_config_from_dict({"pipeline": {"grasp_attempts": bad}})
     with pytest.raises(ConfigError, match="grasp_attempts"):
         _pipe(FindsOnCall(1), 0)

@@ -155,7 +155,7 @@ def test_found_at_the_trigger_no_search():
 
 def test_config():
     assert PipelineConfig().search_every_frames == 10
-    assert run_config_from_dict({"search_every_frames": 0}).pipeline.search_every_frames == 0
+    assert run_config_from_dict({"pipeline": {"search_every_frames": 0}}).pipeline.search_every_frames == 0
     for bad in (-1, 2.5, "3", True):
         with pytest.raises(ConfigError, match="search_every_frames"):
-            run_config_from_dict({"search_every_frames": bad})
+            run_config_from_dict({"pipeline": {"search_every_frames": bad}})

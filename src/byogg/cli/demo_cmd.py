@@ -4,13 +4,20 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
 import click
 
-from byogg.cli.run_cmd import build_run_config, stage_options
+from byogg import __version__
+from byogg.cli.run_cmd import build_run_config, frame_progress, stage_options
+from byogg.errors import require_package
+from byogg.eval.pipeline import evaluate_run
+from byogg.io.outputs import check_out_dir
+from byogg.run.outputs import summary_lines
+from byogg.run.replay import run_to_dir
+from byogg.sim.approach import PLANNER_VERSION
+from byogg.sim.sequences import SequenceConfig, generate_sequence
 
 
 def _cache_root() -> Path:
@@ -27,21 +34,13 @@ def _cache_root() -> Path:
 @click.option("--fresh", is_flag=True, help="Render the sequence again even if a cached one exists.")
 @stage_options
 def demo_cmd(out: Path, scene_seed: int, sequence_dir: Path | None, fresh: bool, depth: str | None, grasps: str | None,
-             odometry: str | None, config_path: Path | None, seed: int | None) -> None:
+             odometry: str | None, config_path: Path | None, seed: int | None, overrides: tuple[str, ...]) -> None:
     """Render an eye-in-hand approach to one of the paper's objects in a procedural tabletop scene
     (MuJoCo, offscreen), run the whole pipeline with the embedded defaults and write OUT/summary.png."""
-    from byogg import __version__
-    from byogg.errors import require_package
-
+    check_out_dir(out)
     os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display (set before mujoco loads)
     require_package("mujoco", "sim")
-    from byogg.eval.pipeline import evaluate_run
-    from byogg.run.outputs import summary_lines
-    from byogg.run.replay import run_to_dir
-    from byogg.sim.approach import PLANNER_VERSION
-    from byogg.sim.sequences import SequenceConfig, generate_sequence
-
-    cfg = build_run_config(config_path, depth, grasps, odometry, seed)
+    cfg = build_run_config(config_path, depth, grasps, odometry, seed, overrides=overrides)
     seq = sequence_dir or _cache_root() / "demo" / f"seq-seed{scene_seed}-v{__version__}-planner{PLANNER_VERSION}"
     t0 = time.perf_counter()
     if fresh or not (seq / "meta.json").is_file():
@@ -55,14 +54,8 @@ def demo_cmd(out: Path, scene_seed: int, sequence_dir: Path | None, fresh: bool,
     target = next(o["name"] for o in objects["objects"] if o["id"] == objects["target_id"])
     click.echo(f"scene: {len(names)} objects on the table ({', '.join(names)}); the user reaches for the {target}")
 
-    from tqdm import tqdm
-
     t1 = time.perf_counter()
-    with tqdm(desc="frames", unit="fr", disable=not sys.stderr.isatty(), leave=False) as bar:
-        def progress(k: int, n: int) -> None:
-            bar.total = n
-            bar.update(k - bar.n)
-
+    with frame_progress() as progress:
         res = run_to_dir(seq, out, cfg, progress=progress)
     wall = time.perf_counter() - t1
     for line in summary_lines(res):

@@ -2,13 +2,26 @@
 
 from __future__ import annotations
 
+import csv
 import sys
+import time
 from pathlib import Path
 
 import click
+from tqdm import tqdm
 
-from byogg.cli.depth_cmd import model_weights_options
+from byogg.cli.depth_cmd import make_estimator, model_weights_options
 from byogg.cli.run_cmd import build_run_config, stage_options
+from byogg.errors import InputError
+from byogg.eval.depth import METRICS, DepthBand, aggregate_metrics, depth_metrics
+from byogg.eval.pipeline import evaluate_run, summarise
+from byogg.io.outputs import AtomicDir, check_out_dir, write_json
+from byogg.io.sequence import open_depth_dataset
+from byogg.io.toml import write_toml
+from byogg.pipeline import Pipeline
+from byogg.run.config import run_config_table
+from byogg.run.replay import run_to_dir
+from byogg.types import RgbFrame
 
 
 @click.group("eval")
@@ -17,8 +30,6 @@ def eval_group() -> None:
 
 
 def _find_sequences(paths: tuple[Path, ...]) -> list[Path]:
-    from byogg.errors import InputError
-
     seqs: list[Path] = []
     for p in paths:
         if (p / "rgb").is_dir():
@@ -47,20 +58,17 @@ def eval_pipeline(
     odometry: str | None,
     config_path: Path | None,
     seed: int | None,
+    overrides: tuple[str, ...],
 ) -> None:
     """Run every sequence (folders, or folders of sequences, with poses.txt and truth/) and report ATE,
-    contact-to-target distance, trigger rate and command limits."""
-    from tqdm import tqdm
-
-    from byogg.eval.pipeline import evaluate_run, summarise
-    from byogg.io.outputs import write_json
-    from byogg.pipeline import Pipeline
-    from byogg.run.replay import run_to_dir
-
-    cfg = build_run_config(config_path, depth, grasps, odometry, seed)
-    pipeline = Pipeline.from_config(cfg.pipeline)
+    contact-to-target distance, trigger rate and command limits; OUT/config.toml is the configuration."""
+    check_out_dir(out)
+    cfg = build_run_config(config_path, depth, grasps, odometry, seed, overrides=overrides)
+    table = run_config_table(cfg)
     seqs = _find_sequences(sequences)
+    pipeline = Pipeline.from_config(cfg.pipeline)
     out.mkdir(parents=True, exist_ok=True)
+    write_toml(out / "config.toml", table, header="byogg eval pipeline configuration (each run's folder holds it too)")
     runs = []
     for s in tqdm(seqs, desc="sequences", disable=not sys.stderr.isatty()):
         run_dir = out / s.name
@@ -123,17 +131,8 @@ def eval_depth(
     label: str | None,
 ) -> None:
     """Depth metrics (delta1-3, AbsRel, RMSE, log10; Eigen et al.) of a model on a folder with ground truth."""
-    import csv
-    import time
-
-    from tqdm import tqdm
-
-    from byogg.cli.depth_cmd import make_estimator
-    from byogg.eval.depth import METRICS, DepthBand, aggregate_metrics, depth_metrics
-    from byogg.io.outputs import AtomicDir, write_json
-    from byogg.io.sequence import open_depth_dataset
-    from byogg.types import RgbFrame
-
+    if out is not None:
+        check_out_dir(out)
     b = DepthBand(*band)
     seq = open_depth_dataset(data)
     n = min(len(seq), limit) if limit else len(seq)

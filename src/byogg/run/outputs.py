@@ -6,11 +6,13 @@ OUT/grasps.json      {"grasps": [{"T_world_grasp", "contact_m", "centre_m", "app
 OUT/trajectory.txt   TUM lines, T_world_cam of every processed frame
 OUT/depth0.png       uint16 mm depth used for F0
 OUT/summary.png      F0 with grasps, depth, top view with trajectory and the selected grasp
+OUT/config.toml      the complete run configuration (`byogg run SEQ --config OUT/config.toml` runs it again)
 ```
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +22,7 @@ from byogg import __version__
 from byogg.geometry.se3 import transform_points
 from byogg.io.images import write_depth_png
 from byogg.io.outputs import AtomicDir, write_json
+from byogg.io.toml import write_toml
 from byogg.io.trajectory import write_tum
 from byogg.run.result import RunResult
 from byogg.types import GraspSet
@@ -131,11 +134,28 @@ def summary_lines(res: RunResult) -> list[str]:
     return lines
 
 
-def write_run(out: str | Path, res: RunResult, *, sequence: str = "", gt_T_world_cams: np.ndarray | None = None) -> Path:
-    """Write all outputs of ``res`` to ``out`` atomically; returns ``out``."""
+_CONFIG_HEADER = """byogg run configuration, complete (every component's parameters resolved).
+Run it again: byogg run SEQ --config config.toml --out OUT"""
 
+
+def write_run(
+    out: str | Path,
+    res: RunResult,
+    *,
+    sequence: str = "",
+    gt_T_world_cams: np.ndarray | None = None,
+    config: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write all outputs of ``res`` to ``out`` atomically; returns ``out``.
+
+    Args:
+        config: the run's complete configuration document (:func:`byogg.run.config.run_config_table`),
+            written as ``config.toml``; ``None``: no config.toml.
+    """
     out = Path(out)
     with AtomicDir(out) as tmp:
+        if config is not None:
+            write_toml(tmp / "config.toml", config, header=_CONFIG_HEADER)
         write_json(tmp / "result.json", result_to_json(res, sequence=sequence))
         g = res.reference.grasps if res.reference is not None else GraspSet.empty()
         write_json(tmp / "grasps.json", grasps_to_json(g))

@@ -19,9 +19,10 @@ import numpy as np
 from byogg.control import TRIGGER, Controller, ControllerConfig, Outcome, RequestGrasps, TriggerDetector
 from byogg.errors import InputError
 from byogg.hw.simulated import SimulatedProsthesis
+from byogg.io.outputs import check_out_dir
 from byogg.io.sequence import Sequence, open_sequence
 from byogg.pipeline import Pipeline, Reference
-from byogg.run.config import RunConfig
+from byogg.run.config import RunConfig, run_config_table
 from byogg.run.outputs import write_run
 from byogg.run.result import FramePose, RunResult
 from byogg.types import ControllerState, HandCommand, RgbFrame
@@ -33,6 +34,156 @@ logger = logging.getLogger(__name__)
 
 def _percentile(x: list[float], q: float) -> float | None:
     return float(np.percentile(x, q)) if x else None
+
+
+def _check_trigger(seq: Sequence, trigger: str, trigger_frame: int, emg_detector: TriggerDetector | None) -> None:
+    n = len(seq)
+    if trigger not in ("frame", "emg"):
+        raise InputError(f"trigger: expected 'frame' or 'emg', got {trigger!r}")
+    if trigger == "frame" and not (0 <= trigger_frame < n):
+        raise InputError(f"--trigger-frame: expected 0..{n - 1} for this {n}-frame sequence, got {trigger_frame}")
+    if trigger == "emg":
+        if seq.emg is None:
+            raise InputError(f"{seq.root}: --trigger emg needs an emg.csv with header 't_s,open,close'")
+        if emg_detector is None:
+            raise InputError("trigger: an EMG detector is required for --trigger emg")
+
+
+class _Replay:
+    """The state of one replay: the controller on a simulated hand, and what the frames gave so far."""
+
+    def __init__(self, seq: Sequence, pipeline: Pipeline, cfg: ControllerConfig, trigger: str, trigger_frame: int,
+                 emg_detector: TriggerDetector | None) -> None:
+        self.pipeline, self.cfg = pipeline, cfg
+        self.trigger, self.trigger_frame = trigger, trigger_frame
+        self.requested: list[RequestGrasps] = []
+        self.hand = SimulatedProsthesis(clock=lambda: float(self.ctl.now_s or 0.0))
+        self.ctl = Controller(self.hand, cfg, trigger=emg_detector,
+                              on_action=lambda a: self.requested.append(a) if isinstance(a, RequestGrasps) else None)
+        self.poses: list[FramePose] = []
+        self.track_ms: list[float] = []
+        self.mapping_ms: float | None = None
+        self.reference: Reference | None = None
+        self.trig_idx: int | None = None
+        self.grasp_idx: int | None = None
+        self.selected: int | None = None
+        self.selection_rule: str | None = None
+        self.executable_preferred: bool | None = None
+        self.command: HandCommand | None = None
+        self.first: RgbFrame | None = None
+        self.emg = seq.emg if trigger == "emg" else None
+        self.emg_pos = 0
+        self.t_last = 0.0
+        self.status = str(Outcome.NOT_TRIGGERED)
+        self.hand_log: list[dict] = []
+
+    def step(self, frame: RgbFrame) -> bool:
+        """Process one frame; False when the approach is over (no more frames needed)."""
+        self.t_last = frame.timestamp_s
+        if self.first is None:
+            self.first = frame
+        if self.reference is None:
+            return self._wait_for_trigger(frame)
+        return self._approach(frame)
+
+    def _wait_for_trigger(self, frame: RgbFrame) -> bool:
+        ctl, t = self.ctl, frame.timestamp_s
+        if self.trigger == "frame":
+            if frame.index == self.trigger_frame:
+                ctl.trigger(t, source="frame")
+            else:
+                ctl.tick(t)
+        else:
+            assert self.emg is not None
+            while self.emg_pos < len(self.emg) and self.emg[self.emg_pos, 0] <= t:
+                ts, o, c = self.emg[self.emg_pos]
+                ctl.update_emg(float(ts), float(o), float(c))
+                self.emg_pos += 1
+            ctl.tick(t)
+        if not self.requested or ctl.state is not ControllerState.APPROACH:
+            self.requested.clear()
+            return True
+        self.requested.clear()
+        self.trig_idx = frame.index
+        self.reference = ref = self.pipeline.on_trigger(frame)
+        if len(ref.grasps) or not self.pipeline.awaiting_grasps:  # else later frames are tried
+            ctl.grasps_ready(t, len(ref.grasps))
+        self.poses.append(FramePose(frame.index, t, np.eye(4), True, None, float("inf")))
+        return ctl.state is ControllerState.APPROACH
+
+    def _approach(self, frame: RgbFrame) -> bool:
+        """Odometry + selection on an approach frame; the grasp is mapped when the distance trigger fires."""
+        ctl, t = self.ctl, frame.timestamp_s
+        st = self.pipeline.track(frame)
+        self.track_ms.append(st.elapsed_ms)
+        if st.new_reference:  # a later frame gave the grasps (search_every_frames)
+            self.reference = self.pipeline.reference
+            assert self.reference is not None
+            ctl.grasps_ready(t, len(self.reference.grasps))
+        sel = st.selection
+        self.poses.append(FramePose(frame.index, t, np.array(st.odometry.T_world_cam), st.odometry.tracking_ok,
+                                    sel.index, sel.distance_m))
+        ctl.tracking(t, st.odometry.tracking_ok)
+        if ctl.state is not ControllerState.APPROACH:
+            return False
+        if sel.triggered and sel.index is not None:
+            self.command, self.mapping_ms = self.pipeline.map_grasp(sel.index, st.odometry.T_world_cam)
+            self.selected, self.grasp_idx, self.selection_rule = sel.index, frame.index, sel.rule
+            self.executable_preferred = sel.executable_preferred
+            ctl.distance_reached(t, self.command)
+            return False
+        return True
+
+    def finish(self) -> None:
+        """Let the controller finish (fingers close, hold, home) or end the approach safely; the outcome."""
+        ctl = self.ctl
+        if ctl.state is ControllerState.APPROACH:
+            ctl.abort(self.t_last, Outcome.NO_GRASPS if self.pipeline.awaiting_grasps else Outcome.NOT_REACHED)
+        if ctl.state is not ControllerState.IDLE:
+            ctl.tick(float(ctl.now_s or self.t_last) + self.cfg.max_run_s + 1.0)
+        self.status = str(ctl.status) if ctl.status is not None else str(Outcome.NOT_TRIGGERED)
+        if self.reference is None:
+            self.status = str(Outcome.NOT_TRIGGERED)
+        elif not len(self.reference.grasps):  # no frame gave a grasp, whatever ended the approach
+            self.status = str(Outcome.NO_GRASPS)
+        self.hand_log = [
+            {"t_s": r.t_s, "op": r.op, "requested": r.requested, "clamped": r.clamped, "refused": r.refused}
+            for r in self.hand.records
+        ]
+
+    def result(self, n_frames: int) -> RunResult:
+        ref = self.reference
+        transitions = [
+            {"t_s": tr.t_s, "event": tr.event.value, "from": tr.from_state.value, "to": tr.to_state.value,
+             "actions": [type(a).__name__ for a in tr.actions]}
+            for tr in self.ctl.transitions
+        ]
+        timings: dict[str, float | None] = {
+            "depth": ref.timings_ms["depth"] if ref else None,
+            "pointcloud": ref.timings_ms["pointcloud"] if ref else None,
+            "grasps": ref.timings_ms["grasps"] if ref else None,
+            "odometry_median": _percentile(self.track_ms, 50),
+            "odometry_p95": _percentile(self.track_ms, 95),
+            "mapping": self.mapping_ms,
+        }
+        return RunResult(
+            status=self.status,
+            trigger_frame=self.trig_idx,
+            grasp_frame=self.grasp_idx,
+            reference=ref,
+            poses=self.poses,
+            selected=self.selected,
+            selection_rule=self.selection_rule,
+            executable_preferred=self.executable_preferred,
+            command=self.command,
+            timings_ms=timings,
+            components=dict(self.pipeline.names),
+            first_frame=self.first,
+            hand_log=self.hand_log,
+            transitions=transitions,
+            n_frames=n_frames,
+            searches=self.pipeline.searches,
+        )
 
 
 def replay_sequence(
@@ -59,136 +210,17 @@ def replay_sequence(
     Raises:
         InputError: ``trigger_frame`` outside the sequence, or ``trigger="emg"`` without ``emg.csv``.
     """
-    n = len(seq)
-    if trigger not in ("frame", "emg"):
-        raise InputError(f"trigger: expected 'frame' or 'emg', got {trigger!r}")
-    if trigger == "frame" and not (0 <= trigger_frame < n):
-        raise InputError(f"--trigger-frame: expected 0..{n - 1} for this {n}-frame sequence, got {trigger_frame}")
-    if trigger == "emg":
-        if seq.emg is None:
-            raise InputError(f"{seq.root}: --trigger emg needs an emg.csv with header 't_s,open,close'")
-        if emg_detector is None:
-            raise InputError("trigger: an EMG detector is required for --trigger emg")
-    cfg = controller or ControllerConfig()
+    _check_trigger(seq, trigger, trigger_frame, emg_detector)
     pipeline.reset()
-    requested: list[RequestGrasps] = []
-    ctl: Controller
-    hand = SimulatedProsthesis(clock=lambda: float(ctl.now_s or 0.0))
-    ctl = Controller(hand, cfg, trigger=emg_detector, on_action=lambda a: requested.append(a) if isinstance(a, RequestGrasps) else None)
-
-    poses: list[FramePose] = []
-    track_ms: list[float] = []
-    mapping_ms: float | None = None
-    reference: Reference | None = None
-    trig_idx: int | None = None
-    grasp_idx: int | None = None
-    selected: int | None = None
-    selection_rule: str | None = None
-    executable_preferred: bool | None = None
-    command: HandCommand | None = None
-    first: RgbFrame | None = None
-    emg = seq.emg if trigger == "emg" else None
-    emg_pos = 0
-    t_last = 0.0
-
-    with hand:
+    run = _Replay(seq, pipeline, controller or ControllerConfig(), trigger, trigger_frame, emg_detector)
+    with run.hand:
         for frame in seq.frames():
             if progress:
                 progress(frame.index + 1)
-            t = frame.timestamp_s
-            t_last = t
-            if first is None:
-                first = frame
-            if reference is None:
-                # Waiting for the start trigger.
-                if trigger == "frame":
-                    if frame.index == trigger_frame:
-                        ctl.trigger(t, source="frame")
-                    else:
-                        ctl.tick(t)
-                else:
-                    assert emg is not None
-                    while emg_pos < len(emg) and emg[emg_pos, 0] <= t:
-                        ts, o, c = emg[emg_pos]
-                        ctl.update_emg(float(ts), float(o), float(c))
-                        emg_pos += 1
-                    ctl.tick(t)
-                if not requested or ctl.state is not ControllerState.APPROACH:
-                    requested.clear()
-                    continue
-                requested.clear()
-                trig_idx = frame.index
-                reference = pipeline.on_trigger(frame)
-                if len(reference.grasps) or not pipeline.awaiting_grasps:  # else later frames are tried
-                    ctl.grasps_ready(t, len(reference.grasps))
-                poses.append(FramePose(frame.index, t, np.eye(4), True, None, float("inf")))
-                if ctl.state is not ControllerState.APPROACH:
-                    break
-                continue
-
-            # Approach: odometry + selection on every frame.
-            st = pipeline.track(frame)
-            track_ms.append(st.elapsed_ms)
-            if st.new_reference:  # a later frame gave the grasps (search_every_frames)
-                reference = pipeline.reference
-                ctl.grasps_ready(t, len(reference.grasps))
-            sel = st.selection
-            poses.append(FramePose(frame.index, t, np.array(st.odometry.T_world_cam), st.odometry.tracking_ok, sel.index, sel.distance_m))
-            ctl.tracking(t, st.odometry.tracking_ok)
-            if ctl.state is not ControllerState.APPROACH:
+            if not run.step(frame):
                 break
-            if sel.triggered and sel.index is not None:
-                command, mapping_ms = pipeline.map_grasp(sel.index, st.odometry.T_world_cam)
-                selected, grasp_idx, selection_rule = sel.index, frame.index, sel.rule
-                executable_preferred = sel.executable_preferred
-                ctl.distance_reached(t, command)
-                break
-
-        # Let the controller finish (fingers close, hold, home) or end the approach safely.
-        if ctl.state is ControllerState.APPROACH:
-            ctl.abort(t_last, Outcome.NO_GRASPS if pipeline.awaiting_grasps else Outcome.NOT_REACHED)
-        if ctl.state is not ControllerState.IDLE:
-            ctl.tick(float(ctl.now_s or t_last) + cfg.max_run_s + 1.0)
-        status = str(ctl.status) if ctl.status is not None else str(Outcome.NOT_TRIGGERED)
-        if reference is None:
-            status = str(Outcome.NOT_TRIGGERED)
-        elif not len(reference.grasps):  # no frame gave a grasp, whatever ended the approach
-            status = str(Outcome.NO_GRASPS)
-        hand_log = [
-            {"t_s": r.t_s, "op": r.op, "requested": r.requested, "clamped": r.clamped, "refused": r.refused}
-            for r in hand.records
-        ]
-    transitions = [
-        {"t_s": tr.t_s, "event": tr.event.value, "from": tr.from_state.value, "to": tr.to_state.value,
-         "actions": [type(a).__name__ for a in tr.actions]}
-        for tr in ctl.transitions
-    ]
-    timings: dict[str, float | None] = {
-        "depth": reference.timings_ms["depth"] if reference else None,
-        "pointcloud": reference.timings_ms["pointcloud"] if reference else None,
-        "grasps": reference.timings_ms["grasps"] if reference else None,
-        "odometry_median": _percentile(track_ms, 50),
-        "odometry_p95": _percentile(track_ms, 95),
-        "mapping": mapping_ms,
-    }
-    return RunResult(
-        status=status,
-        trigger_frame=trig_idx,
-        grasp_frame=grasp_idx,
-        reference=reference,
-        poses=poses,
-        selected=selected,
-        selection_rule=selection_rule,
-        executable_preferred=executable_preferred,
-        command=command,
-        timings_ms=timings,
-        components=dict(pipeline.names),
-        first_frame=first,
-        hand_log=hand_log,
-        transitions=transitions,
-        n_frames=n,
-        searches=pipeline.searches,
-    )
+        run.finish()  # inside: the hand's log before it closes
+    return run.result(len(seq))
 
 
 def run_to_dir(
@@ -196,30 +228,42 @@ def run_to_dir(
     out: str | Path,
     cfg: RunConfig | None = None,
     *,
-    trigger: str = "frame",
-    trigger_frame: int = 0,
     intrinsics_path: str | Path | None = None,
     pipeline: Pipeline | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
     """Open ``seq_path``, replay it with ``cfg`` and write the outputs to ``out`` (the library form of ``byogg run``).
 
-    Args:
-        progress: called with (frames read, total frames).
-    """
+    ``out`` and the configuration are checked before any work; ``OUT/config.toml`` is the complete
+    configuration (:func:`byogg.run.config.run_config_table`), which runs the same again.
 
+    Args:
+        seq_path: a sequence folder or a video.
+        out: the output folder (written atomically).
+        cfg: the pipeline, controller and start trigger (default: the defaults).
+        intrinsics_path: intrinsics file for a video.
+        pipeline: a pipeline built from ``cfg.pipeline`` to reuse (reset here); default: built from it.
+        progress: called with (frames read, total frames).
+
+    Raises:
+        InputError: an ``out`` that cannot be written, or a bad sequence.
+        ConfigError, UnknownComponentError: a bad configuration.
+    """
+    check_out_dir(out)
     cfg = cfg or RunConfig()
-    pipeline = pipeline or Pipeline.from_config(cfg.pipeline)  # unknown names fail before any work
-    detector = TRIGGER.create(cfg.trigger.name, **dict(cfg.trigger.params)) if trigger == "emg" else None
+    table = run_config_table(cfg)  # every component's config built: bad parameters fail before any work
+    pipeline = pipeline or Pipeline.from_config(cfg.pipeline)
+    trig = cfg.trigger
+    detector = TRIGGER.create(trig.name, **dict(trig.params)) if trig.source == "emg" else None
     seq = open_sequence(seq_path, intrinsics_path=intrinsics_path)
     res = replay_sequence(
         seq,
         pipeline,
         controller=cfg.controller,
-        trigger=trigger,
-        trigger_frame=trigger_frame,
+        trigger=trig.source,
+        trigger_frame=trig.frame,
         emg_detector=detector,
         progress=(lambda k: progress(k, len(seq))) if progress else None,
     )
-    write_run(out, res, sequence=str(seq_path), gt_T_world_cams=seq.poses_gt)
+    write_run(out, res, sequence=str(seq_path), gt_T_world_cams=seq.poses_gt, config=table)
     return res
