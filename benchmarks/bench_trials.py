@@ -1,4 +1,4 @@
-"""Wall time of closed-loop simulated user trials (byogg.sim.trials), start-up included.
+"""Wall time of closed-loop simulated user trials (``byogg sim trials``, :mod:`byogg.sim.trials`), start-up included.
 
 For each method (byogg with ``--depth sensor``, CC-SSC, B-SSC) it runs ``byogg sim trials`` with
 2 subjects x 2 trials on the paper's five objects (20 trials per method) on ``--workers`` processes
@@ -25,6 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from common import write_result  # noqa: E402
 
+from byogg.eval.trials import read_trials, summary_table  # noqa: E402
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -37,8 +39,6 @@ def main() -> None:
     src = Path(__file__).resolve().parents[1] / "src"
     env = dict(os.environ, PYTHONPATH=f"{src}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     out: dict = {"config": vars(args), "methods": {}}
-    from byogg.eval.trials import read_trials, summary_table
-
     with tempfile.TemporaryDirectory() as tmp:
         for m in args.methods.split(","):
             d = Path(tmp) / m

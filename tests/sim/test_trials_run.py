@@ -10,9 +10,23 @@ import pytest
 pytest.importorskip("mujoco")
 
 from byogg.geometry.camera import HANNES_640x480  # noqa: E402
-from byogg.sim.trials import CSV_COLUMNS, TrialConfig, plan_trials, run_trial, run_trials  # noqa: E402
+from byogg.io.trials_csv import ALL_COLUMNS, TRIALS_CSV_COLUMNS  # noqa: E402
+from byogg.sim.trials import (  # noqa: E402
+    StudyConfig,
+    StudySettings,
+    TrialConfig,
+    plan_trials,
+    run_study,
+    run_trial,
+)
 
 K_SMALL = HANNES_640x480.scaled(320, 240)
+
+
+def _study(method: str, objects: tuple[str, ...], **study) -> StudyConfig:
+    return StudyConfig(
+        study=StudySettings(method=method, objects=objects, **study), trial=TrialConfig(camera=K_SMALL)
+    )
 
 
 def _strip(row: dict) -> dict:
@@ -33,7 +47,7 @@ def test_plan_trials_orders_sessions():
 @pytest.mark.slow
 def test_byogg_trial_ends_with_an_outcome():
     spec = plan_trials(1, 1, ("small_box",), seed=0)[0]
-    r = run_trial(spec, TrialConfig(method="byogg", objects=("small_box",), camera=K_SMALL))
+    r = run_trial(spec, _study("byogg", ("small_box",)))
     assert (r.outcome == "success") == (r.failure_reason == "")
     assert r.method == "byogg" and r.depth == "sensor" and r.grasps == "antipodal"
     assert math.isfinite(r.start_s) and r.t_trigger_s == r.start_s
@@ -49,7 +63,7 @@ def test_byogg_trial_ends_with_an_outcome():
 @pytest.mark.slow
 def test_ssc_trial_ends_with_an_outcome_and_is_deterministic():
     spec = plan_trials(1, 1, ("baseball",), seed=1)[0]
-    cfg = TrialConfig(method="cc-ssc", objects=("baseball",), camera=K_SMALL)
+    cfg = _study("cc-ssc", ("baseball",))
     a, b = run_trial(spec, cfg), run_trial(spec, cfg)
     assert (a.outcome == "success") == (a.failure_reason == "")
     assert a.switches >= 1 and math.isfinite(a.t_first_emg_s) and a.start_s == a.t_first_emg_s
@@ -58,21 +72,20 @@ def test_ssc_trial_ends_with_an_outcome_and_is_deterministic():
 
 @pytest.mark.slow
 def test_trials_csv_columns_exact(tmp_path):
-    cfg = TrialConfig(method="b-ssc", objects=("small_box",), camera=K_SMALL)
-    path, results = run_trials(
-        cfg, n_subjects=1, trials_per_object=2, seed=2, out=tmp_path / "run", workers=1, progress=False
-    )
+    cfg = _study("b-ssc", ("small_box",), subjects=1, trials_per_object=2, seed=2, workers=1)
+    path, results = run_study(cfg, tmp_path / "run", progress=False)
     with path.open() as f:
         rows = list(csv.reader(f))
-    assert tuple(rows[0][:8]) == CSV_COLUMNS
-    assert "failure_reason" in rows[0] and "depth" in rows[0]
+    assert tuple(rows[0]) == ALL_COLUMNS and tuple(rows[0][:8]) == TRIALS_CSV_COLUMNS
     assert len(rows) == 3
     assert {r[4] for r in rows[1:]} <= {"success", "fail"}
     assert [r[3] for r in rows[1:]] == ["b-ssc", "b-ssc"]
     assert not list((tmp_path / "run").glob("*.tmp"))
+    assert (tmp_path / "run" / "config.toml").is_file()
     # a second call finds every trial done and rewrites the same table
-    path2, _ = run_trials(
-        cfg, n_subjects=1, trials_per_object=2, seed=2, out=tmp_path / "run", workers=1, progress=False
-    )
+    parts = sorted((tmp_path / "run" / "parts").glob("trial_*.json"))
+    stamps = [p.stat().st_mtime_ns for p in parts]
+    path2, _ = run_study(cfg, tmp_path / "run", progress=False)
+    assert [p.stat().st_mtime_ns for p in parts] == stamps  # not run again
     with path2.open() as f:
-        assert [r[:8] for r in csv.reader(f)] == [r[:8] for r in rows]
+        assert list(csv.reader(f)) == rows

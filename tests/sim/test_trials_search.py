@@ -10,7 +10,16 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 pytest.importorskip("mujoco")
 
-from byogg.sim.trials import TrialConfig, plan_trials, run_trial  # noqa: E402
+from byogg.pipeline import StageSpec  # noqa: E402
+from byogg.sim.trials import (  # noqa: E402
+    PipelineSettings,
+    RetryConfig,
+    StudyConfig,
+    StudySettings,
+    TrialConfig,
+    plan_trials,
+    run_trial,
+)
 
 
 @pytest.mark.slow
@@ -18,11 +27,18 @@ def test_a_later_reference_grasps_where_the_trigger_frame_gave_none():
     """Trial 28 of the seed-0 study (small box, `tiny` depth): the trigger frame's D0 gives no grasp in its three
     cloud samples. With the default search the second frame tried gives grasps and the box is held in the first
     attempt; with the search off that attempt ends ``no_grasps``."""
-    spec = plan_trials(5, 6, TrialConfig().objects, 0)[27]
+    spec = plan_trials(5, 6, StudySettings().objects, 0)[27]
     assert spec.trial == 28 and spec.object == "small_box"
-    found = run_trial(spec, TrialConfig(method="byogg", depth="tiny"))
+    tiny = StageSpec("tiny")
+    found = run_trial(spec, StudyConfig(pipeline=PipelineSettings(depth=tiny)))
     assert found.outcome == "success" and found.attempts == 1, found
     assert found.searches >= 1 and found.n_grasps > 0  # searches > 0: the trigger frame gave none
-    off = run_trial(spec, TrialConfig(method="byogg", depth="tiny", search_every_frames=0, max_attempts=1))
+    off = run_trial(
+        spec,
+        StudyConfig(
+            pipeline=PipelineSettings(depth=tiny, search_every_frames=0),
+            trial=TrialConfig(retry=RetryConfig(max_attempts=1)),
+        ),
+    )
     assert off.failure_reason == "no_grasps" and off.searches == 0 and off.n_grasps == 0, off
     assert off.t_trigger_s == found.t_trigger_s  # the same trigger, the same frame

@@ -1,17 +1,26 @@
-"""The trial study's shared parts: one tremor model, one grasp frame, one positivity check, one CSV header."""
+"""The trial study's shared parts: one tremor model, one grasp frame, one positivity check, one CSV schema, one
+co-contraction detector setting."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from byogg.control.emg import check_positive
+from byogg.control.emg import CoContractionConfig, CoContractionDetector
 from byogg.errors import ConfigError
+from byogg.eval import trials as analysis
 from byogg.geometry.se3 import make_T, so3_exp
-from byogg.sim.users import Tremor
+from byogg.io.trials_csv import ALL_COLUMNS, TRIALS_CSV_COLUMNS
+from byogg.sim.judge import JudgeConfig
+from byogg.sim.ssc import SscConfig, SscUser
+from byogg.sim.trials import ByoggConfig, StudyConfig, StudySettings, TrialResult
+from byogg.sim.trials.aim import grasp_in_mj
+from byogg.sim.users import EMG_RATE_HZ, EmgSynth, Tremor, make_subject
 from byogg.types import Grasp
+from byogg.validate import check_positive
 
 
 def test_tremor_is_the_sum_of_three_sinusoids_per_axis():
@@ -42,13 +51,11 @@ def test_tremor_draw_uses_the_frequency_band():
 
 
 def test_grasp_in_mj_is_the_grasp_frame_moved_onto_the_contact_line():
-    from byogg.sim.trials import _grasp_in_mj
-
     a = np.array([0.0, 0.0, 1.0])
     b = np.array([1.0, 0.0, 0.0])
     g = Grasp(contact_m=np.array([0.01, 0.02, 0.30]), approach=a, baseline=b, width_m=0.06, score=1.0)
     T_mj_F0 = make_T(so3_exp([0.3, -0.2, 0.9]), [0.1, -0.4, 0.8])
-    G, R = _grasp_in_mj(g, T_mj_F0)
+    G, R = grasp_in_mj(g, T_mj_F0)
     # the point between the finger contacts, c + w/2 b, in the MuJoCo world
     np.testing.assert_allclose(G, T_mj_F0[:3, :3] @ np.array([0.04, 0.02, 0.30]) + T_mj_F0[:3, 3], atol=1e-12)
     np.testing.assert_allclose(R[:, 0], T_mj_F0[:3, :3] @ b, atol=1e-12)  # closing axis
@@ -66,24 +73,19 @@ def test_check_positive_accepts_and_configs_use_it():
     check_positive("x", 1e-9)
     check_positive("x", np.float32(2.0))
     check_positive("x", 0.0, allow_zero=True)
-    from byogg.sim.judge import JudgeConfig
-    from byogg.sim.ssc import SscConfig
-    from byogg.sim.trials import TrialConfig
-
     with pytest.raises(ConfigError, match=r"^judge\.hold_s: expected a finite number > 0, got -2\.0$"):
         JudgeConfig(hold_s=-2.0)
     with pytest.raises(ConfigError, match=r"^ssc\.settle_s: expected a finite number > 0, got nan$"):
         SscConfig(settle_s=float("nan"))
-    with pytest.raises(ConfigError, match=r"^t_grasp_s: expected a finite number > 0, got 0\.0$"):
-        TrialConfig(t_grasp_s=0.0)
+    with pytest.raises(ConfigError, match=r"^trial\.byogg\.t_grasp_s: expected a finite number > 0, got 0\.0$"):
+        ByoggConfig(t_grasp_s=0.0)
 
 
-def test_trials_csv_header_has_one_definition():
-    from byogg.eval.trials import TRIALS_CSV_COLUMNS
-    from byogg.sim.trials import CSV_COLUMNS
-
-    assert CSV_COLUMNS is TRIALS_CSV_COLUMNS
-    assert CSV_COLUMNS == (
+def test_trials_csv_schema_has_one_definition():
+    """The trial row is the CSV schema of byogg.io (every column, in order); the analysis reads the same header."""
+    assert analysis.TRIALS_CSV_COLUMNS is TRIALS_CSV_COLUMNS
+    assert tuple(f.name for f in dataclasses.fields(TrialResult)) == ALL_COLUMNS
+    assert TRIALS_CSV_COLUMNS == (
         "trial",
         "subject",
         "object",
@@ -97,12 +99,7 @@ def test_trials_csv_header_has_one_definition():
 
 def test_ssc_switch_and_byogg_trigger_use_one_detector_setting():
     """The CC-SSC user's switch recognises exactly the co-contractions byogg's trigger recognises."""
-    from byogg.control.emg import CoContractionConfig, CoContractionDetector
-    from byogg.sim.ssc import SscConfig, SscUser
-    from byogg.sim.trials import TrialConfig
-    from byogg.sim.users import EMG_RATE_HZ, EmgSynth, make_subject
-
-    cfg = TrialConfig(method="cc-ssc")
+    cfg = StudyConfig(study=StudySettings(method="cc-ssc")).trial
     assert cfg.cocontraction == CoContractionConfig()  # the authors' trigger: no hold
     subject = make_subject(0, 2)
     user = SscUser(

@@ -1,4 +1,4 @@
-"""TrialConfig.user_corrects_depth: the byogg user wraps onto the selected grasp as it lies on the real object."""
+"""trial.byogg.user_corrects_depth: the byogg user wraps onto the selected grasp as it lies on the real object."""
 
 from __future__ import annotations
 
@@ -11,7 +11,15 @@ pytest.importorskip("mujoco")
 
 from byogg.errors import ConfigError  # noqa: E402
 from byogg.geometry.camera import HANNES_640x480  # noqa: E402
-from byogg.sim.trials import TrialConfig, plan_trials, run_trial, seen_grasp_centre  # noqa: E402
+from byogg.sim.trials import (  # noqa: E402
+    ByoggConfig,
+    StudyConfig,
+    StudySettings,
+    TrialConfig,
+    plan_trials,
+    run_trial,
+    seen_grasp_centre,
+)
 from byogg.types import DepthMap, Grasp  # noqa: E402
 
 K = HANNES_640x480.scaled(160, 120)
@@ -82,17 +90,22 @@ def test_nothing_moves_without_a_measure():
 
 
 def test_flag_must_be_a_bool():
-    with pytest.raises(ConfigError, match="user_corrects_depth"):
-        TrialConfig(user_corrects_depth=1)
+    with pytest.raises(ConfigError, match=r"^trial\.byogg\.user_corrects_depth: expected a bool"):
+        ByoggConfig(user_corrects_depth=1)
 
 
 @pytest.mark.slow
 def test_with_sensor_depth_the_option_changes_nothing():
     spec = plan_trials(1, 1, ("small_box",), seed=0)[0]
     cam = HANNES_640x480.scaled(320, 240)
-    assert TrialConfig().user_corrects_depth  # the default
-    a = run_trial(spec, TrialConfig(objects=("small_box",), camera=cam, user_corrects_depth=False)).row()
-    b = run_trial(spec, TrialConfig(objects=("small_box",), camera=cam)).row()
+    assert ByoggConfig().user_corrects_depth  # the default
+
+    def study(corrects: bool) -> StudyConfig:
+        trial = TrialConfig(camera=cam, byogg=ByoggConfig(user_corrects_depth=corrects))
+        return StudyConfig(study=StudySettings(objects=("small_box",)), trial=trial)
+
+    a = run_trial(spec, study(False)).row()
+    b = run_trial(spec, study(True)).row()
     assert b["aim_shift_m"] == 0.0 and math.isnan(a["aim_shift_m"])
     assert b["n_grasps"] > 0 and math.isfinite(b["grasp_error_m"])  # it got as far as the wrap
 

@@ -4,19 +4,25 @@ Examples::
 
     byogg sim trials --method byogg --depth sensor --subjects 5 --trials-per-object 6 --seed 0 --out runs/byogg
     byogg sim trials --method cc-ssc --subjects 5 --trials-per-object 6 --seed 0 --out runs/cc_ssc --workers 2
-    byogg sim trials --method b-ssc --subjects 2 --trials-per-object 1 --seed 0 --out runs/b --video 1 --video 3
+    byogg sim trials --method byogg --subjects 2 --trials-per-object 1 --set trial.retry.byogg=rewrap --out runs/rw
+    byogg sim trials --config runs/byogg/config.toml --out runs/byogg_again
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 import click
 
-from byogg.cli.synth import _names
-from byogg.errors import ConfigError
-from byogg.hand.hannes import WRIST_PLANS
+from byogg.eval.trials import read_trials, summary_table
+from byogg.io.outputs import check_out_dir
+from byogg.io.toml import apply_overrides, read_toml
+from byogg.sim.trials import METHODS, PipelineSettings, run_study, study_config_from_table
+from byogg.sim.trials.components import build_pipeline
+
+__all__ = ["sim_group", "study_table_from_options"]
 
 
 @click.group("sim")
@@ -24,223 +30,163 @@ def sim_group() -> None:
     """Closed-loop simulations with the Hannes hand in MuJoCo."""
 
 
-_TRIAL_STAGES = ("depth", "grasps", "odometry")
+def _names(values: tuple[str, ...]) -> list[str]:
+    return [x.strip() for v in values for x in v.split(",") if x.strip()]
 
 
-def _trial_components(config_path: Path | None, names: dict[str, str | None]) -> dict:
-    """The byogg components of a study: the --config file's [depth]/[grasps]/[odometry] (name and params), the
-    command line's names over them (a name other than the file's drops the file's params), the defaults else.
+def study_table_from_options(
+    config_path: Path | None,
+    flags: dict[str, Any],
+    components: dict[str, str | None],
+    overrides: tuple[str, ...],
+) -> dict[str, Any]:
+    """The study's TOML table: the ``--config`` file, then the flags, then each ``--set``.
+
+    ``flags`` are ``[study]`` keys (None: not given). A component name (``--depth``, ...) other than the file's
+    drops the file's parameters of that component; the same name keeps them.
 
     Raises:
-        ConfigError: a missing or invalid file, or a section a study does not use (naming it).
+        ConfigError: a missing or invalid file, or a malformed ``--set``.
     """
-    from byogg.cli.run_cmd import build_run_config
-    from byogg.io.toml import read_toml
+    table = read_toml(config_path) if config_path is not None else {}
+    study = table.setdefault("study", {})
+    if not isinstance(study, dict):
+        study = table["study"] = {}  # not a table: the study config rejects it below
+    study.update({k: v for k, v in flags.items() if v is not None})
+    pipeline = table.setdefault("pipeline", {})
+    for stage, name in components.items():
+        if name is None or not isinstance(pipeline, dict):
+            continue
+        spec = pipeline.setdefault(stage, {})
+        current = (
+            spec.get("name", getattr(PipelineSettings(), stage).name) if isinstance(spec, dict) else None
+        )
+        pipeline[stage] = {**spec, "name": name} if current == name else {"name": name}
+    return apply_overrides(table, overrides)
 
-    if config_path is not None:
-        other = sorted(set(read_toml(config_path)) - set(_TRIAL_STAGES))
-        if other:
-            raise ConfigError(
-                f"{config_path}: a study uses only the [depth], [grasps] and [odometry] tables, got {other}"
-            )
-    pc = build_run_config(config_path, names["depth"], names["grasps"], names["odometry"], None).pipeline
-    return {stage: getattr(pc, stage) for stage in _TRIAL_STAGES}
+
+_SET_HELP = (
+    "Set any key of the study config (dotted KEY=VALUE, VALUE in TOML; repeatable; after --config and the "
+    "flags), e.g. trial.retry.byogg=rewrap."
+)
 
 
 @sim_group.command("trials")
 @click.option(
-    "--method",
-    type=click.Choice(["byogg", "cc-ssc", "b-ssc"]),
-    required=True,
-    help="byogg (shared autonomy) or an EMG sequential-switching baseline.",
-)
-@click.option("--depth", default=None, help="byogg: depth estimator (`byogg list depth`); default: sensor.")
-@click.option("--grasps", default=None, help="byogg: grasp generator; default: antipodal.")
-@click.option("--odometry", default=None, help="byogg: odometry; default: anchored.")
-@click.option(
     "--config",
     "config_path",
     default=None,
-    type=click.Path(path_type=Path),
-    help="byogg: TOML file with [depth], [grasps], [odometry] tables (name, params), as for `byogg run --config`: "
-    "e.g. your own tiny weights. --depth/--grasps/--odometry override the names.",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Study TOML file: [study], [pipeline] (byogg's components, name + params) and [trial.*] tables; any key "
+    "left out has its default. An OUT/config.toml reproduces that study.",
 )
-@click.option("--subjects", type=click.IntRange(min=1), required=True, help="Simulated subjects.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help=_SET_HELP)
+@click.option(
+    "--method",
+    type=click.Choice(list(METHODS)),
+    default=None,
+    help="byogg (shared autonomy) or an EMG sequential-switching baseline (study.method).",
+)
+@click.option(
+    "--subjects", type=click.IntRange(min=1), default=None, help="Simulated subjects (study.subjects)."
+)
 @click.option(
     "--trials-per-object",
     type=click.IntRange(min=1),
-    required=True,
-    help="Trials of each object per subject.",
-)
-@click.option("--objects", multiple=True, help="Target objects (comma-separated; default: the paper's five).")
-@click.option(
-    "--clutter",
-    type=click.IntRange(1, 8),
-    default=1,
-    show_default=True,
-    help="Objects on the table, target included (1: the paper's single-object trials).",
+    default=None,
+    help="Trials of each object per subject (study.trials_per_object).",
 )
 @click.option(
-    "--max-attempts",
-    type=click.IntRange(1, 5),
-    default=2,
-    show_default=True,
-    help="Attempts per trial (every method): after a failed attempt the user tries again, as --byogg-retry and "
-    "--ssc-retry say.",
+    "--objects",
+    multiple=True,
+    help="Target objects, comma-separated (study.objects; default: the paper's five).",
+)
+@click.option("--seed", type=click.IntRange(min=0), default=None, help="Study seed (study.seed; default 0).")
+@click.option(
+    "--depth",
+    default=None,
+    help="byogg: depth estimator (pipeline.depth.name; `byogg list`); default sensor.",
 )
 @click.option(
-    "--byogg-retry",
-    type=click.Choice(["retrigger", "rewrap"]),
-    default="retrigger",
-    show_default=True,
-    help="byogg: a further attempt triggers the pipeline again from a new reach after any failed attempt (the "
-    "controller first takes the hand home), or re-wraps the same wrist after a failed lift (the earlier model).",
+    "--grasps", default=None, help="byogg: grasp generator (pipeline.grasps.name); default antipodal."
 )
-@click.option(
-    "--ssc-retry",
-    type=click.Choice(["rereach", "rewrap"]),
-    default="rereach",
-    show_default=True,
-    help="SSC: after any failed attempt the user takes the hand back for a new reach and sets the wrist again (as "
-    "byogg's new trigger starts a new reach), or, after a failed lift, re-wraps it with the wrist left where it is.",
-)
-@click.option(
-    "--grasp-attempts",
-    type=click.IntRange(min=1),
-    default=3,
-    show_default=True,
-    help="byogg: clouds sampled from D0 at the trigger until the generator finds a grasp (1: the authors' one).",
-)
-@click.option(
-    "--search-every-frames",
-    type=click.IntRange(min=0),
-    default=10,
-    show_default=True,
-    help="byogg: when the trigger frame gives no grasp, every N-th tracked approach frame is tried as the "
-    "reference until one gives grasps, which count N frames later (its compute time; 0: never, the authors' "
-    "controller ends the run).",
-)
-@click.option(
-    "--right-hand-fold/--no-right-hand-fold",
-    "right_hand_fold",
-    default=True,
-    show_default=True,
-    help="The authors' right-hand rule in the Hannes mapping (WPS = -|WPS|); off: the whole PS range.",
-)
-@click.option(
-    "--wrist-plan",
-    type=click.Choice(list(WRIST_PLANS)),
-    default="camera",
-    show_default=True,
-    help="byogg: the Hannes wrist plan: the authors' IK for the forearm at the trigger (camera), or planned "
-    "for the forearm pose at the grasp, the user swinging but not rolling the forearm (forearm_swing).",
-)
-@click.option(
-    "--prefer-executable/--no-prefer-executable",
-    "prefer_executable",
-    default=True,
-    show_default=True,
-    help="byogg: at the trigger, prefer a grasp on the same spot that the hand executes as planned (not mirrored by the right-hand rule).",
-)
-@click.option(
-    "--grasps-see-the-hand/--grasps-see-the-gripper",
-    "grasps_see_the_hand",
-    default=False,
-    show_default=True,
-    help="byogg with antipodal grasps: also keep the simulated hand's open envelope off the table, or only the "
-    "generator's Panda box gripper (as Contact-GraspNet does).",
-)
-@click.option(
-    "--user-corrects-depth/--user-follows-the-grasp",
-    "user_corrects_depth",
-    default=True,
-    show_default=True,
-    help="byogg: the user wraps the hand onto the selected grasp as it lies on the real object they see (its "
-    "centre moved along its viewing ray to the true depth), or onto the grasp where the estimated depth put it.",
-)
-@click.option(
-    "--seed", type=int, default=0, show_default=True, help="Study seed (scenes, subjects, reaches)."
-)
+@click.option("--odometry", default=None, help="byogg: odometry (pipeline.odometry.name); default anchored.")
 @click.option(
     "--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True, help="Output folder."
 )
-@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Processes.")
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Processes (study.workers; default 2); the rows do not depend on it.",
+)
 @click.option(
     "--video", "videos", multiple=True, type=int, help="Trial number to record (mp4 + PNG strip); repeatable."
 )
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def trials_cmd(
-    method: str,
+    config_path: Path | None,
+    overrides: tuple[str, ...],
+    method: str | None,
+    subjects: int | None,
+    trials_per_object: int | None,
+    objects: tuple[str, ...],
+    seed: int | None,
     depth: str | None,
     grasps: str | None,
     odometry: str | None,
-    config_path: Path | None,
-    subjects: int,
-    trials_per_object: int,
-    objects: tuple[str, ...],
-    clutter: int,
-    max_attempts: int,
-    byogg_retry: str,
-    ssc_retry: str,
-    grasp_attempts: int,
-    search_every_frames: int,
-    right_hand_fold: bool,
-    wrist_plan: str,
-    prefer_executable: bool,
-    grasps_see_the_hand: bool,
-    user_corrects_depth: bool,
-    seed: int,
     out: Path,
-    workers: int,
+    workers: int | None,
     videos: tuple[int, ...],
     no_progress: bool,
 ) -> None:
-    """Run simulated user trials and write OUT/trials.csv (trial,subject,object,method,outcome,total_time_s,
-    start_s,stop_s, then components and failure reasons), OUT/config.json and OUT/parts/ (per trial)."""
-    from byogg.eval.trials import read_trials, summary_table
-    from byogg.sim.objects import PAPER_OBJECTS
-    from byogg.sim.trials import TrialConfig, run_trials
+    """Run simulated user trials. OUT gets trials.csv (a row per trial: trial, subject, object, method,
+    outcome, total_time_s, start_s, stop_s, then the components, failure reasons and what the trial did),
+    config.toml (the whole resolved study: --config OUT/config.toml reproduces its rows) and parts/ (a file
+    per trial: a stopped study resumes).
 
-    names = _names(objects) or PAPER_OBJECTS
-    stages = _trial_components(config_path, {"depth": depth, "grasps": grasps, "odometry": odometry})
-    cfg = TrialConfig(
-        method=method,
-        objects=names,
-        n_objects=clutter,
-        depth=stages["depth"].name,
-        grasps=stages["grasps"].name,
-        odometry=stages["odometry"].name,
-        depth_params=dict(stages["depth"].params),
-        grasps_params=dict(stages["grasps"].params),
-        odometry_params=dict(stages["odometry"].params),
-        max_attempts=max_attempts,
-        byogg_retry=byogg_retry,
-        ssc_retry=ssc_retry,
-        grasp_attempts=grasp_attempts,
-        search_every_frames=search_every_frames,
-        right_hand_fold_wps=right_hand_fold,
-        wrist_plan=wrist_plan,
-        prefer_executable=prefer_executable,
-        grasps_see_the_hand=grasps_see_the_hand,
-        user_corrects_depth=user_corrects_depth,
+    --method, --subjects and --trials-per-object are needed unless the --config file sets them. The
+    experiment switches are keys of the study config (docs/trials.md), set with --set, e.g.:
+
+    \b
+      study.clutter=3                       objects on the table, target included
+      trial.retry.max_attempts=1            attempts per trial (1..5; default 2)
+      trial.retry.byogg=rewrap              byogg's further attempt: retrigger (default) | rewrap
+      trial.retry.ssc=rewrap                SSC's further attempt: rereach (default) | rewrap
+      pipeline.grasp_attempts=1             clouds sampled from D0 at the trigger (default 3)
+      pipeline.search_every_frames=0        later approach frames tried as the reference (default 10; 0: off)
+      pipeline.prefer_executable=false      prefer grasps the hand executes as planned (default true)
+      pipeline.grasps_see_the_hand=true     antipodal keeps the simulated hand off the table (default false)
+      pipeline.hand.params.wrist_plan=forearm_swing   the Hannes wrist plan (default camera)
+      pipeline.depth.params.weights=PATH    e.g. your own tiny weights
+      trial.right_hand_fold_wps=false       the authors' right-hand rule (default true)
+      trial.byogg.user_corrects_depth=false the user wraps onto the grasp where D0 put it
+    """
+    check_out_dir(out)
+    flags = {
+        "method": method,
+        "subjects": subjects,
+        "trials_per_object": trials_per_object,
+        "objects": _names(objects) or None,
+        "seed": seed,
+        "workers": workers,
+    }
+    table = study_table_from_options(
+        config_path, flags, {"depth": depth, "grasps": grasps, "odometry": odometry}, overrides
     )
-    if method == "byogg":
-        from byogg.components import registries
-
-        regs = registries()
-        for stage, spec in stages.items():
-            regs[stage].create(
-                spec.name, **spec.params
-            )  # unknown names, bad weights fail here, before any trial
-    path, _ = run_trials(
-        cfg,
-        n_subjects=subjects,
-        trials_per_object=trials_per_object,
-        seed=seed,
-        out=out,
-        workers=workers,
-        progress=not no_progress and sys.stderr.isatty(),
-        video_trials=tuple(videos),
+    study = table["study"] if isinstance(table.get("study"), dict) else {}
+    for key, flag in (
+        ("method", "--method"),
+        ("subjects", "--subjects"),
+        ("trials_per_object", "--trials-per-object"),
+    ):
+        if key not in study:
+            raise click.UsageError(f"Missing option '{flag}' (or study.{key} in --config or --set).")
+    cfg = study_config_from_table(table)
+    if cfg.study.method == "byogg":
+        build_pipeline(cfg)  # unknown names, bad parameters or weights fail here, before any trial
+    path, _ = run_study(
+        cfg, out, progress=not no_progress and sys.stderr.isatty(), video_trials=tuple(videos)
     )
     for r in summary_table(read_trials(path)):
         click.echo(

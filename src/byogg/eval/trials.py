@@ -2,8 +2,8 @@
 
 Two input formats are read into the same :class:`Trial` records:
 
-* byogg's ``trials.csv`` (``byogg sim trials``): ``trial,subject,object,method,outcome,total_time_s,start_s,stop_s``
-  first, extra columns after; rows with a ``depth`` component are labelled ``"<method> (<depth>)"`` so that
+* byogg's ``trials.csv`` (``byogg sim trials``; the format: :mod:`byogg.io.trials_csv`):
+  ``trial,subject,object,method,outcome,total_time_s,start_s,stop_s`` first, extra columns after; rows with a ``depth`` component are labelled ``"<method> (<depth>)"`` so that
   runs with different depth models are compared side by side;
 * the authors' trial logger (``chrono``): ``Trial, Subject, Object, Outcome, Total Time, Start, Stop, Folder``
   (no method column: the method is given by the caller, default ``"unknown"``). ``Total Time`` is used
@@ -32,14 +32,17 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from byogg.errors import InputError
 from byogg.io.atomic import atomic_path
+from byogg.io.trials_csv import TRIALS_CSV_COLUMNS, read_csv_table
+from byogg.viz.trials import write_trials_figure
 
 __all__ = [
     "TRIALS_CSV_COLUMNS",
@@ -53,8 +56,6 @@ __all__ = [
     "TrialsAnalysis",
 ]
 
-TRIALS_CSV_COLUMNS = ("trial", "subject", "object", "method", "outcome", "total_time_s", "start_s", "stop_s")
-"""The columns byogg's ``trials.csv`` starts with, in this order (:mod:`byogg.sim.trials` writes them)."""
 _AUTHORS = ("trial", "subject", "object", "outcome", "total time", "start", "stop")
 _SUCCESS = {"success", "succeeded", "ok", "true", "1", "yes", "s"}
 _FAIL = {"fail", "failure", "failed", "false", "0", "no", "f"}
@@ -111,14 +112,9 @@ def read_trials(path: str | Path, *, method: str | None = None) -> list[Trial]:
         InputError: unreadable file, unknown header or bad outcome.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
-        raise InputError(f"{path}: empty file")
-    header = [h.strip().lower() for h in rows[0]]
+    raw_header, data = read_csv_table(path)
+    rows = [raw_header, *data]
+    header = [h.strip().lower() for h in raw_header]
     out: list[Trial] = []
     if all(c in header for c in TRIALS_CSV_COLUMNS):
         ix = {c: header.index(c) for c in TRIALS_CSV_COLUMNS}
@@ -257,8 +253,6 @@ def label_runs(trials: Sequence[Trial]) -> list[Trial]:
     than one file gets each file's run name in brackets (the folder of a ``trials.csv``, else the file's stem;
     the whole path where those coincide).
     """
-    from dataclasses import replace
-
     byogg = [t for t in trials if any(t.components)]
     extra = [k for k in (1, 2) if len({t.components[k] for t in byogg}) > 1]
 
@@ -290,7 +284,7 @@ def paired_comparison(trials: Sequence[Trial]) -> list[dict]:
     per-trial time difference (second minus first) over the trials both held. Labels without a seed (the
     authors' logs) are not paired.
     """
-    from scipy.stats import binomtest
+    from scipy.stats import binomtest  # here: scipy.stats takes 0.5 s to import, every CLI start would pay it
 
     runs: dict[str, dict[tuple[str, str, str], Trial]] = {}
     seeds: dict[str, set[str]] = {}
@@ -343,16 +337,76 @@ class TrialsAnalysis:
 
 
 def _natural(s: str) -> tuple:
-    import re
-
     return tuple(int(p) if p.isdigit() else p for p in re.split(r"(\d+)", s))
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list]) -> Path:
+    """A table written atomically (floats with 4 decimals, non-finite ones empty)."""
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(header)
+        for r in rows:
+            w.writerow(
+                [
+                    (f"{v:.4f}" if isinstance(v, float) and math.isfinite(v) else ("" if isinstance(v, float) else v))
+                    for v in r
+                ]
+            )
+    return path
+
+
+_SUMMARY_KEYS = [
+    "method",
+    "n_trials",
+    "n_success",
+    "gsr_overall",
+    "gsr_mean",
+    "gsr_std",
+    "agt_mean_s",
+    "agt_std_s",
+    "gsr_first_attempt",
+]
+
+
+def _fmt2(v: float) -> str:
+    return "-" if not math.isfinite(v) else f"{v:.2f}"
+
+
+def _summary_md(summ: list[dict], paired: list[dict]) -> list[str]:
+    """The lines of ``summary.md``: the summary table and, when there are pairs, the paired comparison."""
+    md = [
+        "| Method | Trials | GSR (mean +- std over subject x object) | AGT [s] (mean +- std, successes) "
+        "| GSR, first attempt |",
+        "|---|---|---|---|---|",
+    ]
+    for r in summ:
+        md.append(
+            f"| {r['method']} | {r['n_trials']} | {_fmt2(r['gsr_mean'])} +- {_fmt2(r['gsr_std'])} "
+            f"(overall {_fmt2(r['gsr_overall'])}) | {_fmt2(r['agt_mean_s'])} +- {_fmt2(r['agt_std_s'])} "
+            f"| {_fmt2(r['gsr_first_attempt'])} |"
+        )
+    if paired:
+        md += [
+            "",
+            "Paired (the same seed and trials; McNemar: exact two-sided test of the trials only one held; "
+            "time: median of B - A over the trials both held):",
+            "",
+            "| A | B | Trials | successes A / B | only A / only B | McNemar p | time B - A [s] |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for r in paired:
+            md.append(
+                f"| {r['a']} | {r['b']} | {r['n_trials']} | {r['a_successes']} / {r['b_successes']} | "
+                f"{r['only_a']} / {r['only_b']} | {r['mcnemar_p']:.3g} | {_fmt2(r['agt_diff_median_s'])} |"
+            )
+    return md
 
 
 def analyze_trials(
     paths: Sequence[str | Path], out: str | Path, *, method: str | None = None, plot: bool = True
 ) -> TrialsAnalysis:
-    """Read trial CSVs, write ``summary.csv``, ``summary.md``, ``per_object.csv``, ``per_subject.csv`` and
-    ``trials_gsr_agt.png`` into ``out``.
+    """Read trial CSVs, write ``summary.csv``, ``summary.md``, ``per_object.csv``, ``per_subject.csv``
+    (``paired.csv`` when runs pair up) and ``trials_gsr_agt.png`` into ``out``.
 
     Raises:
         InputError: no trials, or a file cannot be read.
@@ -370,79 +424,24 @@ def analyze_trials(
     po = group_stats(trials, "object")
     ps = group_stats(trials, "subject")
     files: dict[str, Path] = {}
-
-    def write_csv(name: str, header: list[str], rows: list[list]) -> Path:
-        p = out / name
-        with atomic_path(p) as tmp, tmp.open("w", newline="") as f:
-            w = csv.writer(f, lineterminator="\n")
-            w.writerow(header)
-            for r in rows:
-                w.writerow(
-                    [
-                        (
-                            f"{v:.4f}"
-                            if isinstance(v, float) and math.isfinite(v)
-                            else ("" if isinstance(v, float) else v)
-                        )
-                        for v in r
-                    ]
-                )
-        return p
-
-    keys = [
-        "method",
-        "n_trials",
-        "n_success",
-        "gsr_overall",
-        "gsr_mean",
-        "gsr_std",
-        "agt_mean_s",
-        "agt_std_s",
-        "gsr_first_attempt",
-    ]
-    files["summary_csv"] = write_csv("summary.csv", keys, [[r[k] for k in keys] for r in summ])
+    files["summary_csv"] = _write_csv(
+        out / "summary.csv", _SUMMARY_KEYS, [[r[k] for k in _SUMMARY_KEYS] for r in summ]
+    )
     for name, st, col in (("per_object.csv", po, "object"), ("per_subject.csv", ps, "subject")):
         rows = [
             [g, m, v["n"], v["successes"], v["gsr"], v["agt_mean"], v["agt_std"]]
             for (g, m), v in sorted(st.items(), key=lambda kv: (_natural(kv[0][0]), kv[0][1]))
         ]
-        files[name.replace(".csv", "")] = write_csv(
-            name, [col, "method", "n", "successes", "gsr", "agt_mean_s", "agt_std_s"], rows
-        )
-    fmt = lambda v: "-" if not math.isfinite(v) else f"{v:.2f}"  # noqa: E731
-    md = [
-        "| Method | Trials | GSR (mean +- std over subject x object) | AGT [s] (mean +- std, successes) "
-        "| GSR, first attempt |",
-        "|---|---|---|---|---|",
-    ]
-    for r in summ:
-        md.append(
-            f"| {r['method']} | {r['n_trials']} | {fmt(r['gsr_mean'])} +- {fmt(r['gsr_std'])} "
-            f"(overall {fmt(r['gsr_overall'])}) | {fmt(r['agt_mean_s'])} +- {fmt(r['agt_std_s'])} "
-            f"| {fmt(r['gsr_first_attempt'])} |"
+        files[name.replace(".csv", "")] = _write_csv(
+            out / name, [col, "method", "n", "successes", "gsr", "agt_mean_s", "agt_std_s"], rows
         )
     if paired:
         pk = list(paired[0])
-        files["paired_csv"] = write_csv("paired.csv", pk, [[r[k] for k in pk] for r in paired])
-        md += [
-            "",
-            "Paired (the same seed and trials; McNemar: exact two-sided test of the trials only one held; "
-            "time: median of B - A over the trials both held):",
-            "",
-            "| A | B | Trials | successes A / B | only A / only B | McNemar p | time B - A [s] |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for r in paired:
-            md.append(
-                f"| {r['a']} | {r['b']} | {r['n_trials']} | {r['a_successes']} / {r['b_successes']} | "
-                f"{r['only_a']} / {r['only_b']} | {r['mcnemar_p']:.3g} | {fmt(r['agt_diff_median_s'])} |"
-            )
+        files["paired_csv"] = _write_csv(out / "paired.csv", pk, [[r[k] for k in pk] for r in paired])
     p = out / "summary.md"
-    p.write_text("\n".join(md) + "\n")
+    p.write_text("\n".join(_summary_md(summ, paired)) + "\n")
     files["summary_md"] = p
     if plot:
-        from byogg.viz.trials import write_trials_figure
-
         methods = list(dict.fromkeys(t.method for t in trials))
         objects = sorted(dict.fromkeys(t.object for t in trials), key=_natural)
         subjects = sorted(dict.fromkeys(t.subject for t in trials), key=_natural)

@@ -6,7 +6,7 @@ negative / close), the firmware turns the envelope above an onset threshold into
 A switch to the next DoF is
 
 * ``cc``: a co-contraction recognised by the detector the shared-autonomy user triggers with, with the
-  same settings (:class:`byogg.control.emg.CoContractionDetector`, ``TrialConfig.cocontraction``; by
+  same settings (:class:`byogg.control.emg.CoContractionDetector`, the study's ``trial.cocontraction``; by
   default the authors' rule, both channels above 2.5 in one sample, no hold, 1 s refractory); an
   under-shooting channel (the subject's leak probability) is a missed switch, noticed at the visual
   check and repeated; during strong single-channel use an unintended co-contraction (the subject's
@@ -32,9 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from byogg.control.emg import CoContractionConfig, CoContractionDetector, check_positive
-from byogg.errors import ConfigError
+from byogg.control.emg import CoContractionConfig, CoContractionDetector
 from byogg.sim.users import EMG_RATE_HZ, EmgSynth, SubjectModel
+from byogg.validate import check_one_of, check_positive, check_range
 
 __all__ = ["SSC_METHODS", "SscConfig", "SscLog", "SscUser", "DOF_CYCLE"]
 
@@ -44,7 +44,7 @@ DOF_CYCLE = ("hand", "wps", "wfe")
 
 @dataclass(frozen=True)
 class SscConfig:
-    """The SSC firmware and switch parameters.
+    """The SSC firmware, switch and user parameters.
 
     Attributes:
         switch: ``"cc"`` (co-contraction) or ``"button"``.
@@ -56,6 +56,8 @@ class SscConfig:
         button_miss_prob: probability that a press is not registered.
         cc_retry_s: pause before repeating a missed co-contraction.
         max_dof_s: give up adjusting one DoF after this long (counts as done, the error is kept).
+        reach_fraction: the user stops the reach at this fraction of the path (the wrist adjustments happen
+            clear of the object; used by the trials, :mod:`byogg.sim.trials.ssc_trial`).
     """
 
     switch: str = "cc"
@@ -67,10 +69,10 @@ class SscConfig:
     button_miss_prob: float = 0.02
     cc_retry_s: float = 0.4
     max_dof_s: float = 15.0
+    reach_fraction: float = 0.7
 
     def __post_init__(self) -> None:
-        if self.switch not in ("cc", "button"):
-            raise ConfigError(f"ssc.switch: expected 'cc' or 'button', got {self.switch!r}")
+        check_one_of("ssc.switch", self.switch, ("cc", "button"))
         for name in (
             "onset_frac",
             "wrist_speed_dps",
@@ -81,8 +83,8 @@ class SscConfig:
             "max_dof_s",
         ):
             check_positive(f"ssc.{name}", getattr(self, name))
-        if not 0 <= self.button_miss_prob < 1:
-            raise ConfigError(f"ssc.button_miss_prob: expected in [0, 1), got {self.button_miss_prob}")
+        check_range("ssc.button_miss_prob", self.button_miss_prob, 0.0, 1.0, hi_open=True)
+        check_range("ssc.reach_fraction", self.reach_fraction, 0.2, 1.0)
 
 
 @dataclass

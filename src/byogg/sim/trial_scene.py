@@ -85,65 +85,78 @@ def build_trial_scene(
     Raises:
         ConfigError: no valid scene in ``cfg.max_tries`` draws.
     """
-    mj = require_package("mujoco", "sim")
     cfg = replace(cfg, target_upright=True)
     K = intrinsics
     size = (max(K.width_px, OBSERVER_K.width_px), max(K.height_px, OBSERVER_K.height_px))
     reason = ""
     for _attempt in range(cfg.max_tries):
-        models = [make_object(nm) for nm in _choose_objects(cfg, rng, n_objects, target)]
-        sx, sy = rng.uniform(*cfg.table_size_x_m), rng.uniform(*cfg.table_size_y_m)
-        top_z = rng.uniform(*cfg.table_height_m)
-        placements = _place(models, cfg, rng, (sx, sy), top_z)
-        spec, info = _new_spec(cfg, rng, size)
-        # grasping: elliptic friction cones with a high impedance ratio (no creep of held objects)
-        spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
-        spec.option.impratio = 10.0
-        structure, room, kinds = _add_structure(spec, cfg, rng, sx, sy, top_z)
-        centre = np.array([0.0, placements[0][3][1], top_z])
-        _add_lights(spec, rng, centre)
-        obs = spec.worldbody.add_camera(name="observer", pos=[0.75, placements[0][3][1] - 0.75, top_z + 0.55])
-        obs.mode = mj.mjtCamLight.mjCAMLIGHT_TARGETBODY
-        obj_tex = _add_objects(spec, cfg, rng, placements)
-        obs.targetbody = "obj0"
-        for key, val in camera_intrinsic_attributes(OBSERVER_K).items():
-            setattr(obs, key, val)
-        add_hannes(spec, hand.config, hand_cfg, K)
-        model = spec.compile()
-        data = mj.MjData(model)
-        sim = SimHannes(model, data, hand, hand_cfg)
-        steps = _settle_objects(model, data, cfg)
-        geom_label, geom_class, objs, fell = _label_objects(model, data, structure, placements, top_z, sx, sy)
-        ok = fell is None
-        if fell is not None:
-            reason = fell
-        scene = Scene(
-            model=model,
-            data=data,
-            objects=objs,
-            table_top_z_m=float(top_z),
-            table_size_m=(float(sx), float(sy)),
-            camera_id=sim.cam_id,
-            geom_label=geom_label,
-            geom_class=geom_class,
-            info={
-                "room": room,
-                "textures": kinds,
-                "object_textures": obj_tex,
-                "lights": _lights_info(model),
-                "settle_steps": steps,
-                **info,
-            },
-        )
-        if ok:
-            pen = _max_object_penetration(model, data, sim)
-            if pen > cfg.max_penetration_m:
-                ok = False
-                reason = f"contact penetration {pen * 1000:.1f} mm"
-        if ok:
+        scene, sim, rejected = _draw_scene(cfg, rng, K, size, target, n_objects, hand, hand_cfg)
+        if rejected is None:
             return scene, sim
+        reason = rejected
         log.debug("trial scene rejected: %s", reason)
     raise ConfigError(f"trial scene: no valid scene in {cfg.max_tries} draws (last: {reason})")
+
+
+def _draw_scene(
+    cfg: SceneConfig,
+    rng: np.random.Generator,
+    K: Intrinsics,
+    size: tuple[int, int],
+    target: str,
+    n_objects: int,
+    hand: HannesHand,
+    hand_cfg: HannesMjcfConfig,
+) -> tuple[Scene, SimHannes, str | None]:
+    """One draw of :func:`build_trial_scene`: ``(scene, sim_hand, why it is rejected; None: accepted)``."""
+    mj = require_package("mujoco", "sim")
+    models = [make_object(nm) for nm in _choose_objects(cfg, rng, n_objects, target)]
+    sx, sy = rng.uniform(*cfg.table_size_x_m), rng.uniform(*cfg.table_size_y_m)
+    top_z = rng.uniform(*cfg.table_height_m)
+    placements = _place(models, cfg, rng, (sx, sy), top_z)
+    spec, info = _new_spec(cfg, rng, size)
+    # grasping: elliptic friction cones with a high impedance ratio (no creep of held objects)
+    spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 10.0
+    structure, room, kinds = _add_structure(spec, cfg, rng, sx, sy, top_z)
+    centre = np.array([0.0, placements[0][3][1], top_z])
+    _add_lights(spec, rng, centre)
+    obs = spec.worldbody.add_camera(name="observer", pos=[0.75, placements[0][3][1] - 0.75, top_z + 0.55])
+    obs.mode = mj.mjtCamLight.mjCAMLIGHT_TARGETBODY
+    obj_tex = _add_objects(spec, cfg, rng, placements)
+    obs.targetbody = "obj0"
+    for key, val in camera_intrinsic_attributes(OBSERVER_K).items():
+        setattr(obs, key, val)
+    add_hannes(spec, hand.config, hand_cfg, K)
+    model = spec.compile()
+    data = mj.MjData(model)
+    sim = SimHannes(model, data, hand, hand_cfg)
+    steps = _settle_objects(model, data, cfg)
+    geom_label, geom_class, objs, fell = _label_objects(model, data, structure, placements, top_z, sx, sy)
+    scene = Scene(
+        model=model,
+        data=data,
+        objects=objs,
+        table_top_z_m=float(top_z),
+        table_size_m=(float(sx), float(sy)),
+        camera_id=sim.cam_id,
+        geom_label=geom_label,
+        geom_class=geom_class,
+        info={
+            "room": room,
+            "textures": kinds,
+            "object_textures": obj_tex,
+            "lights": _lights_info(model),
+            "settle_steps": steps,
+            **info,
+        },
+    )
+    if fell is not None:
+        return scene, sim, fell
+    pen = _max_object_penetration(model, data, sim)
+    if pen > cfg.max_penetration_m:
+        return scene, sim, f"contact penetration {pen * 1000:.1f} mm"
+    return scene, sim, None
 
 
 def _max_object_penetration(model, data, sim: SimHannes) -> float:
