@@ -18,7 +18,7 @@ import pytest
 import tomllib
 
 from byogg.cogload.ivt import IVTFilter, IVTResult
-from byogg.components import all_registries
+from byogg.components import all_registries, component_params
 from byogg.control import TriggerDetector
 from byogg.depth.base import DepthEstimator
 from byogg.errors import ConfigError, MissingDependencyError, WeightsError
@@ -30,7 +30,7 @@ from byogg.io.sequence import open_sequence
 from byogg.io.toml import to_table, toml_text
 from byogg.odometry.base import Odometry
 from byogg.pointcloud import depth_to_cloud
-from byogg.run.config import component_params
+from byogg.registry import Registry
 from byogg.types import DepthMap, GraspSet, HandCommand, OdometryResult
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -275,3 +275,24 @@ def test_every_component_is_run_or_says_why_not():
 @pytest.mark.parametrize("stage, name", sorted(RUN), ids=_ids(sorted(RUN)))
 def test_cheap_components_run_on_a_synthetic_input(stage, name, frames):
     RUN[(stage, name)](REGISTRIES[stage].create(name), frames)
+
+
+def test_component_params_types_toml_values_like_the_config():
+    @dataclasses.dataclass(frozen=True)
+    class Inner:
+        a: float = 1.0
+        b: float = 2.0
+
+    @dataclasses.dataclass(frozen=True)
+    class Outer:
+        inner: Inner = dataclasses.field(default_factory=lambda: Inner(b=5.0))
+        xs: tuple = (1, 2)
+
+    reg = Registry("toy")
+    reg.register("t", config=Outer)(lambda cfg: cfg)
+    params = component_params(reg, "t", {"inner": {"a": 3.0}, "xs": [[4, 5], [6]]})
+    assert params == {"inner": Inner(a=3.0, b=5.0), "xs": ((4, 5), (6,))}  # the field's default, with a set
+    with pytest.raises(ConfigError, match=r"Inner: unknown key\(s\) \['c'\]"):
+        component_params(reg, "t", {"inner": {"c": 1}})
+    with pytest.raises(ConfigError, match=r"toy.t: unknown parameter\(s\) \['ys'\]"):
+        component_params(reg, "t", {"ys": 1})

@@ -37,13 +37,12 @@ resolved to its config dataclass's defaults: a run writes it as ``OUT/config.tom
 from __future__ import annotations
 
 import copy
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from byogg.components import registries
+from byogg.components import component_params, registries
 from byogg.control import TRIGGER, ControllerConfig
 from byogg.errors import ConfigError
 from byogg.io.toml import apply_overrides, dataclass_from_table, read_toml, to_table
@@ -57,7 +56,6 @@ __all__ = [
     "PIPELINE_STAGES",
     "RunConfig",
     "TriggerSpec",
-    "component_params",
     "load_run_config",
     "override_components",
     "resolved_params",
@@ -100,44 +98,6 @@ class RunConfig:
     pipeline: PipelineConfig = field(default_factory=PipelineConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     trigger: TriggerSpec = field(default_factory=TriggerSpec)
-
-
-def _field_default(f: dataclasses.Field) -> Any:
-    if f.default is not dataclasses.MISSING:
-        return f.default
-    if f.default_factory is not dataclasses.MISSING:
-        return f.default_factory()
-    return None
-
-
-def _from_toml(value: Any, default: Any) -> Any:
-    """A TOML value as the config expects it: arrays become tuples, a table a nested dataclass like ``default``."""
-    if isinstance(value, list):
-        return tuple(_from_toml(v, None) for v in value)
-    if isinstance(value, dict) and dataclasses.is_dataclass(default) and not isinstance(default, type):
-        defaults = {f.name: _field_default(f) for f in dataclasses.fields(default)}
-        unknown = sorted(set(value) - set(defaults))
-        if unknown:
-            raise ConfigError(f"{type(default).__name__}: unknown key(s) {unknown}; valid: {sorted(defaults)}")
-        return type(default)(**{k: _from_toml(v, defaults[k]) for k, v in value.items()})
-    return value
-
-
-def component_params(registry: Registry, name: str, params: Mapping[str, Any]) -> dict[str, Any]:
-    """``params`` of component ``name`` (a TOML table) as Python values its config takes, checked.
-
-    Arrays become tuples and tables of a nested config dataclass that dataclass; the config is built once
-    (:meth:`Registry.make_config`), so unknown names and parameters, and bad values, fail here.
-
-    Raises:
-        UnknownComponentError: ``name`` is not registered (listing the valid names).
-        ConfigError: an unknown parameter, or a value the config rejects.
-    """
-    cls = registry.get_config_cls(name)
-    defaults = {f.name: _field_default(f) for f in dataclasses.fields(cls)} if cls is not None else {}
-    out = {k: _from_toml(v, defaults.get(k)) for k, v in params.items()}
-    registry.make_config(name, out)
-    return out
 
 
 def resolved_params(registry: Registry, name: str, params: Mapping[str, Any]) -> dict[str, Any]:
