@@ -55,7 +55,7 @@ class CalibrationError(InputError):
 
 
 class SequenceError(InputError):
-    """A sequence directory or video does not follow the input contract (DESIGN.md §3)."""
+    """A sequence directory or video does not follow the input contract (docs/design.md §5)."""
 
 
 class UnknownComponentError(ByoggError, LookupError):

@@ -3,25 +3,21 @@
 Known errors (:class:`byogg.errors.ByoggError`) print one line and exit with code 2 (bad input,
 configuration or usage) or 1 (anything else byogg raised on purpose); unknown exceptions show
 the full traceback.
+
+The subcommands load lazily: ``byogg --help`` and ``byogg list`` import only the command they
+run (the grasp generator's scipy alone costs about a second of start-up on a laptop CPU). Each
+entry of :data:`COMMANDS` names the module of one command and its one-line help.
 """
 
 from __future__ import annotations
 
+import importlib
 import logging
 import sys
 
 import click
 
 from byogg import __version__
-from byogg.cli.analyze_cmd import analyze
-from byogg.cli.demo_cmd import demo_cmd
-from byogg.cli.depth_cmd import depth_cmd
-from byogg.cli.eval_cmd import eval_group
-from byogg.cli.list_cmd import list_cmd
-from byogg.cli.run_cmd import run_cmd
-from byogg.cli.sim_cmd import sim_group
-from byogg.cli.synth import synth
-from byogg.cli.train_cmd import train_group
 from byogg.errors import (
     ByoggError,
     ConfigError,
@@ -34,7 +30,38 @@ from byogg.errors import (
 _USAGE_ERRORS = (ConfigError, InputError, UnknownComponentError, MissingDependencyError, WeightsError)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+# name -> ("module:attribute", one-line help shown by ``byogg --help`` without importing the module)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "analyze": ("byogg.cli.analyze_cmd:analyze", "Analyses of recorded studies: cognitive load, trial results."),
+    "demo": ("byogg.cli.demo_cmd:demo_cmd", "The main job: synthesise a sequence and run the whole pipeline."),
+    "depth": ("byogg.cli.depth_cmd:depth_cmd", "Metric depth PNGs for a folder of RGB images."),
+    "eval": ("byogg.cli.eval_cmd:eval_group", "Evaluate the pipeline or a depth model against ground truth."),
+    "list": ("byogg.cli.list_cmd:list_cmd", "Registered components, the extras they need, their defaults."),
+    "run": ("byogg.cli.run_cmd:run_cmd", "Replay a sequence (folder or video) and write the run outputs."),
+    "sim": ("byogg.cli.sim_cmd:sim_group", "Closed-loop simulations with the Hannes hand in MuJoCo."),
+    "synth": ("byogg.cli.synth:synth", "Synthetic data: approach sequences, RGB + metric depth pairs."),
+    "train": ("byogg.cli.train_cmd:train_group", "Train, export and import depth networks."),
+}
+
+
+class LazyGroup(click.Group):
+    """A click group whose subcommands are imported when run (or asked for their own help)."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in COMMANDS:
+            return None
+        module, attr = COMMANDS[cmd_name][0].split(":")
+        return getattr(importlib.import_module(module), attr)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        with formatter.section("Commands"):
+            formatter.write_dl([(name, COMMANDS[name][1]) for name in self.list_commands(ctx)])
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="byogg")
 @click.option("-v", "--verbose", count=True, help="More log output (-v info, -vv debug).")
 def cli(verbose: int) -> None:
@@ -42,20 +69,6 @@ def cli(verbose: int) -> None:
     grasp generator, visual odometry, Hannes wrist/finger mapping)."""
     level = logging.WARNING if verbose == 0 else (logging.INFO if verbose == 1 else logging.DEBUG)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
-
-
-for _command in (
-    analyze,
-    demo_cmd,
-    depth_cmd,
-    eval_group,
-    list_cmd,
-    run_cmd,
-    sim_group,
-    synth,
-    train_group,
-):
-    cli.add_command(_command)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,6 +1,6 @@
 """Pure-numpy geometry: SE(3)/SO(3) helpers and the pinhole camera.
 
-Conventions (DESIGN.md §2): metres and radians; OpenCV camera frame (x right, y down,
+Conventions (docs/design.md §4): metres and radians; OpenCV camera frame (x right, y down,
 z forward); ``T_a_b`` (4, 4) maps b-coordinates to a-coordinates with column vectors,
 ``p_a = T_a_b @ p_b``; quaternions in files are ``xyzw`` (TUM).
 """

@@ -338,7 +338,7 @@ class SimulatedGlasses3:
         return True
 
 
-@GAZE_RECORDER.register("tobii_glasses3", config=TobiiGlasses3Config, extra="hw",
+@GAZE_RECORDER.register("tobii_glasses3", config=TobiiGlasses3Config,
                         summary="Tobii Pro Glasses 3 recorder over its REST API (standard library only)")
 def _make_glasses(cfg: TobiiGlasses3Config) -> TobiiGlasses3:
     return TobiiGlasses3(cfg)

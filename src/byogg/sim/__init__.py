@@ -1,6 +1,6 @@
 """Synthetic worlds: procedural MuJoCo tabletops, eye-in-hand approach sequences, the SynV2 depth dataset.
 
-Modules (MuJoCo and trimesh come with the ``sim`` extra; nothing heavy is imported here):
+Modules (MuJoCo comes with the ``sim`` extra; nothing heavy is imported here):
 
 * :mod:`byogg.sim.objects`: procedural YCB-like meshes with real dimensions, the catalogue and its
   known / unknown split (the paper's known: mustard bottle, baseball, mug; unknown: small box, spray bottle).
