@@ -45,3 +45,9 @@ def test_errors():
         r.register("echo")(lambda cfg: None)
     with pytest.raises(RegistryError, match="snake case"):
         r.register("Bad Name")
+    r.unregister("echo")
+    assert "echo" not in r.names()
+    with pytest.raises(UnknownComponentError, match="echo"):
+        r.unregister("echo")
+    r.register("echo")(lambda cfg: "again")
+    assert r.create("echo") == "again"

@@ -98,6 +98,15 @@ class Registry(Generic[T]):
             if ep.name not in self._entries:
                 ep.load()  # the plugin module registers itself on import
 
+    def unregister(self, name: str) -> None:
+        """Remove ``name`` (to register another factory under it, or to undo a registration in a test).
+
+        Raises:
+            UnknownComponentError: ``name`` is not registered.
+        """
+        self.entry(name)
+        del self._entries[name]
+
     def names(self) -> list[str]:
         """Registered names, sorted."""
         self._load_plugins()

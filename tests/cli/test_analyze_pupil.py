@@ -5,6 +5,7 @@ import gzip
 import json
 from collections import defaultdict
 
+import click
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -176,7 +177,8 @@ def test_nothing_analysable_is_an_error(tmp_path):
 def test_group_is_registered_and_extensible():
     from byogg.cli.main import cli, main
 
-    assert "analyze" in cli.commands and "pupil" in cli.commands["analyze"].commands
+    group = cli.get_command(click.Context(cli), "analyze")
+    assert group is not None and "pupil" in group.commands
     res = CliRunner().invoke(cli, ["analyze", "pupil", "--help"])
     assert res.exit_code == 0 and "--baseline" in res.output and "--velocity-threshold-degps" in res.output
     assert main(["analyze", "pupil", "--trials", "/nonexistent/trials.csv", "--out", "/tmp/x"]) == 2

@@ -57,15 +57,17 @@ class MinimalHand:
         return self._hannes.map_grasp(grasp, T_world_cam)
 
 
-def _register() -> None:
+@pytest.fixture(autouse=True, scope="module")
+def _test_components():
+    """The test's components, registered for this module only (the registries are process-wide)."""
     regs = registries()
-    if "test_buggy" not in regs["grasps"].names():
-        regs["grasps"].register("test_buggy")(lambda cfg: _Raises(TypeError("a bug in generate")))
-        regs["grasps"].register("test_refusing")(lambda cfg: _Raises(InputError("cloud: expected points")))
-        regs["hand"].register("test_minimal_hand")(MinimalHand)
-
-
-_register()
+    regs["grasps"].register("test_buggy")(lambda cfg: _Raises(TypeError("a bug in generate")))
+    regs["grasps"].register("test_refusing")(lambda cfg: _Raises(InputError("cloud: expected points")))
+    regs["hand"].register("test_minimal_hand")(MinimalHand)
+    yield
+    regs["grasps"].unregister("test_buggy")
+    regs["grasps"].unregister("test_refusing")
+    regs["hand"].unregister("test_minimal_hand")
 
 
 def _study(grasps: str = "antipodal", hand: str = "hannes", **study) -> StudyConfig:
