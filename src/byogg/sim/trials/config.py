@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from byogg.components import registries
+from byogg.components import component_params, registries
 from byogg.control.emg import CoContractionConfig
 from byogg.errors import ConfigError
 from byogg.geometry.camera import HANNES_640x480, Intrinsics
@@ -185,8 +185,8 @@ class PipelineSettings:
                 fail(f"pipeline.{stage}", "a table with a 'name' and optional 'params'", spec)
             if not isinstance(spec.params, Mapping):
                 fail(f"pipeline.{stage}.params", "a table of parameters", spec.params)
-            cls = regs[stage].get_config_cls(spec.name)  # an unknown name fails here, listing the valid ones
-            params = _typed_params(cls, spec.params, f"pipeline.{stage}.params")
+            # an unknown name or parameter, or a bad value, fails here (naming the valid ones)
+            params = component_params(regs[stage], spec.name, spec.params)
             object.__setattr__(self, stage, StageSpec(spec.name, params))
         check_int("pipeline.grasp_attempts", self.grasp_attempts, min_value=1)
         check_int("pipeline.search_every_frames", self.search_every_frames, min_value=0)
@@ -414,27 +414,6 @@ def _tuples(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {k: _tuples(v) for k, v in value.items()}
     return value
-
-
-def _typed_params(cls: type | None, params: Mapping[str, Any], where: str) -> dict[str, Any]:
-    """A component's parameters with each table given for a field holding a dataclass (a nested config, e.g.
-    the antipodal gripper) made that dataclass: its default with the table's keys set."""
-    out = dict(params)
-    if cls is None:
-        return out
-    for f in dataclasses.fields(cls):
-        value = out.get(f.name)
-        if not isinstance(value, Mapping):
-            continue
-        if f.default is not dataclasses.MISSING:
-            default = f.default
-        elif f.default_factory is not dataclasses.MISSING:
-            default = f.default_factory()
-        else:
-            continue
-        if dataclasses.is_dataclass(default):
-            out[f.name] = _merged(default, value, f"{where}.{f.name}")
-    return out
 
 
 def _merged(current: Any, table: Any, where: str) -> Any:
