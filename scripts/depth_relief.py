@@ -9,7 +9,7 @@ For each image of a depth dataset (``byogg synth depth-dataset`` layout), at the
   median scale is corrected, over their true median height.
 
 Prints the median relief ratio (and IQR), the median per-image scale error ``|log(median gt / pred)|``
-and delta1 on table and on object pixels. docs/depth.md quotes its output for the shipped stages.
+and delta1 on table and on object pixels. docs/results/depth.md quotes its output for the shipped stages.
 
     python scripts/depth_relief.py runs/tiny_depth_s3/best.pt data/depth/test --limit 150
 """

@@ -6,7 +6,7 @@ tone curve, compression, post-processing, lens). For each perturbation the scrip
 sampled image of a depth dataset (``byogg synth depth-dataset`` layout) and prints delta1 and AbsRel over the
 valid band, pooled over the pixels as ``byogg eval depth`` does, and the median over the images of the median
 ``log(pred / gt)`` (the bias of the scale). The field of view is narrowed by a centre crop with the intrinsics
-cropped alike (a longer lens on the same sensor), the ground truth cropped with it. docs/depth.md quotes it.
+cropped alike (a longer lens on the same sensor), the ground truth cropped with it. docs/results/depth.md quotes it.
 
     python scripts/depth_robustness.py data/depth/test --model tiny --limit 100
     python scripts/depth_robustness.py data/depth/test --model tiny --weights runs/tiny_depth_s6/model.onnx

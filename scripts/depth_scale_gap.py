@@ -4,7 +4,7 @@ For the first ``--limit`` images of a ``byogg synth depth-dataset`` folder, at t
 estimator's defaults (flip averaging): delta1 of the prediction as it is, and after multiplying it by the image's
 median ratio gt / pred over the valid band (the scale a perfect per-image correction would apply). Run it on the
 training folder and on the test folder to see how well the network fits the scenes it saw against new ones
-(docs/depth.md, stages 8 and 9). It also splits the images by their median true depth and prints, per bin, the
+(docs/results/depth.md, stages 8 and 9). It also splits the images by their median true depth and prints, per bin, the
 median per-image scale error and its median sign (bias: log(gt / pred) < 0 means predicted too far). Core install
 only (onnxruntime):
 

@@ -225,7 +225,7 @@ def train_export_cmd(
             _data_command(saved["data"].get("val", ""), "val"),
         ],
         "train_command": "byogg train depth --data DATA/train --val DATA/val --config CONFIG --out RUN "
-        "(CONFIG = 'config' below; the shipped weights: configs/tiny_depth*.toml in stages, see docs/depth.md)",
+        "(CONFIG = 'config' below; the shipped weights: configs/history/*.toml then configs/tiny_depth_stage12.toml, as scripts/tiny_depth_recipe.sh runs them, see docs/depth.md)",
         "torch": state.get("torch"),
     }
     _record_init_chain(recipe, saved, load_checkpoint)

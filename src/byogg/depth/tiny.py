@@ -69,9 +69,8 @@ class TinyDepthConfig:
         max_depth_m: predictions above are invalid (the training data reaches 3 m).
         warmup: run the network once when created, so the first frame (the trigger frame) is not slow.
         flip_average: also predict the horizontally mirrored frame (principal point mirrored, as the training
-            flips) and average the two, in one batch of 2 (test-time augmentation). With the shipped weights:
-            delta1 0.794 -> 0.803 on the 400 unseen-object test images; 9.3 ms per 640x480 frame on 2 threads,
-            of which 4.4 ms is one un-flipped pass (docs/depth.md).
+            flips) and average the two, in one batch of 2 (test-time augmentation); its gain in delta1 and its
+            cost per frame are measured in docs/results/depth.md.
         guide_radius_px: refine the prediction resized to the frame with the guided filter, the frame's grey
             image as the guide, in windows of ``2 r + 1`` pixels (0: no refinement, plain bilinear resizing).
         guide_eps: the guided filter's regularisation (grey levels in [0, 1], squared): image contrasts well
