@@ -15,6 +15,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -127,7 +128,25 @@ def to_table(obj: Any) -> Any:
 def toml_text(table: Mapping[str, Any], *, header: str = "") -> str:
     """The TOML text of ``table`` (see :func:`to_table`), after ``header`` comment lines."""
     lines = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
-    return lines + tomli_w.dumps(to_table(table))
+    return lines + _inline_flat_arrays(tomli_w.dumps(to_table(table)))
+
+
+_FLAT_ARRAY = re.compile(r"\[\n((?:[ ]+[^\[\]{}\n]*,\n)*)[ ]*\]")
+
+
+def _inline_flat_arrays(text: str) -> str:
+    """tomli-w writes every array one item a line; an array of plain values reads better on one line.
+
+    Innermost arrays are joined first, then the arrays that held them; the document is parsed again to
+    check that it reads the same (else tomli-w's text is kept).
+    """
+    out = text
+    while True:
+        joined = _FLAT_ARRAY.sub(lambda m: "[" + ", ".join(v.strip().rstrip(",") for v in m.group(1).splitlines()) + "]", out)
+        if joined == out:
+            break
+        out = joined
+    return out if tomllib.loads(out) == tomllib.loads(text) else text
 
 
 def write_toml(path: str | Path, table: Mapping[str, Any], *, header: str = "") -> Path:

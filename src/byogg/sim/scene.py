@@ -49,7 +49,10 @@ from byogg.validate import check_int, check_one_of, check_pair, check_positive, 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 __all__ = ["SceneConfig", "SceneObject", "Scene", "build_scene", "randomise_lights", "randomise_materials",
-           "GROUP_STRUCTURE", "GROUP_OBJECT", "GROUP_TARGET", "CLASS_NONE", "CLASS_TABLE", "CLASS_ROOM", "CLASS_OBJECT"]
+           "GROUP_STRUCTURE", "GROUP_OBJECT", "GROUP_TARGET", "CLASS_NONE", "CLASS_TABLE", "CLASS_ROOM", "CLASS_OBJECT",
+           # the building steps of build_scene, shared with the trial scene (byogg.sim.trial_scene)
+           "add_lights", "add_objects", "add_structure", "choose_objects", "label_objects", "lights_info", "new_spec",
+           "place_objects", "settle_objects"]
 
 log = logging.getLogger(__name__)
 
@@ -236,7 +239,7 @@ def _yaw(angle: float) -> F64:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _choose_objects(cfg: SceneConfig, rng: np.random.Generator, n_objects: int, target: str | None) -> list[str]:
+def choose_objects(cfg: SceneConfig, rng: np.random.Generator, n_objects: int, target: str | None) -> list[str]:
     pool = cfg.object_pool()
     tpool = cfg.target_pool()
     t = target if target is not None else str(rng.choice(tpool))
@@ -246,7 +249,7 @@ def _choose_objects(cfg: SceneConfig, rng: np.random.Generator, n_objects: int, 
     return [t] + [str(p) for p in picks]
 
 
-def _place(models: list[ObjectModel], cfg: SceneConfig, rng: np.random.Generator, table_xy: tuple[float, float],
+def place_objects(models: list[ObjectModel], cfg: SceneConfig, rng: np.random.Generator, table_xy: tuple[float, float],
            top_z: float) -> list[tuple[ObjectModel, str, F64, F64]]:
     """Non-overlapping placements -> [(model, rest pose name, R_mj_obj, p_mj_obj)], target first.
 
@@ -327,7 +330,7 @@ def _light_params(rng: np.random.Generator, centre: F64, n_lights: int) -> list[
     return out
 
 
-def _new_spec(cfg: SceneConfig, rng: np.random.Generator, size_wh: tuple[int, int]) -> tuple:
+def new_spec(cfg: SceneConfig, rng: np.random.Generator, size_wh: tuple[int, int]) -> tuple:
     """An empty MjSpec with the physics and visual settings of every scene."""
     mj = load_mujoco()
     spec = mj.MjSpec()
@@ -350,7 +353,7 @@ def _new_spec(cfg: SceneConfig, rng: np.random.Generator, size_wh: tuple[int, in
     return spec, {"ambient": amb}
 
 
-def _add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, sy: float, top_z: float) -> tuple:
+def add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, sy: float, top_z: float) -> tuple:
     """Floor, four walls and a table with procedural textures -> (geom names with classes, room, texture kinds)."""
     mj = load_mujoco()
     S = cfg.structure_texture_px
@@ -398,7 +401,7 @@ def _add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, 
     return geoms, {"back_m": back, "side_m": side, "front_m": front}, kinds
 
 
-def _add_lights(spec, rng: np.random.Generator, centre: F64) -> None:
+def add_lights(spec, rng: np.random.Generator, centre: F64) -> None:
     mj = load_mujoco()
     for k, L in enumerate(_light_params(rng, centre, int(rng.integers(1, 4)))):
         li = spec.worldbody.add_light(name=f"light{k}", pos=L["pos"].tolist(), dir=L["dir"].tolist())
@@ -411,7 +414,7 @@ def _add_lights(spec, rng: np.random.Generator, centre: F64) -> None:
         li.exponent = float(L["exponent"])
 
 
-def _add_objects(spec, cfg: SceneConfig, rng: np.random.Generator, placements) -> list[dict]:
+def add_objects(spec, cfg: SceneConfig, rng: np.random.Generator, placements) -> list[dict]:
     """One free body per placed object: textured mesh parts that collide as their convex hulls."""
     mj = load_mujoco()
     info = []
@@ -444,7 +447,7 @@ def _add_objects(spec, cfg: SceneConfig, rng: np.random.Generator, placements) -
     return info
 
 
-def _settle(model, data, cfg: SceneConfig, dof_index: NDArray[np.int64] | None = None) -> int:
+def settle_objects(model, data, cfg: SceneConfig, dof_index: NDArray[np.int64] | None = None) -> int:
     """Step physics until every object is still (or ``settle_time_s``); returns the steps taken.
 
     ``dof_index`` (K, 6): the velocity entries of the K free bodies to watch (default: all of
@@ -490,29 +493,29 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
     last_reason = ""
     for attempt in range(cfg.max_tries):
         n = int(n_objects) if n_objects is not None else int(rng.integers(cfg.n_objects_min, cfg.n_objects_max + 1))
-        models = [make_object(nm) for nm in _choose_objects(cfg, rng, n, target)]
+        models = [make_object(nm) for nm in choose_objects(cfg, rng, n, target)]
         sx, sy = rng.uniform(*cfg.table_size_x_m), rng.uniform(*cfg.table_size_y_m)
         top_z = rng.uniform(*cfg.table_height_m)
-        placements = _place(models, cfg, rng, (sx, sy), top_z)
-        spec, info = _new_spec(cfg, rng, size_wh)
-        structure, room, tex_kinds = _add_structure(spec, cfg, rng, sx, sy, top_z)
-        _add_lights(spec, rng, np.array([0.0, placements[0][3][1], top_z]))
+        placements = place_objects(models, cfg, rng, (sx, sy), top_z)
+        spec, info = new_spec(cfg, rng, size_wh)
+        structure, room, tex_kinds = add_structure(spec, cfg, rng, sx, sy, top_z)
+        add_lights(spec, rng, np.array([0.0, placements[0][3][1], top_z]))
         cam = spec.worldbody.add_camera(name="eye", pos=[0, -sy / 2 - 0.3, top_z + 0.3])  # posed per frame
         for key, val in camera_intrinsic_attributes(K).items():
             setattr(cam, key, val)
-        obj_tex = _add_objects(spec, cfg, rng, placements)
+        obj_tex = add_objects(spec, cfg, rng, placements)
         model = spec.compile()
         data = load_mujoco().MjData(model)
-        steps = _settle(model, data, cfg)
+        steps = settle_objects(model, data, cfg)
         # ---- objects, labels, checks
-        geom_label, geom_class, objs, fell = _label_objects(model, data, structure, placements, top_z, sx, sy)
+        geom_label, geom_class, objs, fell = label_objects(model, data, structure, placements, top_z, sx, sy)
         ok = fell is None
         if fell is not None:
             last_reason = fell
         scene = Scene(model=model, data=data, objects=objs, table_top_z_m=float(top_z), table_size_m=(float(sx), float(sy)),
                       camera_id=int(model.camera("eye").id), geom_label=geom_label, geom_class=geom_class,
                       info={"room": room, "textures": tex_kinds, "object_textures": obj_tex,
-                            "lights": _lights_info(model), "settle_steps": steps, **info})
+                            "lights": lights_info(model), "settle_steps": steps, **info})
         if ok:
             pen = scene.max_penetration_m()
             if pen > cfg.max_penetration_m:
@@ -525,7 +528,7 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
     raise ConfigError(f"scene: no valid scene in {cfg.max_tries} draws (last: {last_reason})")
 
 
-def _label_objects(model, data, structure, placements, top_z: float, sx: float, sy: float):
+def label_objects(model, data, structure, placements, top_z: float, sx: float, sy: float):
     """Segmentation ids and classes of every geom, the settled :class:`SceneObject` s, and why the draw fails.
 
     Returns:
@@ -552,7 +555,7 @@ def _label_objects(model, data, structure, placements, top_z: float, sx: float, 
     return geom_label, geom_class, objs, reason
 
 
-def _lights_info(model) -> list[dict]:
+def lights_info(model) -> list[dict]:
     return [{"pos_mj": model.light_pos[i].tolist(), "dir_mj": model.light_dir[i].tolist(),
              "diffuse": model.light_diffuse[i].tolist(), "castshadow": bool(model.light_castshadow[i])}
             for i in range(model.nlight)]

@@ -25,15 +25,15 @@ from byogg.sim.render import camera_intrinsic_attributes
 from byogg.sim.scene import (
     Scene,
     SceneConfig,
-    _add_lights,
-    _add_objects,
-    _add_structure,
-    _choose_objects,
-    _label_objects,
-    _lights_info,
-    _new_spec,
-    _place,
-    _settle,
+    add_lights,
+    add_objects,
+    add_structure,
+    choose_objects,
+    label_objects,
+    lights_info,
+    new_spec,
+    place_objects,
+    settle_objects,
 )
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -55,7 +55,7 @@ def _settle_objects(model, data, cfg: SceneConfig) -> int:
         if model.jnt_type[j] == mj.mjtJoint.mjJNT_FREE and not model.joint(j).name.startswith("hannes_")
     ]
     idx = np.array([[a + k for k in range(6)] for a in free], dtype=np.int64).reshape(-1, 6)
-    return _settle(model, data, cfg, idx)
+    return settle_objects(model, data, cfg, idx)
 
 
 def build_trial_scene(
@@ -110,20 +110,20 @@ def _draw_scene(
 ) -> tuple[Scene, SimHannes, str | None]:
     """One draw of :func:`build_trial_scene`: ``(scene, sim_hand, why it is rejected; None: accepted)``."""
     mj = require_package("mujoco", "sim")
-    models = [make_object(nm) for nm in _choose_objects(cfg, rng, n_objects, target)]
+    models = [make_object(nm) for nm in choose_objects(cfg, rng, n_objects, target)]
     sx, sy = rng.uniform(*cfg.table_size_x_m), rng.uniform(*cfg.table_size_y_m)
     top_z = rng.uniform(*cfg.table_height_m)
-    placements = _place(models, cfg, rng, (sx, sy), top_z)
-    spec, info = _new_spec(cfg, rng, size)
+    placements = place_objects(models, cfg, rng, (sx, sy), top_z)
+    spec, info = new_spec(cfg, rng, size)
     # grasping: elliptic friction cones with a high impedance ratio (no creep of held objects)
     spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10.0
-    structure, room, kinds = _add_structure(spec, cfg, rng, sx, sy, top_z)
+    structure, room, kinds = add_structure(spec, cfg, rng, sx, sy, top_z)
     centre = np.array([0.0, placements[0][3][1], top_z])
-    _add_lights(spec, rng, centre)
+    add_lights(spec, rng, centre)
     obs = spec.worldbody.add_camera(name="observer", pos=[0.75, placements[0][3][1] - 0.75, top_z + 0.55])
     obs.mode = mj.mjtCamLight.mjCAMLIGHT_TARGETBODY
-    obj_tex = _add_objects(spec, cfg, rng, placements)
+    obj_tex = add_objects(spec, cfg, rng, placements)
     obs.targetbody = "obj0"
     for key, val in camera_intrinsic_attributes(OBSERVER_K).items():
         setattr(obs, key, val)
@@ -132,7 +132,7 @@ def _draw_scene(
     data = mj.MjData(model)
     sim = SimHannes(model, data, hand, hand_cfg)
     steps = _settle_objects(model, data, cfg)
-    geom_label, geom_class, objs, fell = _label_objects(model, data, structure, placements, top_z, sx, sy)
+    geom_label, geom_class, objs, fell = label_objects(model, data, structure, placements, top_z, sx, sy)
     scene = Scene(
         model=model,
         data=data,
@@ -146,7 +146,7 @@ def _draw_scene(
             "room": room,
             "textures": kinds,
             "object_textures": obj_tex,
-            "lights": _lights_info(model),
+            "lights": lights_info(model),
             "settle_steps": steps,
             **info,
         },
@@ -163,7 +163,7 @@ def _max_object_penetration(model, data, sim: SimHannes) -> float:
     worst = 0.0
     for i in range(data.ncon):
         c = data.contact[i]
-        if sim._geom_is_hand[int(c.geom1)] or sim._geom_is_hand[int(c.geom2)]:
+        if sim.is_hand_geom(int(c.geom1)) or sim.is_hand_geom(int(c.geom2)):
             continue
         worst = max(worst, -float(c.dist))
     return worst

@@ -112,6 +112,10 @@ class SimHannes:
         self.reset_joints()
 
     # ------------------------------------------------------------------ mapping
+    def is_hand_geom(self, geom_id: int) -> bool:
+        """Whether MuJoCo geom ``geom_id`` belongs to the hand (palm, fingers, thumb)."""
+        return bool(self._geom_is_hand[geom_id])
+
     def finger_angle_rad(self, fingers_cmd: float) -> float:
         """MCP angle (rad) of a finger command (clamped into ``fingers_cmd_limits`` first; piecewise linear
         through ``finger_knots``)."""

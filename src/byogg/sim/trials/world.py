@@ -137,8 +137,8 @@ class World:
             self.sim.reset_joints()
             mj.mj_forward(m, d)
             if any(
-                self.sim._geom_is_hand[int(d.contact[i].geom1)]
-                or self.sim._geom_is_hand[int(d.contact[i].geom2)]
+                self.sim.is_hand_geom(int(d.contact[i].geom1))
+                or self.sim.is_hand_geom(int(d.contact[i].geom2))
                 for i in range(d.ncon)
             ):
                 ok = False
