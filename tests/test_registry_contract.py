@@ -25,6 +25,7 @@ from byogg.errors import ConfigError, MissingDependencyError, WeightsError
 from byogg.grasp.base import GraspGenerator
 from byogg.hand.base import HandModel
 from byogg.hw.base import Prosthesis
+from byogg.hw.sources import CameraSource, EmgSource
 from byogg.hw.tobii_glasses import GazeRecorder
 from byogg.io.sequence import open_sequence
 from byogg.io.toml import to_table, toml_text
@@ -42,6 +43,8 @@ PROTOCOLS = {
     "hand": HandModel,
     "trigger": TriggerDetector,
     "prosthesis": Prosthesis,
+    "camera": CameraSource,
+    "emg": EmgSource,
     "gaze_recorder": GazeRecorder,
     "fixation_filter": IVTFilter,
 }
@@ -53,6 +56,8 @@ EXPECTED = {
     "hand": ["hannes"],
     "trigger": ["cocontraction", "double_peak", "manual", "open_hold"],
     "prosthesis": ["simulated"],
+    "camera": [],
+    "emg": [],
     "gaze_recorder": ["simulated", "tobii_glasses3"],
     "fixation_filter": ["ivt"],
 }

@@ -26,6 +26,7 @@ from byogg.errors import ConfigError
 from byogg.grasp.base import GRASP
 from byogg.hand.base import HAND
 from byogg.hw.base import PROSTHESIS
+from byogg.hw.sources import CAMERA, EMG
 from byogg.hw.tobii_glasses import GAZE_RECORDER
 from byogg.odometry.base import ODOMETRY
 from byogg.registry import Registry
@@ -50,12 +51,14 @@ def registries() -> dict[str, Registry]:
 
 
 def all_registries() -> dict[str, Registry]:
-    """Every registry of byogg: the pipeline's stages, the EMG start trigger, the prosthesis drivers,
-    the gaze recorders and the fixation filters (registry name -> registry)."""
+    """Every registry of byogg: the pipeline's stages, the EMG start trigger, the prosthesis drivers, the
+    live camera and EMG sources, the gaze recorders and the fixation filters (registry name -> registry)."""
     return {
         **registries(),
         "trigger": TRIGGER,
         "prosthesis": PROSTHESIS,
+        "camera": CAMERA,
+        "emg": EMG,
         "gaze_recorder": GAZE_RECORDER,
         "fixation_filter": FIXATION_FILTER,
     }

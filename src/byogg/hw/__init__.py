@@ -1,4 +1,5 @@
-"""Hardware: hand drivers behind the :class:`~byogg.hw.base.Prosthesis` protocol.
+"""Hardware: hand drivers behind :class:`~byogg.hw.base.Prosthesis`, live camera and EMG sources
+behind :class:`~byogg.hw.sources.CameraSource` and :class:`~byogg.hw.sources.EmgSource`.
 
 Imports only ``byogg.types``, ``byogg.errors``, ``byogg.geometry`` and ``byogg.registry``.
 Importing this package registers the ``simulated`` driver.
@@ -6,8 +7,15 @@ Importing this package registers the ``simulated`` driver.
 
 from byogg.hw.base import PROSTHESIS, THUMB_PRESHAPES, Prosthesis, ProsthesisState
 from byogg.hw.simulated import CommandRecord, SimulatedProsthesis, SimulatedProsthesisConfig
+from byogg.hw.sources import CAMERA, EMG, CameraSource, Clock, EmgSample, EmgSource
 
 __all__ = [
+    "CAMERA",
+    "EMG",
+    "CameraSource",
+    "Clock",
+    "EmgSample",
+    "EmgSource",
     "PROSTHESIS",
     "THUMB_PRESHAPES",
     "Prosthesis",
