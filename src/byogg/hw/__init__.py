@@ -5,6 +5,7 @@ Imports only ``byogg.types``, ``byogg.errors``, ``byogg.geometry`` and ``byogg.r
 Importing this package registers the ``simulated`` driver.
 """
 
+import byogg.hw.cameras  # noqa: F401  (registers the uvc, realsense and video cameras)
 from byogg.hw.base import PROSTHESIS, THUMB_PRESHAPES, Prosthesis, ProsthesisState
 from byogg.hw.simulated import CommandRecord, SimulatedProsthesis, SimulatedProsthesisConfig
 from byogg.hw.sources import CAMERA, EMG, CameraSource, Clock, EmgSample, EmgSource
