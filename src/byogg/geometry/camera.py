@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from byogg.errors import CalibrationError, ShapeError
 
-__all__ = ["Intrinsics", "HANNES_640x480", "D435_640x480"]
+__all__ = ["Intrinsics", "HANNES_640x480", "D435_640x480", "parse_intrinsics_text"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,3 +123,41 @@ class Intrinsics:
 # The authors' calibration files (src/cameras/calib/*.txt), for 640x480 images.
 HANNES_640x480 = Intrinsics(fx=609.6371, fy=608.7752, cx=323.7017, cy=247.6216, width_px=640, height_px=480)
 D435_640x480 = Intrinsics(fx=614.1330, fy=614.4792, cx=318.9093, cy=249.5451, width_px=640, height_px=480)
+
+
+def parse_intrinsics_text(text: str, where: str) -> tuple[tuple[float, float, float, float], tuple[int, int] | None]:
+    r"""Parse the text of an intrinsics file: line 1 ``fx fy cx cy`` (pixels), optional line 2 ``width height``.
+
+    ``#`` starts a comment and commas count as spaces. ``where`` names the file in the messages.
+
+    Returns:
+        ``((fx, fy, cx, cy), (width, height) or None)``.
+
+    Raises:
+        CalibrationError: no line 1, or a line that does not hold the numbers it must.
+
+    Example:
+        >>> parse_intrinsics_text("609.5 609.5 320 240  # hannes\n640 480\n", "K.txt")
+        ((609.5, 609.5, 320.0, 240.0), (640, 480))
+    """
+    lines = [ln.split("#")[0].replace(",", " ").strip() for ln in text.splitlines()]
+    lines = [ln for ln in lines if ln]
+    if not lines:
+        raise CalibrationError(f"{where}: empty intrinsics file (expected 'fx fy cx cy' on line 1)")
+    try:
+        vals = [float(x) for x in lines[0].split()]
+    except ValueError:
+        raise CalibrationError(f"{where}: line 1 must be four numbers 'fx fy cx cy', got {lines[0]!r}") from None
+    if len(vals) != 4:
+        raise CalibrationError(f"{where}: line 1 must be four numbers 'fx fy cx cy', got {len(vals)} values")
+    size: tuple[int, int] | None = None
+    if len(lines) > 1:
+        try:
+            wh = [float(x) for x in lines[1].split()]
+        except ValueError:
+            wh = []
+        if len(wh) != 2 or not all(v > 0 and v.is_integer() for v in wh):
+            raise CalibrationError(f"{where}: line 2 must be 'width height' (positive integers), got {lines[1]!r}")
+        size = (int(wh[0]), int(wh[1]))
+    fx, fy, cx, cy = vals
+    return (fx, fy, cx, cy), size

@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from byogg.errors import CalibrationError
-from byogg.geometry.camera import Intrinsics
+from byogg.geometry.camera import Intrinsics, parse_intrinsics_text
 
 __all__ = ["read_intrinsics", "write_intrinsics"]
 
@@ -28,25 +28,7 @@ def read_intrinsics(path: str | Path, size_wh: tuple[int, int] | None = None) ->
     path = Path(path)
     if not path.is_file():
         raise CalibrationError(f"{path}: intrinsics file not found (expected 'fx fy cx cy' on line 1)")
-    lines = [ln.split("#")[0].strip() for ln in path.read_text(errors="replace").splitlines()]
-    lines = [ln for ln in lines if ln]
-    if not lines:
-        raise CalibrationError(f"{path}: empty intrinsics file (expected 'fx fy cx cy' on line 1)")
-    try:
-        vals = [float(x) for x in lines[0].replace(",", " ").split()]
-    except ValueError:
-        raise CalibrationError(f"{path}: line 1 must be four numbers 'fx fy cx cy', got {lines[0]!r}") from None
-    if len(vals) != 4:
-        raise CalibrationError(f"{path}: line 1 must be four numbers 'fx fy cx cy', got {len(vals)} values")
-    file_size = None
-    if len(lines) > 1:
-        try:
-            wh = [int(float(x)) for x in lines[1].replace(",", " ").split()]
-        except ValueError:
-            raise CalibrationError(f"{path}: line 2 must be 'width height', got {lines[1]!r}") from None
-        if len(wh) != 2:
-            raise CalibrationError(f"{path}: line 2 must be 'width height', got {len(wh)} values")
-        file_size = (wh[0], wh[1])
+    (fx, fy, cx, cy), file_size = parse_intrinsics_text(path.read_text(errors="replace"), str(path))
     if file_size and size_wh and tuple(file_size) != tuple(size_wh):
         raise CalibrationError(
             f"{path}: intrinsics are for {file_size[0]}x{file_size[1]} images but the frames are {size_wh[0]}x{size_wh[1]}"
@@ -54,7 +36,6 @@ def read_intrinsics(path: str | Path, size_wh: tuple[int, int] | None = None) ->
     size = file_size or size_wh
     if size is None:
         raise CalibrationError(f"{path}: image size unknown (add 'width height' on line 2)")
-    fx, fy, cx, cy = vals
     try:
         return Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width_px=int(size[0]), height_px=int(size[1]))
     except CalibrationError as exc:

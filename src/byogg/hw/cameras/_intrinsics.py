@@ -1,7 +1,7 @@
 """Intrinsics files for the camera sources, checked against the size of the frames the camera delivers.
 
-The format is the one of the sequence contract's ``intrinsics.txt`` (the reader in
-``byogg.io.calibration``, which ``hw`` may not import): line 1 ``fx fy cx cy`` in pixels, optional
+The format is the one of the sequence contract's ``intrinsics.txt``, parsed by
+:func:`byogg.geometry.camera.parse_intrinsics_text` (as ``byogg.io.calibration`` does): line 1 ``fx fy cx cy`` in pixels, optional
 line 2 ``width height``; ``#`` starts a comment, commas count as spaces. Reading happens in two
 steps, so a bad file fails before a device is opened: :func:`read_intrinsics_file` parses it, and
 :meth:`IntrinsicsFile.for_frames` gives the :class:`~byogg.geometry.camera.Intrinsics` for the
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from byogg.errors import CalibrationError
-from byogg.geometry.camera import Intrinsics
+from byogg.geometry.camera import Intrinsics, parse_intrinsics_text
 
 __all__ = ["IntrinsicsFile", "read_intrinsics_file"]
 
@@ -71,24 +71,5 @@ def read_intrinsics_file(path: str | Path) -> IntrinsicsFile:
         text = path.read_text(errors="replace")
     except OSError as exc:
         raise CalibrationError(f"{path}: cannot read the intrinsics file ({exc.strerror})") from None
-    lines = [ln.split("#")[0].replace(",", " ").strip() for ln in text.splitlines()]
-    lines = [ln for ln in lines if ln]
-    if not lines:
-        raise CalibrationError(f"{path}: empty intrinsics file (expected 'fx fy cx cy' on line 1)")
-    try:
-        vals = [float(x) for x in lines[0].split()]
-    except ValueError:
-        raise CalibrationError(f"{path}: line 1 must be four numbers 'fx fy cx cy', got {lines[0]!r}") from None
-    if len(vals) != 4:
-        raise CalibrationError(f"{path}: line 1 must be four numbers 'fx fy cx cy', got {len(vals)} values")
-    size: tuple[int, int] | None = None
-    if len(lines) > 1:
-        try:
-            wh = [float(x) for x in lines[1].split()]
-        except ValueError:
-            wh = []
-        if len(wh) != 2 or not all(v > 0 and v.is_integer() for v in wh):
-            raise CalibrationError(f"{path}: line 2 must be 'width height' (positive integers), got {lines[1]!r}")
-        size = (int(wh[0]), int(wh[1]))
-    fx, fy, cx, cy = vals
+    (fx, fy, cx, cy), size = parse_intrinsics_text(text, str(path))
     return IntrinsicsFile(path=path, fx=fx, fy=fy, cx=cx, cy=cy, size_wh=size)
