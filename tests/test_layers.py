@@ -167,10 +167,26 @@ def _requirement_name(req: str) -> str:
     return re.split(r"[<>=!~;\[ ]", req, maxsplit=1)[0].strip()
 
 
+def _required_packages() -> set[str]:
+    """Top-level modules imported through ``require_package("module", extra)`` (the lazy import of an extra)."""
+    found = set()
+    for path in SRC.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (
+                isinstance(node, ast.Call)
+                and getattr(node.func, "id", getattr(node.func, "attr", None)) == "require_package"
+                and node.args
+                and isinstance(node.args[0], ast.Constant)
+                and isinstance(node.args[0].value, str)
+            ):
+                found.add(node.args[0].value.split(".")[0])
+    return found
+
+
 def test_every_extra_is_imported_by_byogg():
     """An extra (other than ``dev``) installs only packages that src/byogg imports."""
     _, imports = _graph()
-    imported = {i.target.split(".")[0] for imps in imports.values() for i in imps}
+    imported = {i.target.split(".")[0] for imps in imports.values() for i in imps} | _required_packages()
     unused = {}
     for extra, reqs in _pyproject()["project"]["optional-dependencies"].items():
         if extra == "dev":
