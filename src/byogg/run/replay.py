@@ -14,26 +14,21 @@ import logging
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-
 from byogg.control import TRIGGER, Controller, ControllerConfig, Outcome, RequestGrasps, TriggerDetector
 from byogg.errors import InputError
 from byogg.hw.simulated import SimulatedProsthesis
 from byogg.io.outputs import check_out_dir
 from byogg.io.sequence import Sequence, open_sequence
-from byogg.pipeline import Pipeline, Reference
+from byogg.pipeline import Pipeline
+from byogg.run.attempt import AttemptLog, approach_step, transitions_table
 from byogg.run.config import RunConfig, run_config_table
 from byogg.run.outputs import write_run
 from byogg.run.result import FramePose, RunResult
-from byogg.types import ControllerState, HandCommand, RgbFrame
+from byogg.types import ControllerState, RgbFrame
 
 __all__ = ["FramePose", "RunResult", "replay_sequence", "run_to_dir"]
 
 logger = logging.getLogger(__name__)
-
-
-def _percentile(x: list[float], q: float) -> float | None:
-    return float(np.percentile(x, q)) if x else None
 
 
 def _check_trigger(seq: Sequence, trigger: str, trigger_frame: int, emg_detector: TriggerDetector | None) -> None:
@@ -60,16 +55,7 @@ class _Replay:
         self.hand = SimulatedProsthesis(clock=lambda: float(self.ctl.now_s or 0.0))
         self.ctl = Controller(self.hand, cfg, trigger=emg_detector,
                               on_action=lambda a: self.requested.append(a) if isinstance(a, RequestGrasps) else None)
-        self.poses: list[FramePose] = []
-        self.track_ms: list[float] = []
-        self.mapping_ms: float | None = None
-        self.reference: Reference | None = None
-        self.trig_idx: int | None = None
-        self.grasp_idx: int | None = None
-        self.selected: int | None = None
-        self.selection_rule: str | None = None
-        self.executable_preferred: bool | None = None
-        self.command: HandCommand | None = None
+        self.log = AttemptLog(pipeline.search_every_frames)
         self.first: RgbFrame | None = None
         self.emg = seq.emg if trigger == "emg" else None
         self.emg_pos = 0
@@ -82,9 +68,9 @@ class _Replay:
         self.t_last = frame.timestamp_s
         if self.first is None:
             self.first = frame
-        if self.reference is None:
+        if self.log.reference is None:
             return self._wait_for_trigger(frame)
-        return self._approach(frame)
+        return self.log.apply(self.ctl, frame.timestamp_s, approach_step(self.pipeline, frame))
 
     def _wait_for_trigger(self, frame: RgbFrame) -> bool:
         ctl, t = self.ctl, frame.timestamp_s
@@ -104,35 +90,7 @@ class _Replay:
             self.requested.clear()
             return True
         self.requested.clear()
-        self.trig_idx = frame.index
-        self.reference = ref = self.pipeline.on_trigger(frame)
-        if len(ref.grasps) or not self.pipeline.awaiting_grasps:  # else later frames are tried
-            ctl.grasps_ready(t, len(ref.grasps))
-        self.poses.append(FramePose(frame.index, t, np.eye(4), True, None, float("inf")))
-        return ctl.state is ControllerState.APPROACH
-
-    def _approach(self, frame: RgbFrame) -> bool:
-        """Odometry + selection on an approach frame; the grasp is mapped when the distance trigger fires."""
-        ctl, t = self.ctl, frame.timestamp_s
-        st = self.pipeline.track(frame)
-        self.track_ms.append(st.elapsed_ms)
-        if st.new_reference:  # a later frame gave the grasps (search_every_frames)
-            self.reference = self.pipeline.reference
-            assert self.reference is not None
-            ctl.grasps_ready(t, len(self.reference.grasps))
-        sel = st.selection
-        self.poses.append(FramePose(frame.index, t, np.array(st.odometry.T_world_cam), st.odometry.tracking_ok,
-                                    sel.index, sel.distance_m))
-        ctl.tracking(t, st.odometry.tracking_ok)
-        if ctl.state is not ControllerState.APPROACH:
-            return False
-        if sel.triggered and sel.index is not None:
-            self.command, self.mapping_ms = self.pipeline.map_grasp(sel.index, st.odometry.T_world_cam)
-            self.selected, self.grasp_idx, self.selection_rule = sel.index, frame.index, sel.rule
-            self.executable_preferred = sel.executable_preferred
-            ctl.distance_reached(t, self.command)
-            return False
-        return True
+        return self.log.start(ctl, t, self.pipeline.on_trigger(frame))
 
     def finish(self) -> None:
         """Let the controller finish (fingers close, hold, home) or end the approach safely; the outcome."""
@@ -141,48 +99,20 @@ class _Replay:
             ctl.abort(self.t_last, Outcome.NO_GRASPS if self.pipeline.awaiting_grasps else Outcome.NOT_REACHED)
         if ctl.state is not ControllerState.IDLE:
             ctl.tick(float(ctl.now_s or self.t_last) + self.cfg.max_run_s + 1.0)
-        self.status = str(ctl.status) if ctl.status is not None else str(Outcome.NOT_TRIGGERED)
-        if self.reference is None:
-            self.status = str(Outcome.NOT_TRIGGERED)
-        elif not len(self.reference.grasps):  # no frame gave a grasp, whatever ended the approach
-            self.status = str(Outcome.NO_GRASPS)
+        self.status = self.log.status(ctl.status)
         self.hand_log = [
             {"t_s": r.t_s, "op": r.op, "requested": r.requested, "clamped": r.clamped, "refused": r.refused}
             for r in self.hand.records
         ]
 
     def result(self, n_frames: int) -> RunResult:
-        ref = self.reference
-        transitions = [
-            {"t_s": tr.t_s, "event": tr.event.value, "from": tr.from_state.value, "to": tr.to_state.value,
-             "actions": [type(a).__name__ for a in tr.actions]}
-            for tr in self.ctl.transitions
-        ]
-        timings: dict[str, float | None] = {
-            "depth": ref.timings_ms["depth"] if ref else None,
-            "pointcloud": ref.timings_ms["pointcloud"] if ref else None,
-            "grasps": ref.timings_ms["grasps"] if ref else None,
-            "odometry_median": _percentile(self.track_ms, 50),
-            "odometry_p95": _percentile(self.track_ms, 95),
-            "mapping": self.mapping_ms,
-        }
-        return RunResult(
+        return self.log.result(
             status=self.status,
-            trigger_frame=self.trig_idx,
-            grasp_frame=self.grasp_idx,
-            reference=ref,
-            poses=self.poses,
-            selected=self.selected,
-            selection_rule=self.selection_rule,
-            executable_preferred=self.executable_preferred,
-            command=self.command,
-            timings_ms=timings,
             components=dict(self.pipeline.names),
             first_frame=self.first,
             hand_log=self.hand_log,
-            transitions=transitions,
+            transitions=transitions_table(self.ctl.transitions),
             n_frames=n_frames,
-            searches=self.pipeline.searches,
         )
 
 
