@@ -6,6 +6,7 @@ Importing this package registers the ``simulated`` driver.
 """
 
 import byogg.hw.cameras  # noqa: F401  (registers the uvc, realsense and video cameras)
+from byogg.hw import emg, serial_hand  # noqa: F401  (registers the EMG sources and the serial hand)
 from byogg.hw.base import PROSTHESIS, THUMB_PRESHAPES, Prosthesis, ProsthesisState
 from byogg.hw.simulated import CommandRecord, SimulatedProsthesis, SimulatedProsthesisConfig
 from byogg.hw.sources import CAMERA, EMG, CameraSource, Clock, EmgSample, EmgSource
