@@ -22,7 +22,6 @@ Example:
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -30,6 +29,7 @@ from typing import Any
 
 from byogg.errors import DeviceNotConnectedError, InputError
 from byogg.hw.base import PROSTHESIS, THUMB_PRESHAPES, ProsthesisState
+from byogg.hw.limits import LIMIT_POLICIES, check_thumb, limit_command
 from byogg.types import HandCommand
 from byogg.validate import check_int, check_one_of, fail
 
@@ -37,7 +37,7 @@ __all__ = ["SimulatedProsthesisConfig", "CommandRecord", "SimulatedProsthesis"]
 
 logger = logging.getLogger(__name__)
 
-_LIMIT_POLICIES = ("clamp", "refuse")
+_LIMIT_POLICIES = LIMIT_POLICIES
 
 
 def _check_range(name: str, rng: tuple[int, int]) -> None:
@@ -244,28 +244,16 @@ class SimulatedProsthesis:
         new: dict[str, Any] = {}
         clamped: list[str] = []
         for name, value in req.items():
-            if name == "thumb":
-                if value not in c.thumb_preshapes:
-                    self._record(op, req, refused=True)
-                    raise InputError(f"thumb: expected one of {c.thumb_preshapes}, got {value!r}")
-                new[name] = value
-                continue
             try:
-                v = float(value)
-            except (TypeError, ValueError):
-                v = math.nan
-            if not math.isfinite(v):
+                if name == "thumb":
+                    new[name] = check_thumb(value, c.thumb_preshapes)
+                    continue
+                new[name], was_clamped = limit_command(name, value, ranges[name], c.limit_policy)
+            except InputError:
                 self._record(op, req, refused=True)
-                raise InputError(f"{name}: expected a finite command value, got {value!r}")
-            iv = int(round(v))
-            lo, hi = ranges[name]
-            if not lo <= iv <= hi:
-                if c.limit_policy == "refuse":
-                    self._record(op, req, refused=True)
-                    raise InputError(f"{name}: expected a command in {lo}..{hi}, got {value!r}")
-                clamped.append(f"{name}={value!r} -> {min(max(iv, lo), hi)}")
-                iv = min(max(iv, lo), hi)
-            new[name] = iv
+                raise
+            if was_clamped:
+                clamped.append(f"{name}={value!r} -> {new[name]}")
         if clamped:
             logger.warning("SimulatedProsthesis.%s: clamped %s", op, ", ".join(clamped))
         s = self._state
