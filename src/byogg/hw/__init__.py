@@ -1,8 +1,12 @@
 """Hardware: hand drivers behind :class:`~byogg.hw.base.Prosthesis`, live camera and EMG sources
 behind :class:`~byogg.hw.sources.CameraSource` and :class:`~byogg.hw.sources.EmgSource`.
 
-Imports only ``byogg.types``, ``byogg.errors``, ``byogg.geometry`` and ``byogg.registry``.
-Importing this package registers the ``simulated`` driver.
+Imports only the foundation (``byogg.types``, ``byogg.geometry``, ``byogg.registry``, ``byogg.validate``,
+``byogg.errors``). Importing this package registers the hand drivers ``simulated`` and ``serial``, the
+cameras ``uvc``, ``realsense`` and ``video`` and the EMG sources ``lsl``, ``serial`` and ``keyboard``;
+their optional dependencies (the ``hw`` extra) load only when a component is created. The sources
+that read byogg's files (``folder``, ``csv``) and the simulated ones (``sim``) register in
+``byogg.live``. The hardware protocols and their wiring: docs/hardware.md.
 """
 
 import byogg.hw.cameras  # noqa: F401  (registers the uvc, realsense and video cameras)
