@@ -7,10 +7,12 @@ SEQ/
   intrinsics.txt        line 1: "fx fy cx cy"; optional line 2: "width height"
   poses.txt             optional ground truth, TUM lines, T_world_cam, world = camera of frame 0
   emg.csv               optional: header "t_s,open,close", EMG envelopes
-  meta.json             optional: {"fps": 30, ...}
+  meta.json             optional: {"fps": 30, "timestamps": [t0, t1, ...], ...}
 ```
 
-Frame i has timestamp i / fps (fps from meta.json, default 30).
+Frame i has timestamp i / fps (fps from meta.json, default 30), unless meta.json has ``timestamps``: then
+frame i has ``timestamps[i]`` (seconds, one per frame, strictly increasing; a recorded live session writes
+its real capture times there), and ``fps`` is the nominal rate.
 """
 
 from __future__ import annotations
@@ -104,6 +106,8 @@ class Sequence:
         poses_gt: optional (N, 4, 4) ground-truth ``T_world_cam``.
         emg: optional (M, 3) EMG envelopes [t_s, open, close].
         meta: contents of meta.json.
+        timestamps_s: optional (N,) capture time of each frame in seconds (meta.json ``timestamps``);
+            None: frame ``i`` is at ``i / fps``.
     """
 
     root: Path
@@ -115,6 +119,7 @@ class Sequence:
     emg: NDArray[np.float64] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
     _video_frames: int = 0
+    timestamps_s: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return len(self.rgb_paths) if self.rgb_paths else self._video_frames
@@ -124,6 +129,9 @@ class Sequence:
         return self.depth_paths is not None
 
     def timestamp_s(self, i: int) -> float:
+        """Capture time of frame ``i`` in seconds: ``timestamps_s[i]`` when the sequence has them, else ``i / fps``."""
+        if self.timestamps_s is not None:
+            return float(self.timestamps_s[i])
         return i / self.fps
 
     def frame(self, i: int) -> RgbFrame:
@@ -192,6 +200,21 @@ class Sequence:
                 i += 1
         finally:
             cap.release()
+
+
+def _meta_timestamps(meta: dict[str, Any], n_frames: int, where: Path) -> NDArray[np.float64] | None:
+    """meta.json's optional ``timestamps``: one finite time per frame in seconds, strictly increasing."""
+    if "timestamps" not in meta:
+        return None
+    ts = meta["timestamps"]
+    if not isinstance(ts, list) or not all(isinstance(t, (int, float)) and not isinstance(t, bool) for t in ts):
+        raise SequenceError(f"{where}: field 'timestamps' must be a list of numbers (seconds, one per frame)")
+    arr = np.asarray(ts, dtype=np.float64)
+    if len(arr) != n_frames:
+        raise SequenceError(f"{where}: field 'timestamps' must have one time per frame ({n_frames}), got {len(arr)}")
+    if not np.all(np.isfinite(arr)) or np.any(np.diff(arr) <= 0):
+        raise SequenceError(f"{where}: field 'timestamps' must be finite and strictly increasing")
+    return arr
 
 
 def _list_images(folder: Path) -> list[Path]:
@@ -284,7 +307,7 @@ def open_sequence(
         path: a sequence folder (``docs/design.md``, "File contracts") or a video file.
         intrinsics_path: intrinsics file (required for a video unless ``intrinsics.txt`` sits beside it;
             overrides the folder's own file).
-        fps: override the frame rate.
+        fps: override the frame rate (frame ``i`` is then at ``i / fps``, meta.json's ``timestamps`` unused).
 
     Raises:
         SequenceError: on any violation of the contract, naming the file or field.
@@ -321,6 +344,7 @@ def open_sequence(
         except InputError as exc:
             raise SequenceError(str(exc)) from None
     emg = read_emg_csv(path / "emg.csv") if (path / "emg.csv").is_file() else None
+    timestamps = _meta_timestamps(meta, len(rgb), path / "meta.json") if fps is None else None
     return Sequence(
         root=path,
         intrinsics=K,
@@ -330,6 +354,7 @@ def open_sequence(
         poses_gt=poses,
         emg=emg,
         meta=meta,
+        timestamps_s=timestamps,
     )
 
 
