@@ -1,4 +1,5 @@
-"""``byogg list [STAGE]``: registered components, their extras and config defaults."""
+"""``byogg list [REGISTRY]``: every registered component (pipeline stages, EMG triggers, hand drivers, live
+camera and EMG sources, gaze recorders, fixation filters), the extra each needs, and its config defaults."""
 
 from __future__ import annotations
 
@@ -6,16 +7,26 @@ import dataclasses
 
 import click
 
-from byogg.components import registries
+import byogg.live.sources  # noqa: F401  (registers the live sources that replay recordings: folder, csv)
+from byogg.components import all_registries
+
+
+def _default(f: dataclasses.Field) -> object:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return "(required)"
 
 
 @click.command("list")
-@click.argument("stage", required=False, type=click.Choice(["depth", "grasps", "odometry", "hand"]))
+@click.argument("registry", required=False, type=click.Choice(sorted(all_registries())))
 @click.option("--params/--no-params", default=False, help="Show each component's parameters and defaults.")
-def list_cmd(stage: str | None, params: bool) -> None:
-    """Show the registered components of every stage (or of STAGE) and which extra each needs."""
-    for name, reg in registries().items():
-        if stage and name != stage:
+def list_cmd(registry: str | None, params: bool) -> None:
+    """Show the registered components of every registry (or of REGISTRY: depth, grasps, odometry, hand,
+    trigger, prosthesis, camera, emg, ...) and which extra each needs."""
+    for name, reg in all_registries().items():
+        if registry and name != registry:
             continue
         click.echo(f"{name}:")
         for comp in reg.names():
@@ -25,7 +36,4 @@ def list_cmd(stage: str | None, params: bool) -> None:
             click.echo(f"  {comp:<20} [{extra}] {status:<10}  {e.summary}")
             if params and e.config_cls is not None:
                 for f in dataclasses.fields(e.config_cls):
-                    default = f.default if f.default is not dataclasses.MISSING else (
-                        f.default_factory() if f.default_factory is not dataclasses.MISSING else "(required)"  # type: ignore[misc]
-                    )
-                    click.echo(f"      {f.name} = {default!r}")
+                    click.echo(f"      {f.name} = {_default(f)!r}")

@@ -37,6 +37,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "depth": ("byogg.cli.depth_cmd:depth_cmd", "Metric depth PNGs for a folder of RGB images."),
     "eval": ("byogg.cli.eval_cmd:eval_group", "Evaluate the pipeline or a depth model against ground truth."),
     "list": ("byogg.cli.list_cmd:list_cmd", "Registered components, the extras they need, their defaults."),
+    "live": ("byogg.cli.live_cmd:live_cmd", "Drive a hand live from a camera and EMG (safe state on every fault)."),
     "run": ("byogg.cli.run_cmd:run_cmd", "Replay a sequence (folder or video) and write the run outputs."),
     "sim": ("byogg.cli.sim_cmd:sim_group", "Closed-loop simulations with the Hannes hand in MuJoCo."),
     "synth": ("byogg.cli.synth:synth", "Synthetic data: approach sequences, RGB + metric depth pairs."),

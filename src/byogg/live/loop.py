@@ -1,0 +1,623 @@
+"""The real-time loop of ``byogg live``: camera and EMG in, hand commands out, at camera rate.
+
+One tick (``docs/live.md`` has the timing and every fault's handling):
+
+1. send a hand command that waited for its slot (``command_hz``);
+2. ``camera.read(timeout)``: the newest frame (the source drops and counts older ones);
+3. ``emg.read()``: every sample since the last tick;
+4. the watchdogs: no frame for ``camera_stall_s``, no sample for ``emg_lost_s``;
+5. the EMG samples up to the frame's capture time go to the controller's trigger detector (a replay feeds
+   the samples up to each frame's time the same way, so the reference frame F0 is the first frame captured
+   at or after the trigger);
+6. the frame: at the trigger it is F0 and goes to the perception worker as the reference job; during the
+   approach it goes to the worker as a step job; otherwise it is only reported;
+7. the worker's finished jobs, in frame order, go to the controller (:class:`byogg.run.attempt.AttemptLog`,
+   the replay's own bookkeeping): the grasps, one tracking event per frame, the distance trigger with the
+   mapped command (sent with the capture time of its frame);
+8. the controller's timers (fingers close, hold, home);
+9. faults: a worker job over ``worker_timeout_s``, a hand driver failure, a refused command;
+10. the stop conditions (``max_attempts``, ``duration_s``, the end of a recorded camera).
+
+A fault puts the hand in the safe state in the tick that detects it (:mod:`byogg.live.safety`). Every event
+goes to every observer (:mod:`byogg.live.events`); an observer that raises is logged and dropped, except a
+*critical* one (the recorder): its failure is the fault ``recording_error``, which ends the session.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from byogg.control import (
+    Action,
+    Controller,
+    ControllerConfig,
+    Outcome,
+    RequestGrasps,
+    RunEnded,
+    StopOdometry,
+    TriggerDetector,
+)
+from byogg.errors import ByoggError
+from byogg.hw.base import Prosthesis
+from byogg.hw.sources import CameraSource, Clock, EmgSample, EmgSource
+from byogg.live.align import EmgAligner
+from byogg.live.config import LiveSettings
+from byogg.live.events import (
+    AttemptEnded,
+    CommandSent,
+    EmgReceived,
+    FrameProcessed,
+    LiveEvent,
+    ReferenceReady,
+    SafeState,
+    SessionEnded,
+    SessionObserver,
+    SessionStarted,
+    Transition,
+)
+from byogg.live.safety import CommandLimits, Exhaustible, HandGuard, Watchdog
+from byogg.live.session_summary import SessionSummary, percentiles_ms
+from byogg.live.worker import JobResult, PerceptionWorker
+from byogg.pipeline import Pipeline, Reference
+from byogg.run.attempt import ApproachStep, AttemptLog, transitions_table
+from byogg.types import ControllerState, RgbFrame
+
+__all__ = ["LiveLoop"]
+
+logger = logging.getLogger(__name__)
+
+S = ControllerState
+
+_FIRST_DATA_S = 5.0  # a source's first frame or sample may take this long (a device's start-up)
+
+@dataclass
+class _Attempt:
+    """One attempt in progress: the replay's bookkeeping plus the frames waiting for the worker."""
+
+    number: int
+    log: AttemptLog
+    transitions_from: int
+    hand_log_from: int
+    want_f0: bool = True  # the trigger came: the next frame taken is F0
+    tracking: bool = True  # frames go to the worker (until StopOdometry)
+    fifo: deque[tuple[RgbFrame, float]] = field(default_factory=deque)  # (frame, received_s) at the worker
+    frames: list[RgbFrame] = field(default_factory=list)  # processed by the pipeline, F0 first
+
+
+class LiveLoop:
+    """The control loop of one live session (the sources opened, the hand connected by the caller).
+
+    Args:
+        camera, emg: the opened sources (on ``clock``).
+        hand: the connected hand driver.
+        pipeline: the perception pipeline (the worker owns it).
+        controller: the controller's timers and budgets.
+        trigger: the EMG start-trigger detector.
+        settings: the ``[live]`` table (rates, watchdog times, stop conditions).
+        observers: receive every event (an observer that raises is logged and dropped).
+        critical: observers whose failure is a fault (``recording_error``: the session ends).
+        clock: the session clock (the sources' clock).
+        pipeline_factory: a new pipeline, when a worker overran its time-out (None: such a time-out ends
+            the session).
+        limits: the command ranges (default: the pipeline's hand model's).
+        components: component names for :class:`SessionStarted`; ``config`` the resolved configuration.
+        sleep: waits on the session clock (a test clock's own); used when a source returns at once.
+
+    Raises:
+        ConfigError: the hand model reports no command limits and none are given.
+    """
+
+    def __init__(
+        self,
+        *,
+        camera: CameraSource,
+        emg: EmgSource,
+        hand: Prosthesis,
+        pipeline: Pipeline,
+        controller: ControllerConfig,
+        trigger: TriggerDetector,
+        settings: LiveSettings,
+        observers: Sequence[SessionObserver] = (),
+        critical: Sequence[SessionObserver] = (),
+        clock: Clock = time.monotonic,
+        pipeline_factory: Callable[[], Pipeline] | None = None,
+        limits: CommandLimits | None = None,
+        components: dict[str, str] | None = None,
+        config: dict[str, Any] | None = None,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        self.camera, self.emg, self.pipeline, self.settings = camera, emg, pipeline, settings
+        self.clock, self.sleep, self.pipeline_factory, self.detector = clock, sleep, pipeline_factory, trigger
+        self.components, self.config = dict(components or {}), dict(config or {})
+        self.observers: list[SessionObserver] = [*critical, *observers]
+        self._critical = {id(o) for o in critical}
+        limits = limits or CommandLimits.of_hand_model(pipeline.hand, pipeline.names.get("hand", ""))
+        self.guard = HandGuard(hand, limits, clock, self._on_command, command_hz=settings.command_hz)
+        self.ctl = Controller(self.guard, controller, trigger=trigger, on_action=self._on_action)
+        self.summary = SessionSummary()
+        self.worker: PerceptionWorker | None = None
+        self.attempt: _Attempt | None = None
+        self.attempts_started = self.attempts_ended = 0
+        self.error: BaseException | None = None  # a bug met by the loop (re-raised by run after the safe state)
+        self.exit_code = 0
+        self.final_summary: dict[str, Any] = {}  # the loop's summary, once finished
+        self.t0_s = 0.0
+        self._end: tuple[str, str, float] | None = None  # (reason, detail, detected_s): the session ends
+        self._closing: str | None = None  # no new attempt (duration, max_attempts, the camera's end)
+        self._stop_request: tuple[str, str, float, int] | None = None  # set by a signal handler
+        self._align = EmgAligner(settings.emg_wait_s)  # EMG samples, and frames waiting for theirs
+        self._latest_capture_s = -np.inf
+        self._frame_seen = False
+        self._tr_seen = 0
+        self._skipped = 0
+        self._tick_ms: list[float] = []
+        self._hand_fault_handled = False
+        self._camera_wd = self._emg_wd = Watchdog(0.0, t0_s=0.0)
+
+    # -- the session ---------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the worker and the watchdogs; emit :class:`SessionStarted`."""
+        self.t0_s = t = float(self.clock())
+        self._camera_wd = Watchdog(self.settings.camera_stall_s, t0_s=t, first_limit_s=_FIRST_DATA_S)
+        self._emg_wd = Watchdog(self.settings.emg_lost_s, t0_s=t, first_limit_s=_FIRST_DATA_S)
+        self.worker = PerceptionWorker(self.pipeline, self.clock, max_lag_frames=self.settings.max_lag_frames)
+        K = self.camera.intrinsics
+        self._emit(SessionStarted(t_s=t, components=self.components, config=self.config,
+                                  intrinsics_K_px=np.array(K.K_px), size_wh=K.size_wh, fps=float(self.camera.fps)))
+
+    def run(self) -> int:
+        """:meth:`start`, tick until the session ends, :meth:`finish`; returns the exit code.
+
+        Raises:
+            Exception: a bug met in the loop or the worker, re-raised after the final safe state.
+        """
+        self.start()
+        try:
+            while self.tick():
+                pass
+        except BaseException as exc:  # noqa: BLE001  (the hand goes home first, then it propagates)
+            if self.error is None:
+                self.error = exc
+        finally:
+            self.finish()
+        if self.error is not None:
+            raise self.error
+        return self.exit_code
+
+    def request_stop(self, reason: str, detail: str, exit_code: int) -> None:
+        """Ask the loop to end (safe from a signal handler: it only records the request)."""
+        if self._stop_request is None:
+            self._stop_request = (reason, detail, float(self.clock()), exit_code)
+
+    def finish(self) -> dict[str, Any]:
+        """The final safe state (hand home; an attempt in progress ends aborted), :class:`SessionEnded`;
+        returns the loop's summary."""
+        now = float(self.clock())
+        if self._stop_request is not None:
+            reason, detail, detected, self.exit_code = self._stop_request
+        elif self._end is not None:
+            reason, detail, detected = self._end
+        elif self.error is not None:
+            reason, detail, detected = "stopped", f"{type(self.error).__name__}: {self.error}", now
+        else:
+            reason, detail, detected = "stopped", "the loop ended", now
+        if self.error is not None and self.exit_code == 0:
+            self.exit_code = 1
+        try:
+            self._safe_state(reason, detail, detected, final=True)
+        finally:
+            if self.worker is not None:
+                self.worker.stop(timeout_s=1.0)
+        self.final_summary = summary = self._loop_summary(reason, detail)
+        self._emit(SessionEnded(t_s=float(self.clock()), summary=summary))
+        return summary
+
+    # -- one tick ------------------------------------------------------------------------------------
+    def tick(self) -> bool:
+        """One pass of the loop; False when the session is to end."""
+        if self._stop_request is not None or self._end is not None:
+            return False
+        self._guarded(self.guard.flush)
+        frame = self._read_camera()
+        t_work = time.perf_counter()
+        now = float(self.clock())
+        samples = self._read_emg(now)
+        self._watchdogs(frame, samples, now)
+        self._take(frame, now)
+        self._apply_results()
+        self._check_worker()
+        self._guarded(self.ctl.tick, float(self.clock()))
+        self._check_hand()
+        self._check_stop()
+        self._tick_ms.append(1e3 * (time.perf_counter() - t_work))
+        return self._stop_request is None and self._end is None
+
+    def _read_camera(self) -> RgbFrame | None:
+        timeout = self._read_timeout()
+        t_before = float(self.clock())
+        try:
+            frame = self.camera.read(timeout)
+        except Exception as exc:  # a ByoggError: the source cannot go on; anything else: a bug
+            self._source_failed("camera_error", exc)
+            return None
+        if frame is None:  # a source that returns at once (at its end) must not make the loop spin
+            rest = timeout - (float(self.clock()) - t_before)
+            if rest > 0.5 * timeout:
+                self.sleep(rest)
+        return frame
+
+    def _read_emg(self, now: float) -> list[EmgSample]:
+        try:
+            samples = list(self.emg.read())
+        except Exception as exc:
+            self._source_failed("emg_error", exc)
+            return []
+        if samples:
+            self._emit(EmgReceived(t_s=now, samples=tuple(samples)))
+            self._align.add(samples)
+        return samples
+
+    def _source_failed(self, reason: str, exc: Exception) -> None:
+        if not isinstance(exc, ByoggError) and self.error is None:
+            self.error = exc
+        self._fault(reason, f"{type(exc).__name__}: {exc}", float(self.clock()), end=True)
+
+    def _read_timeout(self) -> float:
+        fps = float(self.camera.fps) if self.camera.fps and self.camera.fps > 0 else 30.0
+        timeout = min(2.0 / fps, self.settings.camera_stall_s / 4.0, 0.1)
+        if (self.worker is not None and self.worker.pending) or self.guard.waiting or self._align.waiting:
+            timeout = min(timeout, 0.005)  # results, waiting commands and frames are picked up within 5 ms
+        deadline = self.ctl.snapshot.deadline_s
+        if deadline is not None:
+            timeout = min(timeout, max(0.0, deadline - float(self.clock())))
+        return timeout
+
+    def _watchdogs(self, frame: RgbFrame | None, samples: list[EmgSample], now: float) -> None:
+        if frame is not None:
+            self._frame_seen = True
+            self._latest_capture_s = max(self._latest_capture_s, frame.timestamp_s)
+            if self._camera_wd.feed(now):
+                logger.warning("camera: frames again; control resumes")
+        elif isinstance(self.camera, Exhaustible) and self.camera.exhausted:
+            self._camera_wd.feed(now)
+            self._camera_ended()
+        elif self._camera_wd.check(now):
+            self._fault("camera_stall", f"no frame for {now - self._camera_wd.last_s:.3f} s "
+                        f"(camera_stall_s = {self.settings.camera_stall_s})", now, end=False)
+        if samples:
+            if self._emg_wd.feed(now):
+                logger.warning("EMG: samples again; triggers resume")
+        elif isinstance(self.emg, Exhaustible) and self.emg.exhausted:
+            self._emg_wd.feed(now)
+        elif self._emg_wd.check(now):
+            self._fault("emg_lost", f"no EMG sample for {now - self._emg_wd.last_s:.3f} s "
+                        f"(emg_lost_s = {self.settings.emg_lost_s})", now, end=False)
+
+    def _camera_ended(self) -> None:
+        """A recorded camera came to its end: no new attempt; an approach without frames cannot go on."""
+        if self._closing is None:
+            logger.info("camera: the recording ended; the session ends once IDLE")
+            self._closing = "the camera's recording ended"
+        if self.ctl.state is S.APPROACH and self.worker is not None and not self.worker.pending:
+            outcome = Outcome.NO_GRASPS if self.attempt and self.attempt.log.awaiting_grasps else Outcome.NOT_REACHED
+            self._guarded(self.ctl.abort, float(self.clock()), outcome)
+
+    def _triggers_blocked(self) -> bool:
+        s = self.settings
+        return bool(
+            self._camera_wd.tripped
+            or self._emg_wd.tripped
+            or not self._frame_seen
+            or self._closing is not None
+            or (s.max_attempts is not None and self.attempts_started >= s.max_attempts)
+        )
+
+    def _feed_samples(self, up_to_s: float) -> None:
+        """The buffered EMG samples captured up to ``up_to_s``, in order, to the controller's trigger detector."""
+        for s in self._align.samples_up_to(up_to_s):
+            if self._triggers_blocked() and self.ctl.state is S.IDLE:
+                self.detector.update(s.t_s, s.open, s.close)  # the detector sees every sample (refractory)
+            else:
+                self._guarded(self.ctl.update_emg, s.t_s, s.open, s.close)
+
+    def _take(self, frame: RgbFrame | None, now: float) -> None:
+        """The new frame to the worker (approach) or to the frames waiting for their EMG samples (otherwise);
+        then the waiting frames whose samples are in (or that waited ``emg_wait_s``), each after its samples,
+        so that a trigger makes the first frame captured at or after it F0 (a replay's rule)."""
+        att = self.attempt
+        if frame is not None:
+            if att is not None and att.tracking and not att.want_f0:
+                self._feed_samples(frame.timestamp_s)  # triggers are ignored while approaching
+                self._to_worker(att, frame, now)
+                return
+            self._align.hold(frame, frame.timestamp_s, received_s=now)
+        emg_done = self._emg_wd.tripped or (isinstance(self.emg, Exhaustible) and self.emg.exhausted)
+        for f, received_s in self._align.ready(now, emg_done=emg_done):
+            self._feed_samples(f.timestamp_s)
+            att = self.attempt
+            if att is not None and att.want_f0:  # the trigger came: F0, and those after it approach frames
+                att.want_f0 = False
+                att.log.trig_idx = f.index
+                att.fifo.append((f, received_s))
+                att.frames.append(f)
+                self._worker().submit("reference", f)
+            elif att is not None and att.tracking:
+                self._to_worker(att, f, received_s)
+            else:
+                self._report(f, received_s, att)
+        att = self.attempt
+        if att is not None and att.tracking and not att.want_f0:
+            for f, received_s in self._align.take_all():
+                self._feed_samples(f.timestamp_s)
+                self._to_worker(att, f, received_s)
+        if not self._align.waiting:  # no frame for a while: the detector still sees the samples (refractory)
+            self._feed_samples(now - self.settings.camera_stall_s)
+
+    def _to_worker(self, att: _Attempt, frame: RgbFrame, received_s: float) -> None:
+        if not att.tracking:  # the approach ended meanwhile
+            self._report(frame, received_s, att)
+            return
+        if len(att.fifo) >= self.settings.max_pending_frames:
+            self._skipped += 1
+            if self._skipped == 1 or self._skipped % 100 == 0:
+                logger.warning("the odometry falls behind the camera: %d approach frames dropped so far "
+                               "(max_pending_frames = %d)", self._skipped, self.settings.max_pending_frames)
+            return
+        att.fifo.append((frame, received_s))
+        self._worker().submit("step", frame)
+
+    def _worker(self) -> PerceptionWorker:
+        assert self.worker is not None, "LiveLoop.start() first"
+        return self.worker
+
+    def _report(self, frame: RgbFrame, received_s: float, att: _Attempt | None, step: ApproachStep | None = None,
+                T_world_cam: Any = None) -> None:
+        sel = step.track.selection if step is not None else None
+        odo = step.track.odometry if step is not None else None
+        self._emit(FrameProcessed(
+            frame=frame,
+            received_s=received_s,
+            processed_s=float(self.clock()),
+            state=self.ctl.state,
+            attempt=att.number if att is not None else None,
+            T_world_cam=np.array(odo.T_world_cam) if odo is not None else T_world_cam,
+            tracking_ok=bool(odo.tracking_ok) if odo is not None else T_world_cam is not None,
+            candidate=sel.index if sel is not None else None,
+            distance_m=float(sel.distance_m) if sel is not None else float("inf"),
+            dropped_total=int(self.camera.dropped) + self._skipped,
+        ))
+
+    # -- the worker's results --------------------------------------------------------------------
+    def _apply_results(self) -> None:
+        worker = self._worker()
+        for res in worker.poll():
+            att = self.attempt
+            if att is None or res.job.generation != worker.generation or not att.fifo:
+                continue  # stale: the approach ended after the job was given
+            frame, received_s = att.fifo.popleft()
+            if res.job.frame is not frame:  # the worker runs the jobs in order: a bug otherwise
+                raise RuntimeError(f"perception worker: result for frame {res.job.frame.index}, "
+                                   f"expected frame {frame.index}")
+            if res.skipped:  # the worker caught up without it: dropped, counted, not reported
+                self._skipped += 1
+                continue
+            if res.error is not None:
+                self._worker_failed(res)
+                return
+            now = float(self.clock())
+            if res.job.kind == "reference":
+                self._reference_ready(att, res.value, received_s, now, res)
+            else:
+                self._step_ready(att, res.value, received_s, now)
+            self._flush_untracked()
+
+    def _reference_ready(self, att: _Attempt, ref: Reference, received_s: float, now: float, res: JobResult) -> None:
+        self._emit(ReferenceReady(t_s=now, attempt=att.number, reference=ref,
+                                  compute_ms=1e3 * (res.finished_s - res.started_s)))
+        self._guarded(att.log.start, self.ctl, now, ref)
+        self._report(ref.frame, received_s, att, T_world_cam=np.eye(4))
+
+    def _step_ready(self, att: _Attempt, step: ApproachStep, received_s: float, now: float) -> None:
+        att.frames.append(step.frame)
+        if step.reference is not None:
+            ref = step.reference
+            self._emit(ReferenceReady(t_s=now, attempt=att.number, reference=ref,
+                                      compute_ms=float(sum(ref.timings_ms.values()))))
+        self.guard.capture_s = step.frame.timestamp_s  # the command this frame leads to carries its capture time
+        try:
+            self._guarded(att.log.apply, self.ctl, now, step)
+        finally:
+            self.guard.capture_s = None
+        self._report(step.frame, received_s, att, step)
+
+    def _worker_failed(self, res: JobResult) -> None:
+        exc = res.error
+        assert exc is not None
+        bug = not isinstance(exc, ByoggError)
+        if bug and self.error is None:
+            self.error = exc
+        logger.error("perception worker: the %s job of frame %d failed: %s: %s", res.job.kind, res.job.frame.index,
+                     type(exc).__name__, exc, exc_info=exc if bug else None)
+        self._fault("worker_error", f"{res.job.kind} job, frame {res.job.frame.index}: {type(exc).__name__}: {exc}",
+                    res.finished_s, end=bug)
+
+    def _check_worker(self) -> None:
+        worker = self._worker()
+        now = float(self.clock())
+        busy = worker.busy_s(now)
+        if busy <= self.settings.worker_timeout_s:
+            return
+        job = worker.current
+        what = f"{job.kind} job, frame {job.frame.index}" if job is not None else "a job"
+        detail = f"{what} ran {busy:.3f} s (worker_timeout_s = {self.settings.worker_timeout_s})"
+        if self.pipeline_factory is None:
+            self._fault("worker_timeout", detail, now, end=True)
+            return
+        self._fault("worker_timeout", detail, now, end=False)
+        worker.abandon()
+        try:
+            self.pipeline = self.pipeline_factory()
+        except ByoggError as exc:
+            self._end = ("worker_timeout", f"{detail}; a new pipeline failed: {exc}", now)
+            return
+        self.worker = PerceptionWorker(self.pipeline, self.clock, max_lag_frames=self.settings.max_lag_frames)
+        logger.warning("perception worker: abandoned after its time-out; a new worker with a new pipeline")
+
+    # -- the controller's actions ----------------------------------------------------------------
+    def _on_action(self, action: Action) -> None:
+        self._emit_transitions()
+        if isinstance(action, RequestGrasps):
+            self.attempts_started += 1
+            self.attempt = _Attempt(self.attempts_started, AttemptLog(self.pipeline.search_every_frames),
+                                    transitions_from=max(0, len(self.ctl.transitions) - 1),
+                                    hand_log_from=len(self.guard.log))
+            logger.info("attempt %d: triggered", self.attempts_started)
+        elif isinstance(action, StopOdometry):
+            self._stop_tracking()
+        elif isinstance(action, RunEnded):
+            self._attempt_ended(action.status)
+
+    def _stop_tracking(self) -> None:
+        """The approach is over: the worker's queued jobs are dropped (their frames are reported untracked by
+        :meth:`_flush_untracked`, after the frame being handled)."""
+        att = self.attempt
+        if att is None or not att.tracking:
+            return
+        att.tracking, att.want_f0 = False, False
+        if self.worker is not None:
+            self.worker.cancel()
+
+    def _flush_untracked(self) -> None:
+        att = self.attempt
+        if att is None or att.tracking:
+            return
+        while att.fifo:
+            frame, received_s = att.fifo.popleft()
+            self._report(frame, received_s, att)
+
+    def _attempt_ended(self, outcome: Outcome) -> None:
+        att = self.attempt
+        if att is None:
+            return
+        self._stop_tracking()
+        self._flush_untracked()
+        self.attempt = None
+        self.attempts_ended += 1
+        # no reference (its job failed, a fault came first): the controller's outcome, not "not_triggered"
+        status = att.log.status(outcome) if att.log.reference is not None else str(outcome)
+        result = att.log.result(
+            status=status,
+            components=dict(self.pipeline.names),
+            first_frame=att.frames[0] if att.frames else None,
+            hand_log=self.guard.log[att.hand_log_from:],
+            transitions=transitions_table(self.ctl.transitions[att.transitions_from:]),
+            n_frames=len(att.frames),
+        )
+        logger.info("attempt %d: %s", att.number, status)
+        self._emit(AttemptEnded(t_s=float(self.clock()), attempt=att.number, result=result, frames=tuple(att.frames)))
+
+    def _on_command(self, event: CommandSent) -> None:
+        self._emit_transitions()
+        self._emit(event)
+
+    def _emit_transitions(self) -> None:
+        trs = self.ctl.transitions
+        while self._tr_seen < len(trs):
+            tr = trs[self._tr_seen]
+            self._tr_seen += 1
+            self._emit(Transition(t_s=tr.t_s, event=tr.event.value, from_state=tr.from_state, to_state=tr.to_state,
+                                  actions=tuple(type(a).__name__ for a in tr.actions)))
+
+    def _guarded(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Call the controller (or the guard); the hand driver's failures are the guard's to report."""
+        try:
+            return fn(*args)
+        except ByoggError as exc:  # the guard raised outside the controller (flush, go_home): recorded there
+            if self.guard.fault is None and self.guard.refused is None:
+                raise
+            logger.debug("hand guard: %s", exc)
+            return None
+        finally:
+            self._emit_transitions()
+
+    # -- faults and the safe state ---------------------------------------------------------------
+    def _check_hand(self) -> None:
+        now = float(self.clock())
+        if self.guard.fault is not None and not self._hand_fault_handled:
+            self._hand_fault_handled = True
+            exc = self.guard.fault
+            self._fault("hand_error", f"{type(exc).__name__}: {exc}", now, end=True)
+        if self.guard.refused is not None:
+            why, self.guard.refused = self.guard.refused, None
+            self._fault("command_refused", why, now, end=False)
+
+    def _check_stop(self) -> None:
+        if self._end is not None:
+            return
+        s, now = self.settings, float(self.clock())
+        if s.duration_s is not None and now - self.t0_s >= s.duration_s and self._closing is None:
+            self._closing = f"duration_s = {s.duration_s} reached"
+        if s.max_attempts is not None and self.attempts_ended >= s.max_attempts and self._closing is None:
+            self._closing = f"max_attempts = {s.max_attempts} reached"
+        if self._closing is not None and self.ctl.state is S.IDLE and self.attempt is None:
+            self._end = ("stopped", self._closing, now)
+
+    def _fault(self, reason: str, detail: str, detected_s: float, *, end: bool) -> None:
+        """The safe state for ``reason``; ``end``: the session ends after it."""
+        (logger.error if end else logger.warning)("safe state (%s): %s", reason, detail)
+        self._safe_state(reason, detail, detected_s)
+        if end and self._end is None:
+            self._end = (reason, detail, detected_s)
+            self.exit_code = 1
+
+    def _safe_state(self, reason: str, detail: str, detected_s: float, *, final: bool = False) -> None:
+        """Hand home, the controller out of the attempt, :class:`SafeState` emitted."""
+        now = float(self.clock())
+        if self.ctl.state is not S.RELEASE:
+            self._guarded(self.ctl.abort, now, Outcome.ABORTED)  # APPROACH/GRASPING -> RELEASE; IDLE: GoHome
+        if self.guard.fault is not None:
+            self.guard.home_once()
+        elif not self._last_command_home():
+            self._guarded(self.guard.go_home)
+        if final and self.attempt is not None:  # the session ends: the attempt ends now, aborted
+            deadline = self.ctl.snapshot.deadline_s
+            self._guarded(self.ctl.tick, max(now, deadline if deadline is not None else now))
+        self._flush_untracked()
+        self._emit(SafeState(t_s=float(self.clock()), reason=reason, detail=detail, detected_s=detected_s))
+
+    def _last_command_home(self) -> bool:
+        done = [e for e in self.guard.log[-1:] if not e["refused"]]
+        return bool(done) and done[0]["op"] == "go_home"
+
+    # -- observers -------------------------------------------------------------------------------
+    def _emit(self, event: LiveEvent) -> None:
+        self.summary.add(event)
+        for obs in list(self.observers):
+            try:
+                obs.handle(event)
+            except Exception as exc:  # an observer never stops the loop; a critical one is a fault
+                self.observers.remove(obs)
+                if id(obs) in self._critical:
+                    logger.error("recording failed: %s", exc)
+                    if not isinstance(event, (SafeState, SessionEnded)):
+                        self._fault("recording_error", f"{type(obs).__name__}: {exc}", float(self.clock()),
+                                    end=True)
+                else:
+                    logger.exception("observer %s failed; dropped", type(obs).__name__)
+
+    def _loop_summary(self, reason: str, detail: str) -> dict[str, Any]:
+        out = self.summary.result()
+        out.update({
+            "tick_ms": percentiles_ms(self._tick_ms),
+            "frames_skipped": self._skipped,
+            "attempts_started": self.attempts_started,
+            "end": {"reason": reason, "detail": detail, "exit_code": self.exit_code},
+        })
+        return out

@@ -1,0 +1,191 @@
+"""A live session from its configuration: build and open everything, run the loop, tear it all down.
+
+:func:`run_session` is the library form of ``byogg live``. In order:
+
+1. the configuration is checked and every component built (pipeline, trigger detector, camera, EMG source,
+   hand driver, observers), so a bad name or parameter fails before any device opens;
+2. the camera and the EMG source open on the session clock, the hand connects and is sent home;
+3. SIGINT and SIGTERM (main thread only) ask the loop to stop: it puts the hand in the safe state within a
+   tick, emits the end of the session, and the exit code is 130 (SIGINT) or 143 (SIGTERM); a second signal
+   interrupts at once (the teardown below still sends the hand home);
+4. :meth:`byogg.live.loop.LiveLoop.run` until the session ends;
+5. teardown, whatever happened: the hand driver closes (it sends the hand home first), the EMG source and the
+   camera close, then the observers (the recorder writes ``session.json`` last). Each step's failure is
+   logged and the others still run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import byogg.live.sources  # noqa: F401  (registers the folder camera and the csv EMG source)
+from byogg.control import TRIGGER, TriggerDetector
+from byogg.hw.base import PROSTHESIS, Prosthesis
+from byogg.hw.sources import CAMERA, EMG, CameraSource, Clock, EmgSource
+from byogg.live.config import LiveConfig, live_config_table
+from byogg.live.events import SessionObserver
+from byogg.live.loop import LiveLoop
+from byogg.live.recorder import SessionRecorder
+from byogg.live.safety import EXIT_CODES, CommandLimits
+from byogg.live.status import StatusLine
+from byogg.live.view_rerun import RerunView
+from byogg.pipeline import Pipeline
+
+__all__ = ["SessionOutcome", "SessionParts", "build_session", "run_session"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class SessionParts:
+    """Everything a session runs with, built and not yet opened (:func:`build_session`)."""
+
+    config: LiveConfig
+    table: dict[str, Any]
+    pipeline: Pipeline
+    limits: CommandLimits
+    trigger: TriggerDetector
+    camera: CameraSource
+    emg: EmgSource
+    hand: Prosthesis
+    observers: list[SessionObserver] = field(default_factory=list)
+    critical: list[SessionObserver] = field(default_factory=list)
+
+    @property
+    def components(self) -> dict[str, str]:
+        """Component names: ``camera``, ``emg``, ``hand`` (the driver), the pipeline's stages, ``hand_model``."""
+        s = self.config.live
+        names = dict(self.pipeline.names)
+        model = names.pop("hand", "")
+        return {"camera": s.camera.name, "emg": s.emg.name, "hand": s.hand.name, **names, "hand_model": model}
+
+
+@dataclass(frozen=True)
+class SessionOutcome:
+    """How a session ended: the exit code (0, 130/143 for a signal, 1 for a fault) and the loop's summary."""
+
+    exit_code: int
+    summary: dict[str, Any]
+
+
+def build_session(
+    cfg: LiveConfig, *, observers: Sequence[SessionObserver] = (), status_stream: Any = None
+) -> SessionParts:
+    """Build every part of a session from ``cfg`` (nothing opens yet; the recorder checks its folder).
+
+    Args:
+        cfg: the configuration.
+        observers: more observers (e.g. a test's).
+        status_stream: where the status line goes (default stderr).
+
+    Raises:
+        ConfigError, UnknownComponentError, MissingDependencyError: a bad configuration or a missing extra.
+        InputError: the recording folder cannot be written.
+    """
+    cfg.require_sources()
+    table = live_config_table(cfg)
+    pipeline = Pipeline.from_config(cfg.run.pipeline)
+    limits = CommandLimits.of_hand_model(pipeline.hand, cfg.run.pipeline.hand.name)
+    trig = cfg.run.trigger
+    trigger = TRIGGER.create(trig.name, **dict(trig.params))
+    s = cfg.live
+    camera = CAMERA.create(s.camera.name, **dict(s.camera.params))
+    emg = EMG.create(s.emg.name, **dict(s.emg.params))
+    hand = PROSTHESIS.create(s.hand.name, **dict(s.hand.params))
+    parts = SessionParts(cfg, table, pipeline, limits, trigger, camera, emg, hand, list(observers))
+    if s.record is not None:
+        parts.critical.append(SessionRecorder(s.record))
+    if s.view != "none":
+        parts.observers.append(RerunView(s.view))
+    if s.status:
+        parts.observers.append(StatusLine(status_stream))
+    return parts
+
+
+@contextlib.contextmanager
+def _signals(loop: LiveLoop) -> Iterator[None]:
+    """SIGINT/SIGTERM ask ``loop`` to stop (then the default handlers are back: a second signal interrupts)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous: dict[int, Any] = {}
+
+    def handler(signum: int, _frame: Any) -> None:
+        name = signal.Signals(signum).name
+        loop.request_stop("signal", name, EXIT_CODES.get(name, 128 + signum))
+        for sig, old in previous.items():  # a second signal interrupts at once
+            signal.signal(sig, old)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def _teardown(steps: list[tuple[str, Callable[[], None]]]) -> None:
+    for what, fn in steps:
+        try:
+            fn()
+        except Exception:  # every step runs: a failing close must not keep the hand from going home
+            logger.exception("live session: %s failed", what)
+
+
+def run_session(
+    cfg: LiveConfig,
+    *,
+    clock: Clock = time.monotonic,
+    observers: Sequence[SessionObserver] = (),
+    status_stream: Any = None,
+    parts: SessionParts | None = None,
+) -> SessionOutcome:
+    """Run a live session to its end (the library form of ``byogg live``).
+
+    Args:
+        cfg: the configuration.
+        clock: the session clock.
+        observers: more observers.
+        status_stream: where the status line goes (default stderr).
+        parts: the parts already built by :func:`build_session` (default: built here from ``cfg``).
+
+    Returns:
+        The exit code and the loop's summary.
+
+    Raises:
+        ConfigError, UnknownComponentError, MissingDependencyError, InputError: a bad configuration, a missing
+            extra, an unwritable recording folder (before any device opens).
+        DeviceNotConnectedError: a device cannot be opened.
+        Exception: a bug met by the loop, re-raised after the hand went home and everything was closed.
+    """
+    p = parts or build_session(cfg, observers=observers, status_stream=status_stream)
+    teardown: list[tuple[str, Callable[[], None]]] = [
+        (f"closing observer {type(o).__name__}", o.close) for o in (*p.critical, *p.observers)
+    ]
+    try:
+        p.camera.open(clock)
+        teardown.insert(0, ("closing the camera", p.camera.close))
+        p.emg.open(clock)
+        teardown.insert(0, ("closing the EMG source", p.emg.close))
+        p.hand.connect()
+        teardown.insert(0, ("closing the hand (home first)", p.hand.close))
+        p.hand.go_home()
+        loop = LiveLoop(
+            camera=p.camera, emg=p.emg, hand=p.hand, pipeline=p.pipeline, controller=cfg.run.controller,
+            trigger=p.trigger, settings=cfg.live, observers=p.observers, critical=p.critical, clock=clock,
+            pipeline_factory=lambda: Pipeline.from_config(cfg.run.pipeline), limits=p.limits,
+            components=p.components, config=p.table,
+        )
+        with _signals(loop):
+            code = loop.run()
+        return SessionOutcome(code, loop.final_summary)
+    finally:
+        _teardown(teardown)
