@@ -15,7 +15,7 @@ camera_stall_s = 0.5      # no frame for this long: safe state (camera_stall)
 emg_lost_s = 0.5          # no EMG sample for this long: safe state (emg_lost); 0 = off (event-only sources)
 emg_wait_s = 0.1          # a frame waits this long at most for the EMG samples up to its capture time
 worker_timeout_s = 5.0    # a perception job (D0 + cloud + grasps, or one approach step) longer: worker_timeout
-max_lag_frames = 6        # more approach frames waiting than this: the worker tracks every second one
+max_lag_frames = 2        # more approach frames waiting than this: the worker tracks every second one
 max_pending_frames = 90   # approach frames waiting for the worker; more are dropped (counted)
 status = true             # the one-line console status
 record = "sessions/s01"   # --record DIR (absent: no recording)
@@ -109,7 +109,7 @@ class LiveSettings:
     emg_lost_s: float = 0.5
     emg_wait_s: float = 0.1
     worker_timeout_s: float = 5.0
-    max_lag_frames: int = 6
+    max_lag_frames: int = 2
     max_pending_frames: int = 90
     status: bool = True
     record: str | None = None

@@ -68,7 +68,8 @@ class FrameProcessed:
         tracking_ok: the odometry's verdict (False when not tracking).
         candidate: index of the selected candidate grasp (None when none).
         distance_m: its centre's distance to the camera (inf when none).
-        dropped_total: frames the camera dropped since the session started.
+        dropped_total: frames dropped since the session started, never processed: by the camera (a newer
+            frame replaced them) or by the loop (approach frames the worker left out to catch up).
     """
 
     frame: RgbFrame
@@ -157,10 +158,12 @@ class AttemptEnded:
 
 @dataclass(frozen=True)
 class SafeState:
-    """The loop put the hand in the safe state (home, controller IDLE) for ``reason``.
+    """The loop put the hand in the safe state (home; the controller out of the attempt: RELEASE, IDLE once the
+    hand had its ``release_s`` to get home) for ``reason``.
 
     ``reason`` is one of ``camera_stall``, ``camera_error``, ``emg_lost``, ``emg_error``, ``worker_error``,
-    ``worker_timeout``, ``hand_error``, ``signal``, ``recording_error``, ``stopped`` (the session's end),
+    ``worker_timeout``, ``hand_error``, ``command_refused``, ``signal``, ``recording_error``, ``stopped`` (the
+    session's end; :data:`byogg.live.safety.REASONS` says what each means),
     with ``detail`` the one-line message; ``detected_s`` when the fault was detected, ``t_s`` when the
     hand was home.
     """

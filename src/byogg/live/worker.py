@@ -75,7 +75,7 @@ class PerceptionWorker:
         name: the thread's name.
     """
 
-    def __init__(self, pipeline: Pipeline, clock: Clock, *, max_lag_frames: int = 6,
+    def __init__(self, pipeline: Pipeline, clock: Clock, *, max_lag_frames: int = 2,
                  name: str = "byogg-perception") -> None:
         self.pipeline = pipeline
         self.clock = clock
