@@ -145,3 +145,8 @@ def test_list_shows_every_registry(capsys):
     assert out.startswith("camera:") and "folder" in out and "depth:" not in out
     assert main(["list", "prosthesis", "--params"]) == 0
     assert "limit_policy" in capsys.readouterr().out
+
+
+def test_trials_is_for_the_sim_components(capsys):
+    assert main(["live", "--camera", "folder", "--emg", "keyboard", "--trials", "3", "--print-config"]) == 2
+    assert "--trials: expected the sim camera" in capsys.readouterr().err

@@ -8,9 +8,11 @@ import threading
 
 import numpy as np
 import pytest
-from fakes import FakeCamera, FakeEmg, TestClock, cocontraction_at, drive, make_loop
+from fakes import FakeCamera, FakeEmg, Recorder, TestClock, cocontraction_at, drive, fake_pipeline, make_loop
 
-from byogg.live.config import LiveSettings
+from byogg.control import CoContractionDetector
+from byogg.hw.simulated import SimulatedProsthesis
+from byogg.live.config import LiveConfig, LiveSettings
 from byogg.live.events import (
     AttemptEnded,
     CommandSent,
@@ -21,6 +23,8 @@ from byogg.live.events import (
     SessionStarted,
     Transition,
 )
+from byogg.live.safety import CommandLimits
+from byogg.live.session import SessionParts, run_session
 from byogg.live.status import StatusLine
 from byogg.types import ControllerState, HandCommand
 
@@ -179,3 +183,25 @@ def test_status_line_says_what_the_session_does():
     assert "fps" in line and "camera ok" in line and "\r" not in text  # not a terminal: plain lines
     tty = StatusLine(io.StringIO(), tty=True)
     assert tty.every_s == 0.5 and StatusLine(io.StringIO(), tty=False).every_s == 5.0
+
+
+def test_a_component_that_follows_the_session_gets_the_events():
+    """run_session adds the observer of a source that has one (the sim rig's user follows the session so)."""
+    clock = TestClock()
+    follower = Recorder()
+
+    class FollowingCamera(FakeCamera):
+        @property
+        def observer(self):
+            return follower if self.opened else None
+
+    camera = FollowingCamera(clock, raise_at_s=clock() + 0.3)
+    emg = FakeEmg(clock)
+    cfg = LiveConfig(live=LiveSettings(status=False))
+    pipe = fake_pipeline()
+    parts = SessionParts(cfg, {}, pipe, CommandLimits.of_hand_model(pipe.hand), CoContractionDetector(), camera,
+                         emg, SimulatedProsthesis(clock=clock))
+    out = run_session(cfg, clock=clock, parts=parts)
+    assert out.exit_code == 1 and out.summary["end"]["reason"] == "camera_error"
+    assert isinstance(follower.events[0], SessionStarted) and isinstance(follower.events[-1], SessionEnded)
+    assert camera.closed and emg.closed and not parts.hand.is_connected

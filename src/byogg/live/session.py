@@ -4,7 +4,8 @@
 
 1. the configuration is checked and every component built (pipeline, trigger detector, camera, EMG source,
    hand driver, observers), so a bad name or parameter fails before any device opens;
-2. the camera and the EMG source open on the session clock, the hand connects and is sent home;
+2. the camera and the EMG source open on the session clock, the hand connects and is sent home; a component
+   that follows the session (:class:`ObservedComponent`, the ``sim`` ones) adds its observer;
 3. SIGINT and SIGTERM (main thread only) ask the loop to stop: it puts the hand in the safe state within a
    tick, emits the end of the session, and the exit code is 130 (SIGINT) or 143 (SIGTERM); a second signal
    interrupts at once (the teardown below still sends the hand home);
@@ -23,7 +24,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import byogg.live.sources  # noqa: F401  (registers the folder camera and the csv EMG source)
 from byogg.control import TRIGGER, TriggerDetector
@@ -38,9 +39,18 @@ from byogg.live.status import StatusLine
 from byogg.live.view_rerun import RerunView
 from byogg.pipeline import Pipeline
 
-__all__ = ["SessionOutcome", "SessionParts", "build_session", "run_session"]
+__all__ = ["ObservedComponent", "SessionOutcome", "SessionParts", "build_session", "run_session"]
 
 logger = logging.getLogger(__name__)
+
+
+@runtime_checkable
+class ObservedComponent(Protocol):
+    """A source or hand that follows the session's events once open (the ``sim`` components: their simulated user
+    sees the selected grasp and the controller's state): its ``observer`` joins the session's observers."""
+
+    @property
+    def observer(self) -> SessionObserver | None: ...
 
 
 @dataclass
@@ -178,6 +188,10 @@ def run_session(
         p.hand.connect()
         teardown.insert(0, ("closing the hand (home first)", p.hand.close))
         p.hand.go_home()
+        for comp in (p.camera, p.emg, p.hand):  # components that follow the session (one observer each at most)
+            obs = comp.observer if isinstance(comp, ObservedComponent) else None
+            if obs is not None and all(o is not obs for o in (*p.critical, *p.observers)):
+                p.observers.append(obs)
         loop = LiveLoop(
             camera=p.camera, emg=p.emg, hand=p.hand, pipeline=p.pipeline, controller=cfg.run.controller,
             trigger=p.trigger, settings=cfg.live, observers=p.observers, critical=p.critical, clock=clock,
