@@ -154,12 +154,33 @@ def test_worker_hang_times_out_and_a_new_worker_takes_over():
         t_hang = t0 + 20 / FPS  # the step job of frame 20 started when that frame came
         assert t_hang + 0.3 < st.detected_s <= t_hang + 0.3 + TICK_S
         _assert_safe_after(loop, rec, st)
-        assert loop.worker is not first_worker and loop.pipeline.odometry is not odo
+        assert loop.worker is not first_worker
         drive(loop, t0 + 9.0, settle_s=0.5)
+        assert loop.pipeline.odometry is not odo  # the new worker built its own pipeline
         loop.finish()
         assert [a.result.status for a in rec.of(AttemptEnded)] == ["aborted", "grasped"]
     finally:
         odo.hang.set()  # the abandoned thread ends
+
+
+def test_worker_hang_and_no_new_pipeline_ends_the_session():
+    clock = TestClock()
+    t0 = clock()
+
+    def broken():
+        raise InputError("weights: file not found")
+
+    loop, rec = _mid_approach(clock, settings=LiveSettings(worker_timeout_s=0.3), pipeline_factory=broken)
+    odo = loop.pipeline.odometry
+    odo.hang_at = 20
+    try:
+        assert not drive(loop, t0 + 5.0, settle_s=0.05)
+        loop.finish()
+        reasons = [s.reason for s in rec.of(SafeState)]
+        assert reasons[:2] == ["worker_timeout", "worker_error"] and loop.exit_code == 1
+        assert "weights: file not found" in rec.of(SafeState)[1].detail
+    finally:
+        odo.hang.set()
 
 
 @pytest.mark.parametrize("home_fails", [False, True])

@@ -133,7 +133,9 @@ class LiveLoop:
         config: dict[str, Any] | None = None,
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:
-        self.camera, self.emg, self.pipeline, self.settings = camera, emg, pipeline, settings
+        self.camera, self.emg, self.settings = camera, emg, settings
+        self._pipeline = pipeline  # the first worker's; a new worker builds its own (the same config)
+        self._names, self._search_every = dict(pipeline.names), pipeline.search_every_frames
         self.clock, self.sleep, self.pipeline_factory, self.detector = clock, sleep, pipeline_factory, trigger
         self.components, self.config = dict(components or {}), dict(config or {})
         self.observers: list[SessionObserver] = [*critical, *observers]
@@ -167,7 +169,7 @@ class LiveLoop:
         self.t0_s = t = float(self.clock())
         self._camera_wd = Watchdog(self.settings.camera_stall_s, t0_s=t, first_limit_s=_FIRST_DATA_S)
         self._emg_wd = Watchdog(self.settings.emg_lost_s, t0_s=t, first_limit_s=_FIRST_DATA_S)
-        self.worker = PerceptionWorker(self.pipeline, self.clock, max_lag_frames=self.settings.max_lag_frames)
+        self.worker = PerceptionWorker(self._pipeline, self.clock, max_lag_frames=self.settings.max_lag_frames)
         K = self.camera.intrinsics
         self._emit(SessionStarted(t_s=t, components=self.components, config=self.config,
                                   intrinsics_K_px=np.array(K.K_px), size_wh=K.size_wh, fps=float(self.camera.fps)))
@@ -451,6 +453,9 @@ class LiveLoop:
     def _check_worker(self) -> None:
         worker = self._worker()
         now = float(self.clock())
+        if worker.failed is not None and self._end is None:
+            self._fault("worker_error", f"a new pipeline could not be built: {worker.failed}", now, end=True)
+            return
         busy = worker.busy_s(now)
         if busy <= self.settings.worker_timeout_s:
             return
@@ -461,21 +466,22 @@ class LiveLoop:
             self._fault("worker_timeout", detail, now, end=True)
             return
         self._fault("worker_timeout", detail, now, end=False)
-        worker.abandon()
-        try:
-            self.pipeline = self.pipeline_factory()
-        except ByoggError as exc:
-            self._end = ("worker_timeout", f"{detail}; a new pipeline failed: {exc}", now)
-            return
-        self.worker = PerceptionWorker(self.pipeline, self.clock, max_lag_frames=self.settings.max_lag_frames)
+        worker.abandon()  # a new worker builds a new pipeline on its own thread (the loop goes on meanwhile)
+        self.worker = PerceptionWorker(self.pipeline_factory, self.clock, max_lag_frames=self.settings.max_lag_frames)
         logger.warning("perception worker: abandoned after its time-out; a new worker with a new pipeline")
+
+    @property
+    def pipeline(self) -> Pipeline:
+        """The current worker's pipeline (while a new worker builds its own: the previous one)."""
+        p = self.worker.pipeline if self.worker is not None else None
+        return p if p is not None else self._pipeline
 
     # -- the controller's actions ----------------------------------------------------------------
     def _on_action(self, action: Action) -> None:
         self._emit_transitions()
         if isinstance(action, RequestGrasps):
             self.attempts_started += 1
-            self.attempt = _Attempt(self.attempts_started, AttemptLog(self.pipeline.search_every_frames),
+            self.attempt = _Attempt(self.attempts_started, AttemptLog(self._search_every),
                                     transitions_from=max(0, len(self.ctl.transitions) - 1),
                                     hand_log_from=len(self.guard.log))
             logger.info("attempt %d: triggered", self.attempts_started)
@@ -514,7 +520,7 @@ class LiveLoop:
         status = att.log.status(outcome) if att.log.reference is not None else str(outcome)
         result = att.log.result(
             status=status,
-            components=dict(self.pipeline.names),
+            components=dict(self._names),
             first_frame=att.frames[0] if att.frames else None,
             hand_log=self.guard.log[att.hand_log_from:],
             transitions=transitions_table(self.ctl.transitions[att.transitions_from:]),

@@ -26,6 +26,7 @@ import logging
 import queue
 import threading
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -69,15 +70,18 @@ class PerceptionWorker:
     """One thread that runs a pipeline's jobs in order.
 
     Args:
-        pipeline: the pipeline it owns (nobody else calls it while the worker lives).
+        pipeline: the pipeline it owns (nobody else calls it while the worker lives), or a function that builds
+            one, called on the worker's thread before its first job (a failure is :attr:`failed`).
         clock: the session clock (job start and end times).
         max_lag_frames: step jobs allowed to wait behind the current one before every second is skipped.
         name: the thread's name.
     """
 
-    def __init__(self, pipeline: Pipeline, clock: Clock, *, max_lag_frames: int = 2,
+    def __init__(self, pipeline: Pipeline | Callable[[], Pipeline], clock: Clock, *, max_lag_frames: int = 2,
                  name: str = "byogg-perception") -> None:
-        self.pipeline = pipeline
+        self._factory = None if isinstance(pipeline, Pipeline) else pipeline
+        self.pipeline: Pipeline | None = pipeline if isinstance(pipeline, Pipeline) else None
+        self.failed: BaseException | None = None  # the pipeline could not be built
         self.clock = clock
         self.max_lag_frames = int(max_lag_frames)
         self._skipped_last = False
@@ -176,6 +180,14 @@ class PerceptionWorker:
 
     # -- the worker's thread ---------------------------------------------------------------------
     def _run(self) -> None:
+        if self._factory is not None:
+            try:
+                self.pipeline = self._factory()
+            except Exception as exc:  # the loop reports it (the safe state) and ends the session
+                self.failed = exc
+                logger.error("perception worker: the pipeline could not be built: %s", exc)
+                self.cancel()
+                return
         while True:
             job = self._jobs.get()
             if job is _STOP:
@@ -210,6 +222,7 @@ class PerceptionWorker:
             self._idle.notify_all()
 
     def _do(self, job: Job) -> Any:
+        assert self.pipeline is not None
         if job.kind == "reference":
             self.pipeline.reset()
             return self.pipeline.on_trigger(job.frame)
