@@ -14,7 +14,7 @@ from byogg.errors import ByoggError, InputError
 from byogg.hw.simulated import SimulatedProsthesis
 from byogg.live.config import LiveSettings
 from byogg.live.events import AttemptEnded, CommandSent, SafeState, SessionEnded, Transition
-from byogg.live.session import _signals
+from byogg.live.session import _signals, _teardown
 from byogg.types import ControllerState, HandCommand
 
 FPS = 30.0
@@ -208,11 +208,15 @@ def test_signal_homes_the_hand_and_ends_with_its_exit_code(signum, code):
     loop, rec = _mid_approach(clock)
     drive(loop, t0 + 0.8)
     assert loop.ctl.state is ControllerState.APPROACH
-    with _signals(loop):
+    with _signals(lambda: loop):
         os.kill(os.getpid(), signum)  # the session's handler runs in this (the main) thread
         t_signal = clock()
+        os.kill(os.getpid(), signum)  # a second one before the safe state: ignored
         assert not drive(loop, t0 + 5.0)
-    loop.finish()
+        loop.finish()
+        with pytest.raises(KeyboardInterrupt):  # one during the teardown interrupts it
+            os.kill(os.getpid(), signum)
+            threading.Event().wait(0.5)  # the handler runs at the next bytecode boundary
     st = _safe(rec, "signal")
     assert st.detail == signal.Signals(signum).name and st.detected_s == pytest.approx(t_signal)
     _assert_safe_after(loop, rec, st)
@@ -287,3 +291,20 @@ def test_threads_end():
     threading.Event().wait(0.05)
     left = [t.name for t in threading.enumerate() if t.name == "byogg-perception" and t.is_alive()]
     assert len(left) <= 1  # at most the last test's worker, stopping
+
+
+def test_an_interrupt_during_the_teardown_still_closes_the_devices():
+    done = []
+
+    def step(name, fail=None):  # noqa: ANN001
+        def fn():
+            done.append(name)
+            if fail is not None:
+                raise fail
+        return fn
+
+    steps = [("hand", step("hand", KeyboardInterrupt()), True), ("emg", step("emg", OSError("gone")), True),
+             ("camera", step("camera"), True), ("recorder", step("recorder"), False)]
+    with pytest.raises(KeyboardInterrupt):
+        _teardown(steps)
+    assert done == ["hand", "emg", "camera"]  # the recorder's flush skipped, every device closed

@@ -193,6 +193,11 @@ class LiveLoop:
             raise self.error
         return self.exit_code
 
+    @property
+    def stop_requested(self) -> bool:
+        """A stop was asked (:meth:`request_stop`)."""
+        return self._stop_request is not None
+
     def request_stop(self, reason: str, detail: str, exit_code: int) -> None:
         """Ask the loop to end (safe from a signal handler: it only records the request)."""
         if self._stop_request is None:

@@ -7,8 +7,8 @@
 2. the camera and the EMG source open on the session clock, the hand connects and is sent home; a component
    that follows the session (:class:`ObservedComponent`, the ``sim`` ones) adds its observer;
 3. SIGINT and SIGTERM (main thread only) ask the loop to stop: it puts the hand in the safe state within a
-   tick, emits the end of the session, and the exit code is 130 (SIGINT) or 143 (SIGTERM); a second signal
-   interrupts at once (the teardown below still sends the hand home);
+   tick, emits the end of the session, and the exit code is 130 (SIGINT) or 143 (SIGTERM); another signal
+   before that is ignored, one during the teardown interrupts it (the devices still close; :func:`_signals`);
 4. :meth:`byogg.live.loop.LiveLoop.run` until the session ends;
 5. teardown, whatever happened: the hand driver closes (it sends the hand home first), the EMG source and the
    camera close, then the observers (the recorder writes ``session.json`` last). Each step's failure is
@@ -120,8 +120,11 @@ def build_session(
 
 
 @contextlib.contextmanager
-def _signals(loop: LiveLoop) -> Iterator[None]:
-    """SIGINT/SIGTERM ask ``loop`` to stop (then the default handlers are back: a second signal interrupts)."""
+def _signals(loop: Callable[[], LiveLoop | None]) -> Iterator[None]:
+    """SIGINT/SIGTERM while the session runs ask the loop (``loop()``) to stop: it sends the hand home within a
+    tick. A signal before the loop runs, or once its final safe state is reached (the teardown: a long flush of
+    the recording), interrupts at once (KeyboardInterrupt); one in between is logged and ignored (the safe state
+    is at most a tick away). Only the main thread can install handlers; elsewhere nothing is installed."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -129,9 +132,13 @@ def _signals(loop: LiveLoop) -> Iterator[None]:
 
     def handler(signum: int, _frame: Any) -> None:
         name = signal.Signals(signum).name
-        loop.request_stop("signal", name, EXIT_CODES.get(name, 128 + signum))
-        for sig, old in previous.items():  # a second signal interrupts at once
-            signal.signal(sig, old)
+        current = loop()
+        if current is None or current.final_summary:
+            raise KeyboardInterrupt(name)
+        if current.stop_requested:
+            logger.warning("%s: already stopping (the hand goes home within a tick)", name)
+            return
+        current.request_stop("signal", name, EXIT_CODES.get(name, 128 + signum))
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         previous[sig] = signal.signal(sig, handler)
@@ -142,12 +149,23 @@ def _signals(loop: LiveLoop) -> Iterator[None]:
             signal.signal(sig, old)
 
 
-def _teardown(steps: list[tuple[str, Callable[[], None]]]) -> None:
-    for what, fn in steps:
+def _teardown(steps: list[tuple[str, Callable[[], None], bool]]) -> None:
+    """Run every step (``(what, fn, essential)``); a failing step is logged and the others still run. An interrupt
+    (a signal during the teardown) skips the steps that are not essential (the observers' flush) and is raised
+    after the essential ones (the devices' closes)."""
+    interrupted: BaseException | None = None
+    for what, fn, essential in steps:
+        if interrupted is not None and not essential:
+            logger.warning("live session: %s skipped (interrupted)", what)
+            continue
         try:
             fn()
+        except KeyboardInterrupt as exc:
+            interrupted = interrupted or exc
         except Exception:  # every step runs: a failing close must not keep the hand from going home
             logger.exception("live session: %s failed", what)
+    if interrupted is not None:
+        raise interrupted
 
 
 def run_session(
@@ -177,29 +195,30 @@ def run_session(
         Exception: a bug met by the loop, re-raised after the hand went home and everything was closed.
     """
     p = parts or build_session(cfg, observers=observers, status_stream=status_stream)
-    teardown: list[tuple[str, Callable[[], None]]] = [
-        (f"closing observer {type(o).__name__}", o.close) for o in (*p.critical, *p.observers)
+    teardown: list[tuple[str, Callable[[], None], bool]] = [
+        (f"closing observer {type(o).__name__}", o.close, False) for o in (*p.critical, *p.observers)
     ]
-    try:
-        p.camera.open(clock)
-        teardown.insert(0, ("closing the camera", p.camera.close))
-        p.emg.open(clock)
-        teardown.insert(0, ("closing the EMG source", p.emg.close))
-        p.hand.connect()
-        teardown.insert(0, ("closing the hand (home first)", p.hand.close))
-        p.hand.go_home()
-        for comp in (p.camera, p.emg, p.hand):  # components that follow the session (one observer each at most)
-            obs = comp.observer if isinstance(comp, ObservedComponent) else None
-            if obs is not None and all(o is not obs for o in (*p.critical, *p.observers)):
-                p.observers.append(obs)
-        loop = LiveLoop(
-            camera=p.camera, emg=p.emg, hand=p.hand, pipeline=p.pipeline, controller=cfg.run.controller,
-            trigger=p.trigger, settings=cfg.live, observers=p.observers, critical=p.critical, clock=clock,
-            pipeline_factory=lambda: Pipeline.from_config(cfg.run.pipeline), limits=p.limits,
-            components=p.components, config=p.table,
-        )
-        with _signals(loop):
+    loop: LiveLoop | None = None
+    with _signals(lambda: loop):
+        try:
+            p.camera.open(clock)
+            teardown.insert(0, ("closing the camera", p.camera.close, True))
+            p.emg.open(clock)
+            teardown.insert(0, ("closing the EMG source", p.emg.close, True))
+            p.hand.connect()
+            teardown.insert(0, ("closing the hand (home first)", p.hand.close, True))
+            p.hand.go_home()
+            for comp in (p.camera, p.emg, p.hand):  # components that follow the session (one observer at most)
+                obs = comp.observer if isinstance(comp, ObservedComponent) else None
+                if obs is not None and all(o is not obs for o in (*p.critical, *p.observers)):
+                    p.observers.append(obs)
+            loop = LiveLoop(
+                camera=p.camera, emg=p.emg, hand=p.hand, pipeline=p.pipeline, controller=cfg.run.controller,
+                trigger=p.trigger, settings=cfg.live, observers=p.observers, critical=p.critical, clock=clock,
+                pipeline_factory=lambda: Pipeline.from_config(cfg.run.pipeline), limits=p.limits,
+                components=p.components, config=p.table,
+            )
             code = loop.run()
-        return SessionOutcome(code, loop.final_summary)
-    finally:
-        _teardown(teardown)
+            return SessionOutcome(code, loop.final_summary)
+        finally:
+            _teardown(teardown)
