@@ -10,13 +10,19 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import io
+import os
 import sys
+import tempfile
+import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 import tomllib
 
+import byogg.live.sources  # noqa: F401  (registers the folder camera and the csv EMG)
 from byogg.cogload.ivt import IVTFilter, IVTResult
 from byogg.components import all_registries, component_params
 from byogg.control import TriggerDetector
@@ -25,14 +31,14 @@ from byogg.errors import ConfigError, MissingDependencyError, WeightsError
 from byogg.grasp.base import GraspGenerator
 from byogg.hand.base import HandModel
 from byogg.hw.base import Prosthesis
-from byogg.hw.sources import CameraSource, EmgSource
+from byogg.hw.sources import CameraSource, EmgSample, EmgSource
 from byogg.hw.tobii_glasses import GazeRecorder
-from byogg.io.sequence import open_sequence
+from byogg.io.sequence import open_sequence, write_emg_csv
 from byogg.io.toml import to_table, toml_text
 from byogg.odometry.base import Odometry
 from byogg.pointcloud import depth_to_cloud
 from byogg.registry import Registry
-from byogg.types import DepthMap, GraspSet, HandCommand, OdometryResult
+from byogg.types import DepthMap, GraspSet, HandCommand, OdometryResult, RgbFrame
 
 ROOT = Path(__file__).resolve().parents[1]
 REGISTRIES = all_registries()
@@ -55,9 +61,9 @@ EXPECTED = {
     "odometry": ["anchored"],
     "hand": ["hannes"],
     "trigger": ["cocontraction", "double_peak", "manual", "open_hold"],
-    "prosthesis": ["simulated"],
-    "camera": [],
-    "emg": [],
+    "prosthesis": ["serial", "simulated"],
+    "camera": ["folder", "realsense", "uvc", "video"],
+    "emg": ["csv", "keyboard", "lsl", "serial"],
     "gaze_recorder": ["simulated", "tobii_glasses3"],
     "fixation_filter": ["ivt"],
 }
@@ -73,7 +79,7 @@ def _ids(cases):
 
 def test_every_registry_and_component_is_covered():
     assert {s: REGISTRIES[s].names() for s in REGISTRIES} == EXPECTED
-    assert len(CASES) == 15
+    assert len(CASES) == 24
     assert set(PROTOCOLS) == set(REGISTRIES)
     assert all(reg.stage == s for s, reg in REGISTRIES.items())
     # every Registry(...) made in src/byogg is one of all_registries()
@@ -170,7 +176,7 @@ def frames(analytic_seq):
     f0 = next(it)
     f3 = next(f for f in it if f.index == 3)
     depth0 = REGISTRIES["depth"].create("sensor").predict(f0)
-    return f0, f3, depth0
+    return f0, f3, depth0, analytic_seq[0]
 
 
 def _finite(*arrays):
@@ -202,7 +208,7 @@ def _run_grasps(obj, frames):
 
 
 def _run_odometry(obj, frames):
-    f0, f3, d0 = frames
+    f0, f3, d0, _ = frames
     r0 = obj.start(f0, d0)
     r3 = obj.update(f3)
     for r in (r0, r3):
@@ -254,7 +260,110 @@ def _run_fixation(obj, frames):
     assert (r.label[5:90] == 1).all() and (r.label[110:-5] == 1).all() and len(r.fixations) == 2
 
 
+def _read_all(cam):
+    ticks = iter(range(10**6))
+    clock = lambda: 0.01 * next(ticks)  # noqa: E731  (a session clock that moves on at every look)
+    out = []
+    cam.open(clock)
+    try:
+        while (f := cam.read(0.5)) is not None:
+            out.append(f)
+        assert cam.exhausted
+    finally:
+        cam.close()
+    return out
+
+
+def _check_frames(got, n, size_wh):
+    assert len(got) == n and all(isinstance(f, RgbFrame) and f.size_wh == size_wh for f in got)
+    assert [f.index for f in got] == list(range(n)) and np.all(np.diff([f.timestamp_s for f in got]) > 0)
+
+
+def _run_video(obj, frames):
+    f0 = frames[0]
+    w, h = f0.size_wh
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "v.avi")
+        vw = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (w, h))
+        for _ in range(5):
+            vw.write(np.ascontiguousarray(f0.image_rgb_u8[:, :, ::-1]))
+        vw.release()
+        k = f0.intrinsics
+        with open(os.path.join(d, "intrinsics.txt"), "w") as fh:
+            fh.write(f"{k.fx} {k.fy} {k.cx} {k.cy}\n{w} {h}\n")
+        cam = REGISTRIES["camera"].create("video", path=path, realtime=False)
+        _check_frames(_read_all(cam), 5, (w, h))
+
+
+def _run_folder(obj, frames):
+    seq_dir = frames[3]
+    cam = REGISTRIES["camera"].create("folder", path=str(seq_dir), realtime=False)
+    got = _read_all(cam)
+    _check_frames(got, len(open_sequence(seq_dir)), frames[0].size_wh)
+    assert got[0].depth_sensor_m is not None and np.array_equal(got[0].image_rgb_u8, frames[0].image_rgb_u8)
+
+
+def _read_until(src, n, timeout_s=5.0):
+    got, t_end = [], time.monotonic() + timeout_s
+    while len(got) < n and time.monotonic() < t_end:
+        got += src.read()
+        time.sleep(0.005)
+    assert len(got) == n and all(isinstance(x, EmgSample) for x in got)
+    assert all(a.t_s <= b.t_s for a, b in zip(got, got[1:], strict=False))
+    return got
+
+
+def _run_csv(obj, frames):
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "emg.csv")
+        write_emg_csv(path, np.array([[0.0, 0.1, 0.2], [0.01, 0.3, 0.4], [0.02, 0.5, 0.6]]))
+        src = REGISTRIES["emg"].create("csv", path=path, time_origin="clock")
+        src.open(lambda: 10.0)  # session time 10 s: every sample is due
+        try:
+            got = _read_until(src, 3)
+        finally:
+            src.close()
+    assert [(x.open, x.close) for x in got] == [(0.1, 0.2), (0.3, 0.4), (0.5, 0.6)]
+
+
+def _run_keyboard(obj, frames):
+    t = [0.0]
+    src = type(obj)(obj.config, stream=io.BytesIO(b"\n"))  # one key press, at session time 0
+    src.open(lambda: t[0])
+    try:
+        t_end = time.monotonic() + 5.0
+        while src.presses < 1 and time.monotonic() < t_end:
+            time.sleep(0.005)
+        t[0] = 1.0
+        got = src.read()
+    finally:
+        src.close()
+    assert got and all(isinstance(x, EmgSample) for x in got)
+    assert max(x.open for x in got) > 2.5 and max(x.close for x in got) > 2.5  # a co-contraction
+
+
+def _run_serial_emg(obj, frames):
+    master, slave = os.openpty()
+    try:
+        src = REGISTRIES["emg"].create("serial", port=os.ttyname(slave))
+        src.open(time.monotonic)
+        try:
+            os.write(master, b"E 0 0.1 0.2\nE 10 0.3 0.4\n")
+            got = _read_until(src, 2)
+        finally:
+            src.close()
+        assert [(x.open, x.close) for x in got] == [(0.1, 0.2), (0.3, 0.4)]
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
 RUN = {
+    ("camera", "folder"): _run_folder,
+    ("camera", "video"): _run_video,
+    ("emg", "csv"): _run_csv,
+    ("emg", "keyboard"): _run_keyboard,
+    ("emg", "serial"): _run_serial_emg,
     ("depth", "sensor"): _run_depth,
     ("depth", "tiny"): _run_depth,
     ("grasps", "antipodal"): _run_grasps,
@@ -269,8 +378,17 @@ RUN = {
     ("fixation_filter", "ivt"): _run_fixation,
 }
 # Not run here: the learned depth models take 10-20 s a frame on a CPU with random weights (their parity
-# tests in tests/depth check their outputs); the Glasses 3 recorder needs the device on the network.
-NOT_RUN = NEEDS_WEIGHTS | {("gaze_recorder", "tobii_glasses3")}
+# tests in tests/depth check their outputs); the Glasses 3 recorder needs the device on the network; the
+# uvc and realsense cameras need a device (tests/hw/test_cameras_* drive them against fakes of the
+# cv2.VideoCapture and pyrealsense2 APIs); LSL finds streams by multicast (tests/hw/test_emg_lsl.py runs a
+# real outlet restricted to loopback); the serial hand needs a firmware that answers (tests/hw/test_serial_hand.py).
+NOT_RUN = NEEDS_WEIGHTS | {
+    ("gaze_recorder", "tobii_glasses3"),
+    ("camera", "uvc"),
+    ("camera", "realsense"),
+    ("emg", "lsl"),
+    ("prosthesis", "serial"),
+}
 
 
 def test_every_component_is_run_or_says_why_not():
