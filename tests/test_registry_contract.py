@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 import tomllib
 
+import byogg.live.sim  # noqa: F401  (registers the sim camera, EMG source and hand)
 import byogg.live.sources  # noqa: F401  (registers the folder camera and the csv EMG)
 from byogg.cogload.ivt import IVTFilter, IVTResult
 from byogg.components import all_registries, component_params
@@ -61,9 +62,9 @@ EXPECTED = {
     "odometry": ["anchored"],
     "hand": ["hannes"],
     "trigger": ["cocontraction", "double_peak", "manual", "open_hold"],
-    "prosthesis": ["serial", "simulated"],
-    "camera": ["folder", "realsense", "uvc", "video"],
-    "emg": ["csv", "keyboard", "lsl", "serial"],
+    "prosthesis": ["serial", "sim", "simulated"],
+    "camera": ["folder", "realsense", "sim", "uvc", "video"],
+    "emg": ["csv", "keyboard", "lsl", "serial", "sim"],
     "gaze_recorder": ["simulated", "tobii_glasses3"],
     "fixation_filter": ["ivt"],
 }
@@ -79,7 +80,7 @@ def _ids(cases):
 
 def test_every_registry_and_component_is_covered():
     assert {s: REGISTRIES[s].names() for s in REGISTRIES} == EXPECTED
-    assert len(CASES) == 24
+    assert len(CASES) == 27
     assert set(PROTOCOLS) == set(REGISTRIES)
     assert all(reg.stage == s for s, reg in REGISTRIES.items())
     # every Registry(...) made in src/byogg is one of all_registries()
@@ -358,8 +359,31 @@ def _run_serial_emg(obj, frames):
         os.close(slave)
 
 
+def _run_sim_camera(obj, frames):
+    t = [0.0]
+    obj.open(lambda: t[0])
+    try:
+        t[0] = 1.0 / 30.0
+        f = obj.read(1.0)
+        assert isinstance(f, RgbFrame) and f.image_rgb_u8.shape == (240, 320, 3)
+        assert f.intrinsics == obj.intrinsics and 0.0 <= f.timestamp_s <= t[0]
+    finally:
+        obj.close()
+
+
+def _run_sim_emg(obj, frames):
+    obj.open(lambda: 0.0)
+    try:
+        assert obj.read() == []
+    finally:
+        obj.close()
+
+
 RUN = {
     ("camera", "folder"): _run_folder,
+    ("camera", "sim"): _run_sim_camera,
+    ("emg", "sim"): _run_sim_emg,
+    ("prosthesis", "sim"): _run_prosthesis,
     ("camera", "video"): _run_video,
     ("emg", "csv"): _run_csv,
     ("emg", "keyboard"): _run_keyboard,

@@ -17,7 +17,7 @@ import threading
 import time
 from typing import Any
 
-from byogg.errors import ConfigError, DeviceNotConnectedError, InputError
+from byogg.errors import ConfigError, DeviceNotConnectedError, InputError, require_package
 from byogg.geometry.camera import Intrinsics
 from byogg.hw.base import PROSTHESIS, THUMB_PRESHAPES, ProsthesisState
 from byogg.hw.simulated import CommandRecord
@@ -380,11 +380,13 @@ _SUMMARY = "the MuJoCo world of `byogg sim trials` with a simulated user, shared
 
 @CAMERA.register("sim", config=SimWorldConfig, extra="sim", requires=("mujoco",), summary="palm camera of " + _SUMMARY)
 def _make_camera(cfg: SimWorldConfig) -> SimCamera:
+    require_package("mujoco", "sim")  # the world opens later; name the extra now
     return SimCamera(cfg)
 
 
 @EMG.register("sim", config=SimWorldConfig, extra="sim", requires=("mujoco",), summary="EMG of the user in " + _SUMMARY)
 def _make_emg(cfg: SimWorldConfig) -> SimEmg:
+    require_package("mujoco", "sim")  # the world opens later; name the extra now
     return SimEmg(cfg)
 
 
@@ -392,4 +394,5 @@ def _make_emg(cfg: SimWorldConfig) -> SimEmg:
     "sim", config=SimWorldConfig, extra="sim", requires=("mujoco",), summary="the Hannes hand in " + _SUMMARY
 )
 def _make_hand(cfg: SimWorldConfig) -> SimHand:
+    require_package("mujoco", "sim")  # the world opens later; name the extra now
     return SimHand(cfg)
