@@ -149,7 +149,7 @@ def test_worker_hang_times_out_and_a_new_worker_takes_over():
     odo.hang_at = 20
     first_worker = loop.worker
     try:
-        drive(loop, t0 + 3.0, settle_s=0.02)
+        drive(loop, t0 + 3.0, settle_s=0.005)
         st = _safe(rec, "worker_timeout")
         t_hang = t0 + 20 / FPS  # the step job of frame 20 started when that frame came
         assert t_hang + 0.3 < st.detected_s <= t_hang + 0.3 + TICK_S
@@ -174,7 +174,7 @@ def test_worker_hang_and_no_new_pipeline_ends_the_session():
     odo = loop.pipeline.odometry
     odo.hang_at = 20
     try:
-        assert not drive(loop, t0 + 5.0, settle_s=0.05)
+        assert not drive(loop, t0 + 5.0, settle_s=0.005)
         loop.finish()
         reasons = [s.reason for s in rec.of(SafeState)]
         assert reasons[:2] == ["worker_timeout", "worker_error"] and loop.exit_code == 1

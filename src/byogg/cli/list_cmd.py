@@ -7,6 +7,7 @@ import dataclasses
 
 import click
 
+import byogg.live.sim  # noqa: F401  (registers the sim camera, EMG source and hand)
 import byogg.live.sources  # noqa: F401  (registers the live sources that replay recordings: folder, csv)
 from byogg.components import all_registries
 

@@ -232,6 +232,7 @@ class LiveLoop:
         if self._stop_request is not None or self._end is not None:
             return False
         self._guarded(self.guard.flush)
+        self._await_results()
         frame = self._read_camera()
         t_work = time.perf_counter()
         now = float(self.clock())
@@ -245,6 +246,18 @@ class LiveLoop:
         self._check_stop()
         self._tick_ms.append(1e3 * (time.perf_counter() - t_work))
         return self._stop_request is None and self._end is None
+
+    def _await_results(self) -> None:
+        """While the worker has work, wait for its next result until the next frame is due (never later), and
+        apply it: a command does not wait for a camera read (a render, for the sim camera)."""
+        worker = self._worker()
+        if not worker.pending:
+            return
+        period = 1.0 / (float(self.camera.fps) if self.camera.fps and self.camera.fps > 0 else 30.0)
+        due = self._camera_wd.last_s + period
+        if worker.wait_result(min(period, max(0.0, due - float(self.clock())))):
+            self._apply_results()
+            self._check_hand()
 
     def _read_camera(self) -> RgbFrame | None:
         timeout = self._read_timeout()

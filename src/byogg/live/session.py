@@ -26,6 +26,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
+import byogg.live.sim  # noqa: F401  (registers the sim camera, EMG source and hand)
 import byogg.live.sources  # noqa: F401  (registers the folder camera and the csv EMG source)
 from byogg.control import TRIGGER, TriggerDetector
 from byogg.hw.base import PROSTHESIS, Prosthesis

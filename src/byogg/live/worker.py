@@ -155,6 +155,14 @@ class PerceptionWorker:
         started = self._started_s
         return 0.0 if started is None else max(0.0, now_s - started)
 
+    def wait_result(self, timeout_s: float) -> bool:
+        """Wait (real time) until a result of the current generation is ready; False on the time-out."""
+        if timeout_s <= 0:
+            return bool(self._results)
+        with self._idle:
+            return self._idle.wait_for(lambda: any(r.job.generation == self._generation for r in self._results),
+                                       timeout=timeout_s)
+
     def wait_idle(self, timeout_s: float) -> bool:
         """Wait (real time) until every submitted job has finished; False on the time-out (tests settle with it)."""
         with self._idle:
