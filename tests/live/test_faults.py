@@ -308,3 +308,22 @@ def test_an_interrupt_during_the_teardown_still_closes_the_devices():
     with pytest.raises(KeyboardInterrupt):
         _teardown(steps)
     assert done == ["hand", "emg", "camera"]  # the recorder's flush skipped, every device closed
+
+
+def test_a_recorder_failing_on_a_safe_state_still_ends_the_session():
+    class FailsOnSafeState:
+        def handle(self, event) -> None:  # noqa: ANN001
+            if isinstance(event, SafeState):
+                raise InputError("recording: R/log.jsonl: No space left on device")
+
+        def close(self) -> None:
+            pass
+
+    clock = TestClock()
+    t0 = clock()
+    loop, rec = _mid_approach(clock, critical=[FailsOnSafeState()],
+                              camera=FakeCamera(clock, stalls=((t0 + 0.7, t0 + 2.0),)))
+    assert not drive(loop, t0 + 5.0)
+    loop.finish()
+    assert [s.reason for s in rec.of(SafeState)] == ["camera_stall", "recording_error"]
+    assert loop.exit_code == 1 and "No space left" in rec.of(SafeState)[-1].detail

@@ -27,35 +27,28 @@ from __future__ import annotations
 
 import logging
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from byogg.control import (
-    Action,
     Controller,
     ControllerConfig,
     Outcome,
-    RequestGrasps,
-    RunEnded,
-    StopOdometry,
     TriggerDetector,
 )
 from byogg.errors import ByoggError
 from byogg.hw.base import Prosthesis
 from byogg.hw.sources import CameraSource, Clock, EmgSample, EmgSource
 from byogg.live.align import EmgAligner
+from byogg.live.approach import ApproachMixin, Attempt
+from byogg.live.broadcast import Broadcaster, frame_event
 from byogg.live.config import LiveSettings
 from byogg.live.events import (
-    AttemptEnded,
     CommandSent,
     EmgReceived,
-    FrameProcessed,
     LiveEvent,
-    ReferenceReady,
     SafeState,
     SessionEnded,
     SessionObserver,
@@ -64,9 +57,9 @@ from byogg.live.events import (
 )
 from byogg.live.safety import CommandLimits, Exhaustible, HandGuard, Watchdog
 from byogg.live.session_summary import SessionSummary, percentiles_ms
-from byogg.live.worker import JobResult, PerceptionWorker
-from byogg.pipeline import Pipeline, Reference
-from byogg.run.attempt import ApproachStep, AttemptLog, transitions_table
+from byogg.live.worker import PerceptionWorker
+from byogg.pipeline import Pipeline
+from byogg.run.attempt import ApproachStep
 from byogg.types import ControllerState, RgbFrame
 
 __all__ = ["LiveLoop"]
@@ -77,21 +70,7 @@ S = ControllerState
 
 _FIRST_DATA_S = 5.0  # a source's first frame or sample may take this long (a device's start-up)
 
-@dataclass
-class _Attempt:
-    """One attempt in progress: the replay's bookkeeping plus the frames waiting for the worker."""
-
-    number: int
-    log: AttemptLog
-    transitions_from: int
-    hand_log_from: int
-    want_f0: bool = True  # the trigger came: the next frame taken is F0
-    tracking: bool = True  # frames go to the worker (until StopOdometry)
-    fifo: deque[tuple[RgbFrame, float]] = field(default_factory=deque)  # (frame, received_s) at the worker
-    frames: list[RgbFrame] = field(default_factory=list)  # processed by the pipeline, F0 first
-
-
-class LiveLoop:
+class LiveLoop(ApproachMixin):
     """The control loop of one live session (the sources opened, the hand connected by the caller).
 
     Args:
@@ -138,14 +117,12 @@ class LiveLoop:
         self._names, self._search_every = dict(pipeline.names), pipeline.search_every_frames
         self.clock, self.sleep, self.pipeline_factory, self.detector = clock, sleep, pipeline_factory, trigger
         self.components, self.config = dict(components or {}), dict(config or {})
-        self.observers: list[SessionObserver] = [*critical, *observers]
-        self._critical = {id(o) for o in critical}
+        self.broadcast = Broadcaster(observers, critical)
         limits = limits or CommandLimits.of_hand_model(pipeline.hand, pipeline.names.get("hand", ""))
         self.guard = HandGuard(hand, limits, clock, self._on_command, command_hz=settings.command_hz)
         self.ctl = Controller(self.guard, controller, trigger=trigger, on_action=self._on_action)
-        self.summary = SessionSummary()
         self.worker: PerceptionWorker | None = None
-        self.attempt: _Attempt | None = None
+        self.attempt: Attempt | None = None
         self.attempts_started = self.attempts_ended = 0
         self.error: BaseException | None = None  # a bug met by the loop (re-raised by run after the safe state)
         self.exit_code = 0
@@ -363,11 +340,7 @@ class LiveLoop:
             self._feed_samples(f.timestamp_s)
             att = self.attempt
             if att is not None and att.want_f0:  # the trigger came: F0, and those after it approach frames
-                att.want_f0 = False
-                att.log.trig_idx = f.index
-                att.fifo.append((f, received_s))
-                att.frames.append(f)
-                self._worker().submit("reference", f)
+                self._submit_reference(att, f, received_s)
             elif att is not None and att.tracking:
                 self._to_worker(att, f, received_s)
             else:
@@ -380,94 +353,17 @@ class LiveLoop:
         if not self._align.waiting:  # no frame for a while: the detector still sees the samples (refractory)
             self._feed_samples(now - self.settings.camera_stall_s)
 
-    def _to_worker(self, att: _Attempt, frame: RgbFrame, received_s: float) -> None:
-        if not att.tracking:  # the approach ended meanwhile
-            self._report(frame, received_s, att)
-            return
-        if len(att.fifo) >= self.settings.max_pending_frames:
-            self._skipped += 1
-            if self._skipped == 1 or self._skipped % 100 == 0:
-                logger.warning("the odometry falls behind the camera: %d approach frames dropped so far "
-                               "(max_pending_frames = %d)", self._skipped, self.settings.max_pending_frames)
-            return
-        att.fifo.append((frame, received_s))
-        self._worker().submit("step", frame)
-
     def _worker(self) -> PerceptionWorker:
         assert self.worker is not None, "LiveLoop.start() first"
         return self.worker
 
-    def _report(self, frame: RgbFrame, received_s: float, att: _Attempt | None, step: ApproachStep | None = None,
+    def _report(self, frame: RgbFrame, received_s: float, att: Attempt | None, step: ApproachStep | None = None,
                 T_world_cam: Any = None) -> None:
-        sel = step.track.selection if step is not None else None
-        odo = step.track.odometry if step is not None else None
-        self._emit(FrameProcessed(
-            frame=frame,
-            received_s=received_s,
-            processed_s=float(self.clock()),
-            state=self.ctl.state,
-            attempt=att.number if att is not None else None,
-            T_world_cam=np.array(odo.T_world_cam) if odo is not None else T_world_cam,
-            tracking_ok=bool(odo.tracking_ok) if odo is not None else T_world_cam is not None,
-            candidate=sel.index if sel is not None else None,
-            distance_m=float(sel.distance_m) if sel is not None else float("inf"),
-            dropped_total=int(self.camera.dropped) + self._skipped,
-        ))
+        self._emit(frame_event(frame, received_s=received_s, processed_s=float(self.clock()), state=self.ctl.state,
+                               attempt=att.number if att is not None else None, step=step, T_world_cam=T_world_cam,
+                               dropped_total=int(self.camera.dropped) + self._skipped))
 
     # -- the worker's results --------------------------------------------------------------------
-    def _apply_results(self) -> None:
-        worker = self._worker()
-        for res in worker.poll():
-            att = self.attempt
-            if att is None or res.job.generation != worker.generation or not att.fifo:
-                continue  # stale: the approach ended after the job was given
-            frame, received_s = att.fifo.popleft()
-            if res.job.frame is not frame:  # the worker runs the jobs in order: a bug otherwise
-                raise RuntimeError(f"perception worker: result for frame {res.job.frame.index}, "
-                                   f"expected frame {frame.index}")
-            if res.skipped:  # the worker caught up without it: dropped, counted, not reported
-                self._skipped += 1
-                continue
-            if res.error is not None:
-                self._worker_failed(res)
-                return
-            now = float(self.clock())
-            if res.job.kind == "reference":
-                self._reference_ready(att, res.value, received_s, now, res)
-            else:
-                self._step_ready(att, res.value, received_s, now)
-            self._flush_untracked()
-
-    def _reference_ready(self, att: _Attempt, ref: Reference, received_s: float, now: float, res: JobResult) -> None:
-        self._emit(ReferenceReady(t_s=now, attempt=att.number, reference=ref,
-                                  compute_ms=1e3 * (res.finished_s - res.started_s)))
-        self._guarded(att.log.start, self.ctl, now, ref)
-        self._report(ref.frame, received_s, att, T_world_cam=np.eye(4))
-
-    def _step_ready(self, att: _Attempt, step: ApproachStep, received_s: float, now: float) -> None:
-        att.frames.append(step.frame)
-        if step.reference is not None:
-            ref = step.reference
-            self._emit(ReferenceReady(t_s=now, attempt=att.number, reference=ref,
-                                      compute_ms=float(sum(ref.timings_ms.values()))))
-        self.guard.capture_s = step.frame.timestamp_s  # the command this frame leads to carries its capture time
-        try:
-            self._guarded(att.log.apply, self.ctl, now, step)
-        finally:
-            self.guard.capture_s = None
-        self._report(step.frame, received_s, att, step)
-
-    def _worker_failed(self, res: JobResult) -> None:
-        exc = res.error
-        assert exc is not None
-        bug = not isinstance(exc, ByoggError)
-        if bug and self.error is None:
-            self.error = exc
-        logger.error("perception worker: the %s job of frame %d failed: %s: %s", res.job.kind, res.job.frame.index,
-                     type(exc).__name__, exc, exc_info=exc if bug else None)
-        self._fault("worker_error", f"{res.job.kind} job, frame {res.job.frame.index}: {type(exc).__name__}: {exc}",
-                    res.finished_s, end=bug)
-
     def _check_worker(self) -> None:
         worker = self._worker()
         now = float(self.clock())
@@ -495,58 +391,6 @@ class LiveLoop:
         return p if p is not None else self._pipeline
 
     # -- the controller's actions ----------------------------------------------------------------
-    def _on_action(self, action: Action) -> None:
-        self._emit_transitions()
-        if isinstance(action, RequestGrasps):
-            self.attempts_started += 1
-            self.attempt = _Attempt(self.attempts_started, AttemptLog(self._search_every),
-                                    transitions_from=max(0, len(self.ctl.transitions) - 1),
-                                    hand_log_from=len(self.guard.log))
-            logger.info("attempt %d: triggered", self.attempts_started)
-        elif isinstance(action, StopOdometry):
-            self._stop_tracking()
-        elif isinstance(action, RunEnded):
-            self._attempt_ended(action.status)
-
-    def _stop_tracking(self) -> None:
-        """The approach is over: the worker's queued jobs are dropped (their frames are reported untracked by
-        :meth:`_flush_untracked`, after the frame being handled)."""
-        att = self.attempt
-        if att is None or not att.tracking:
-            return
-        att.tracking, att.want_f0 = False, False
-        if self.worker is not None:
-            self.worker.cancel()
-
-    def _flush_untracked(self) -> None:
-        att = self.attempt
-        if att is None or att.tracking:
-            return
-        while att.fifo:
-            frame, received_s = att.fifo.popleft()
-            self._report(frame, received_s, att)
-
-    def _attempt_ended(self, outcome: Outcome) -> None:
-        att = self.attempt
-        if att is None:
-            return
-        self._stop_tracking()
-        self._flush_untracked()
-        self.attempt = None
-        self.attempts_ended += 1
-        # no reference (its job failed, a fault came first): the controller's outcome, not "not_triggered"
-        status = att.log.status(outcome) if att.log.reference is not None else str(outcome)
-        result = att.log.result(
-            status=status,
-            components=dict(self._names),
-            first_frame=att.frames[0] if att.frames else None,
-            hand_log=self.guard.log[att.hand_log_from:],
-            transitions=transitions_table(self.ctl.transitions[att.transitions_from:]),
-            n_frames=len(att.frames),
-        )
-        logger.info("attempt %d: %s", att.number, status)
-        self._emit(AttemptEnded(t_s=float(self.clock()), attempt=att.number, result=result, frames=tuple(att.frames)))
-
     def _on_command(self, event: CommandSent) -> None:
         self._emit_transitions()
         self._emit(event)
@@ -621,20 +465,24 @@ class LiveLoop:
         return bool(done) and done[0]["op"] == "go_home"
 
     # -- observers -------------------------------------------------------------------------------
+    @property
+    def observers(self) -> list[SessionObserver]:
+        return self.broadcast.observers
+
+    @property
+    def summary(self) -> SessionSummary:
+        return self.broadcast.summary
+
     def _emit(self, event: LiveEvent) -> None:
-        self.summary.add(event)
-        for obs in list(self.observers):
-            try:
-                obs.handle(event)
-            except Exception as exc:  # an observer never stops the loop; a critical one is a fault
-                self.observers.remove(obs)
-                if id(obs) in self._critical:
-                    logger.error("recording failed: %s", exc)
-                    if not isinstance(event, (SafeState, SessionEnded)):
-                        self._fault("recording_error", f"{type(obs).__name__}: {exc}", float(self.clock()),
-                                    end=True)
-                else:
-                    logger.exception("observer %s failed; dropped", type(obs).__name__)
+        failure = self.broadcast.emit(event)
+        if failure is None:
+            return
+        if isinstance(event, (SafeState, SessionEnded)):  # the hand was just sent home: the session ends
+            if self._end is None:
+                self._end = ("recording_error", failure, float(self.clock()))
+                self.exit_code = 1
+        else:
+            self._fault("recording_error", failure, float(self.clock()), end=True)
 
     def _loop_summary(self, reason: str, detail: str) -> dict[str, Any]:
         out = self.summary.result()
