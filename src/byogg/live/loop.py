@@ -231,7 +231,9 @@ class LiveLoop(ApproachMixin):
         if not worker.pending:
             return
         period = 1.0 / (float(self.camera.fps) if self.camera.fps and self.camera.fps > 0 else 30.0)
-        due = self._camera_wd.last_s + period
+        # the next frame's capture time (its reading takes time: a due time from the last frame's receipt would
+        # drift later tick by tick, and a camera that keeps only the newest frame would drop one)
+        due = (self._latest_capture_s if self._frame_seen else self._camera_wd.last_s) + period
         if worker.wait_result(min(period, max(0.0, due - float(self.clock())))):
             self._apply_results()
             self._check_hand()
