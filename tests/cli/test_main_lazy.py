@@ -30,3 +30,15 @@ def test_top_level_help_imports_no_subcommand() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "[]"
+
+
+def test_a_commands_exit_code_is_main_s() -> None:
+    @click.command("exit-seven")
+    def seven() -> None:
+        click.get_current_context().exit(7)
+
+    cli.add_command(seven)
+    try:
+        assert main(["exit-seven"]) == 7
+    finally:
+        del cli.commands["exit-seven"]

@@ -113,6 +113,4 @@ def live_cmd(config_path: Path | None, camera: str | None, emg: str | None, hand
     if cfg.live.record is not None:
         click.echo(f"recorded: {cfg.live.record}/ (replay: byogg run {cfg.live.record} --out OUT)")
     if outcome.exit_code:
-        # SystemExit, not click's Exit: byogg.cli.main.main runs click with standalone_mode=False, where click
-        # returns an Exit's code instead of raising it, and main() returns 0 whatever click returned
-        sys.exit(outcome.exit_code)
+        click.get_current_context().exit(outcome.exit_code)

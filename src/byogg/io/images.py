@@ -10,7 +10,16 @@ from numpy.typing import NDArray
 
 from byogg.errors import InputError
 
-__all__ = ["read_rgb", "write_rgb", "read_depth_png", "write_depth_png", "IMAGE_SUFFIXES"]
+__all__ = [
+    "IMAGE_SUFFIXES",
+    "depth_from_mm_u16",
+    "depth_to_mm_u16",
+    "quantize_depth_mm",
+    "read_depth_png",
+    "read_rgb",
+    "write_depth_png",
+    "write_rgb",
+]
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 
@@ -63,7 +72,25 @@ def read_depth_png(path: str | Path) -> NDArray[np.float32]:
         raise InputError(f"{path}: not a readable depth image")
     if d.dtype != np.uint16 or d.ndim != 2:
         raise InputError(f"{path}: expected a single-channel uint16 PNG (depth in mm), got {d.shape} {d.dtype}")
-    return d.astype(np.float32) / 1000.0
+    return depth_from_mm_u16(d)
+
+
+def depth_to_mm_u16(depth_m: NDArray[np.floating]) -> NDArray[np.uint16]:
+    """(H, W) depth in metres -> uint16 millimetres as a depth PNG stores it (invalid/NaN/<=0 -> 0, clipped at 65.535 m)."""
+    d = np.asarray(depth_m, dtype=np.float64)
+    mm = np.where(np.isfinite(d) & (d > 0), np.round(d * 1000.0), 0.0)
+    return np.clip(mm, 0, 65535).astype(np.uint16)
+
+
+def depth_from_mm_u16(depth_mm: NDArray[np.integer]) -> NDArray[np.float32]:
+    """uint16 millimetres -> (H, W) float32 metres (0 = no value), as :func:`read_depth_png` returns them."""
+    return np.asarray(depth_mm).astype(np.float32) / 1000.0
+
+
+def quantize_depth_mm(depth_m: NDArray[np.floating]) -> NDArray[np.float32]:
+    """Depth in metres as a millimetre depth sensor (and a depth PNG) gives it back: the recording of a
+    frame with this depth reads back bit for bit."""
+    return depth_from_mm_u16(depth_to_mm_u16(depth_m))
 
 
 def write_depth_png(path: str | Path, depth_m: NDArray[np.floating]) -> None:
@@ -71,7 +98,6 @@ def write_depth_png(path: str | Path, depth_m: NDArray[np.floating]) -> None:
     d = np.asarray(depth_m, dtype=np.float64)
     if d.ndim != 2:
         raise InputError(f"{path}: expected (H, W) depth, got {d.shape}")
-    mm = np.where(np.isfinite(d) & (d > 0), np.round(d * 1000.0), 0.0)
-    mm = np.clip(mm, 0, 65535).astype(np.uint16)
+    mm = depth_to_mm_u16(d)
     if not cv2.imwrite(str(path), mm):
         raise InputError(f"{path}: could not write depth PNG")

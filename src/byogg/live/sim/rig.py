@@ -30,6 +30,7 @@ import numpy as np
 from byogg.errors import ByoggError, ConfigError
 from byogg.hand.hannes import HannesConfig, HannesHand
 from byogg.hw.sources import Clock, EmgSample
+from byogg.io.images import quantize_depth_mm
 from byogg.io.trials_csv import write_trials_csv
 from byogg.live.sim.config import SimWorldConfig, live_study, live_trials
 from byogg.live.sim.paced import PacedWorld, Script
@@ -202,7 +203,8 @@ class SimRig:
                 intrinsics=f.intrinsics,
                 timestamp_s=t_s,
                 index=index,
-                depth_sensor_m=f.depth_sensor_m,
+                # millimetre steps, as a depth camera gives them: the session's recording reads back the same
+                depth_sensor_m=None if f.depth_sensor_m is None else quantize_depth_mm(f.depth_sensor_m),
             )
 
     def emg_samples(self) -> list[EmgSample]:
