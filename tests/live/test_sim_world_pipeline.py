@@ -94,7 +94,8 @@ class SyncLoop:
 
 
 def _run(observe: bool):
-    rig = SimRig(SimWorldConfig(trials=1, overrides=("study.subjects=1", "study.trials_per_object=1")))
+    # the renderer's float depth, as the study sees it (depth_mm=False), so the trial is the study's
+    rig = SimRig(SimWorldConfig(trials=1, overrides=("study.subjects=1", "study.trials_per_object=1"), depth_mm=False))
     loop = SyncLoop(rig, FakeClock(), observe=observe)
     loop.open()
     try:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from byogg.errors import ConfigError
 from byogg.sim.trials import StudyConfig, TrialSpec, load_study_config, study_trials
-from byogg.validate import check_int, check_positive, fail
+from byogg.validate import check_bool, check_int, check_positive, fail
 
 __all__ = ["SimWorldConfig", "live_study", "live_trials"]
 
@@ -33,6 +33,9 @@ class SimWorldConfig:
             (default) renders in about half the time of the study's 640x480 (docs/live.md, "Without hardware"),
             which keeps a loop on two cores at 30 fps; the pipeline works at either size.
         fps: the camera's nominal frame rate (frames are rendered when read, at most this often).
+        depth_mm: give the depth in millimetre steps, as a depth camera and a recording's depth PNGs do (so a
+            recorded session replays to the same decisions); False gives the renderer's float depth, as
+            ``byogg sim trials`` sees it.
         trials_csv: where the trials' rows go (``byogg.io.trials_csv``), rewritten after every trial;
             "" = kept in memory only (:attr:`SimRig.rows`).
         release_wait_s: without the session's events, how long the user waits after the hand went home
@@ -49,6 +52,7 @@ class SimWorldConfig:
     trials: int = 0
     size_wh: tuple[int, int] = (320, 240)
     fps: float = 30.0
+    depth_mm: bool = True
     trials_csv: str = ""
     release_wait_s: float = 1.0
     controller_wait_s: float = 20.0
@@ -68,6 +72,7 @@ class SimWorldConfig:
             fail("sim.size_wh", "(width, height) integers >= 16", self.size_wh)
         object.__setattr__(self, "size_wh", size)
         check_positive("sim.fps", self.fps)
+        check_bool("sim.depth_mm", self.depth_mm)
         if not isinstance(self.trials_csv, str):
             fail("sim.trials_csv", "a file path, or ''", self.trials_csv)
         check_positive("sim.release_wait_s", self.release_wait_s, allow_zero=True)

@@ -203,8 +203,11 @@ class SimRig:
                 intrinsics=f.intrinsics,
                 timestamp_s=t_s,
                 index=index,
-                # millimetre steps, as a depth camera gives them: the session's recording reads back the same
-                depth_sensor_m=None if f.depth_sensor_m is None else quantize_depth_mm(f.depth_sensor_m),
+                depth_sensor_m=(
+                    quantize_depth_mm(f.depth_sensor_m)
+                    if self.config.depth_mm and f.depth_sensor_m is not None
+                    else f.depth_sensor_m
+                ),
             )
 
     def emg_samples(self) -> list[EmgSample]:
