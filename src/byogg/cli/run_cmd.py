@@ -11,9 +11,9 @@ from typing import Any
 import click
 from tqdm import tqdm
 
-from byogg.errors import ConfigError, InputError
+from byogg.errors import InputError
 from byogg.io.outputs import check_out_dir
-from byogg.io.toml import apply_overrides, read_toml
+from byogg.io.toml import parse_with_overrides, read_toml
 from byogg.run.config import RunConfig, override_components, run_config_from_dict
 from byogg.run.outputs import summary_lines
 from byogg.run.replay import run_to_dir
@@ -67,14 +67,7 @@ def build_run_config(
             table["source"] = trigger or "frame"
             if trigger_frame is not None:
                 table["frame"] = trigger_frame
-    data = apply_overrides(data, overrides)
-    try:
-        return run_config_from_dict(data)
-    except ConfigError as exc:
-        if config_path is None and not overrides:
-            raise
-        where = f"{config_path} with --set" if config_path is not None and overrides else str(config_path or "--set")
-        raise ConfigError(f"{where}: {exc}") from None
+    return parse_with_overrides(data, overrides, run_config_from_dict, config_path)
 
 
 @contextmanager

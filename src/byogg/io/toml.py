@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,7 @@ from byogg.io.atomic import write_text_atomic
 
 __all__ = [
     "apply_overrides",
+    "parse_with_overrides",
     "dataclass_from_table",
     "parse_override",
     "read_toml",
@@ -101,6 +102,25 @@ def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[s
             node = nxt
         node[parts[-1]] = value
     return out
+
+
+def parse_with_overrides(
+    data: Mapping[str, Any],
+    overrides: Iterable[str],
+    parse: Callable[[dict[str, Any]], Any],
+    config_path: str | Path | None = None,
+) -> Any:
+    """``parse`` of the document ``data`` with ``overrides`` applied; a ConfigError names where it came from
+    (the file, ``--set``, or both)."""
+    overrides = list(overrides)
+    doc = apply_overrides(data, overrides)
+    try:
+        return parse(doc)
+    except ConfigError as exc:
+        if config_path is None and not overrides:
+            raise
+        where = f"{config_path} with --set" if config_path is not None and overrides else str(config_path or "--set")
+        raise ConfigError(f"{where}: {exc}") from None
 
 
 def _copy_tables(data: Mapping[str, Any]) -> dict[str, Any]:

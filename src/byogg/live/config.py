@@ -52,7 +52,7 @@ from byogg.components import component_params
 from byogg.errors import ConfigError
 from byogg.hw.base import PROSTHESIS
 from byogg.hw.sources import CAMERA, EMG
-from byogg.io.toml import apply_overrides, read_toml
+from byogg.io.toml import parse_with_overrides, read_toml
 from byogg.pipeline import StageSpec
 from byogg.registry import Registry
 from byogg.run.config import (
@@ -272,14 +272,7 @@ def build_live_config(
                            ("max_attempts", max_attempts), ("duration_s", duration_s), ("status", status)):
             if value is not None:
                 live[key] = value
-    data = apply_overrides(data, overrides)
-    try:
-        return live_config_from_dict(data)
-    except ConfigError as exc:
-        if config_path is None and not overrides:
-            raise
-        where = f"{config_path} with --set" if config_path is not None and overrides else str(config_path or "--set")
-        raise ConfigError(f"{where}: {exc}") from None
+    return parse_with_overrides(data, overrides, live_config_from_dict, config_path)
 
 
 def live_config_table(cfg: LiveConfig) -> dict[str, Any]:
