@@ -59,8 +59,9 @@ def _assert_safe_after(loop, rec, state: SafeState):
     assert not moves or moves[-1].to_state in (ControllerState.RELEASE, ControllerState.IDLE)  # at the safe state
     assert loop.ctl.state in (ControllerState.RELEASE, ControllerState.IDLE)
     after = [c for c in rec.of(CommandSent) if c.t_s > state.t_s and c.op != "go_home"]
-    attempts_after = [a.attempt for a in rec.of(AttemptEnded) if a.t_s > state.t_s]
-    assert not after or attempts_after  # only a later attempt commands again
+    if after:  # only a later attempt commands again: each such command comes after a new trigger
+        triggers = [e.t_s for e in rec.events[i:] if isinstance(e, Transition) and e.event == "trigger"]
+        assert triggers and all(c.t_s >= triggers[0] for c in after)
 
 
 def _mid_approach(clock, **kw):

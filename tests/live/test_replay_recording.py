@@ -143,8 +143,8 @@ def test_byogg_run_on_the_recording_makes_the_same_decisions(recorded):
 
 def test_the_real_loop_recorded_replays_to_the_same_decisions(analytic_seq, tmp_path):
     """The live loop itself on a ``folder`` camera and a ``csv`` EMG source, on a clock 2x faster than real time."""
-    loop_mod = pytest.importorskip("byogg.live.loop")
     from byogg.hw.simulated import SimulatedProsthesis
+    from byogg.live import loop as loop_mod
     from byogg.live.config import LiveSettings
 
     seq_dir = tmp_path / "S"

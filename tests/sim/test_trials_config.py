@@ -166,7 +166,7 @@ def test_overrides_set_nested_keys_and_the_ssc_switch_follows_the_method():
     assert cfg.pipeline.depth == StageSpec("sensor", {"max_depth_m": 1.5})
     assert cfg.trial.scene.texture_px == 128  # the trials' scene default, not SceneConfig's
     assert load_study_config(overrides=["trial.scene.shadow_px=256"]).trial.scene.texture_px == 128
-    with pytest.raises(ConfigError, match=r"^trial\.ssc\.switch: expected 'button', set by study\.method"):
+    with pytest.raises(ConfigError, match=r"^--set: trial\.ssc\.switch: expected 'button', set by study\.method"):
         load_study_config(overrides=["study.method=b-ssc", "trial.ssc.switch=cc"])
 
 

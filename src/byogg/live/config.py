@@ -42,7 +42,6 @@ keeps it, and ``byogg live --config`` of it runs the same setup again.
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -119,9 +118,7 @@ class LiveSettings:
 
     def __post_init__(self) -> None:
         for name in ("command_hz", "camera_stall_s", "worker_timeout_s"):
-            check_positive(f"live.{name}", getattr(self, name))
-            if not math.isfinite(getattr(self, name)):
-                fail(f"live.{name}", "a finite number", getattr(self, name))
+            check_positive(f"live.{name}", getattr(self, name))  # finite and > 0
         check_positive("live.emg_lost_s", self.emg_lost_s, allow_zero=True)
         check_positive("live.emg_wait_s", self.emg_wait_s, allow_zero=True)
         check_int("live.max_lag_frames", self.max_lag_frames, min_value=1)

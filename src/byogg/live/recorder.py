@@ -69,6 +69,7 @@ from numpy.typing import NDArray
 
 from byogg.errors import ByoggError, ConfigError, InputError, UnknownComponentError
 from byogg.io.atomic import atomic_path
+from byogg.io.images import depth_to_mm_u16
 from byogg.io.outputs import check_out_dir, to_jsonable
 from byogg.io.toml import toml_text
 from byogg.live.events import (
@@ -145,12 +146,6 @@ def _png(image: NDArray[Any], where: Path, level: int) -> bytes:
     if not ok:
         raise InputError(f"{where}: could not encode the PNG")
     return buf.tobytes()
-
-
-def _depth_mm_u16(depth_m: NDArray[np.floating]) -> NDArray[np.uint16]:
-    """Depth in metres as uint16 millimetres, as ``byogg.io.images.write_depth_png`` stores it (0 = none)."""
-    d = np.asarray(depth_m, dtype=np.float64)
-    return np.clip(np.where(np.isfinite(d) & (d > 0), np.round(d * 1000.0), 0.0), 0, 65535).astype(np.uint16)
 
 
 def _intrinsics_text(K_px: NDArray[np.float64], size_wh: tuple[int, int]) -> str:
@@ -467,7 +462,7 @@ class SessionRecorder:
         if self._has_depth:
             depth = frame.depth_sensor_m
             h, w = frame.image_rgb_u8.shape[:2]
-            mm = _depth_mm_u16(depth) if depth is not None else np.zeros((h, w), np.uint16)  # one per frame
+            mm = depth_to_mm_u16(depth) if depth is not None else np.zeros((h, w), np.uint16)  # one per frame
             dpath = self.root / "depth" / name
             _write_file(dpath, _png(mm, dpath, self.png_compression))
         self._timestamps.append(frame.timestamp_s - self._t0())

@@ -54,6 +54,7 @@ from numpy.typing import NDArray
 from byogg.errors import ConfigError, InputError, require_package
 from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import inverse, transform_points
+from byogg.io.images import depth_to_mm_u16
 from byogg.io.outputs import to_jsonable
 from byogg.live.events import (
     AttemptEnded,
@@ -458,9 +459,7 @@ class RerunView:
             ),
         )
         rec.log("world/reference/image", self._jpeg(img))
-        depth_mm = np.round(np.clip(ref.depth.depth_m, 0.0, 65.535) * 1e3).astype(
-            np.uint16
-        )  # half the bytes of float32
+        depth_mm = depth_to_mm_u16(ref.depth.depth_m)  # half the bytes of float32; NaN and <= 0 -> 0
         rec.log("world/reference/image/depth", rr.DepthImage(depth_mm, meter=1000.0))
         cloud = ref.cloud
         if len(cloud):

@@ -45,7 +45,7 @@ from typing import Any
 from byogg.components import component_params, registries
 from byogg.control import TRIGGER, ControllerConfig
 from byogg.errors import ConfigError
-from byogg.io.toml import apply_overrides, dataclass_from_table, read_toml, to_table
+from byogg.io.toml import dataclass_from_table, parse_with_overrides, read_toml, to_table
 from byogg.pipeline import PipelineConfig, StageSpec
 from byogg.pointcloud import CloudConfig
 from byogg.registry import Registry
@@ -227,12 +227,7 @@ def load_run_config(path: str | Path | None, overrides: tuple[str, ...] | list[s
         ConfigError: missing file, invalid TOML, unknown keys or bad values (naming them and the file).
     """
     data = read_toml(path) if path is not None else {}
-    data = apply_overrides(data, overrides)
-    try:
-        return run_config_from_dict(data)
-    except ConfigError as exc:
-        where = f"{path}{' with --set' if overrides else ''}" if path is not None else "--set"
-        raise ConfigError(f"{where}: {exc}") from None
+    return parse_with_overrides(data, overrides, run_config_from_dict, path)
 
 
 def run_config_table(cfg: RunConfig) -> dict[str, Any]:

@@ -59,7 +59,7 @@ from byogg.components import component_params, registries
 from byogg.control.emg import CoContractionConfig
 from byogg.errors import ConfigError
 from byogg.geometry.camera import HANNES_640x480, Intrinsics
-from byogg.io.toml import apply_overrides, read_toml, to_table
+from byogg.io.toml import parse_with_overrides, read_toml, to_table
 from byogg.pipeline import StageSpec
 from byogg.sim.hannes_mjcf import HannesMjcfConfig
 from byogg.sim.judge import JudgeConfig
@@ -462,7 +462,7 @@ def load_study_config(path: str | Path | None = None, overrides: Iterable[str] =
         ConfigError: a missing or invalid file, a malformed override, unknown keys or bad values.
     """
     table = read_toml(path) if path is not None else {}
-    return study_config_from_table(apply_overrides(table, overrides))
+    return parse_with_overrides(table, overrides, study_config_from_table, path)
 
 
 def study_table(cfg: StudyConfig) -> dict[str, Any]:
