@@ -142,7 +142,7 @@ def test_byogg_run_on_the_recording_makes_the_same_decisions(recorded):
 
 
 def test_the_real_loop_recorded_replays_to_the_same_decisions(analytic_seq, tmp_path):
-    """The live loop itself on a ``folder`` camera and a ``csv`` EMG source, on a clock 2x faster than real time."""
+    """The live loop itself on a ``folder`` camera and a ``csv`` EMG source, in real time."""
     from byogg.hw.simulated import SimulatedProsthesis
     from byogg.live import loop as loop_mod
     from byogg.live.config import LiveSettings
@@ -157,7 +157,7 @@ def test_the_real_loop_recorded_replays_to_the_same_decisions(analytic_seq, tmp_
     start = time.monotonic()
 
     def clock() -> float:
-        return T0 + 2.0 * (time.monotonic() - start)
+        return T0 + (time.monotonic() - start)
 
     cam = FolderCamera(FolderCameraConfig(path=str(seq_dir)))
     emg = CsvEmg(CsvEmgConfig(path=str(seq_dir)))
@@ -171,7 +171,7 @@ def test_the_real_loop_recorded_replays_to_the_same_decisions(analytic_seq, tmp_
             camera=cam, emg=emg, hand=hand, pipeline=Pipeline.from_config(cfg.pipeline), controller=cfg.controller,
             trigger=TRIGGER.create(trig.name, **dict(trig.params)),
             settings=LiveSettings(max_attempts=1, worker_timeout_s=30.0, camera_stall_s=3.0, emg_lost_s=3.0),
-            # watchdogs of 1.5 s real time: a loaded test machine is no fault
+            # watchdogs of 3 s: a loaded test machine is no fault
             critical=[rec], clock=clock, components={"camera": "folder", "emg": "csv"},
             config={**run_config_table(cfg), "live": {}},
         )
