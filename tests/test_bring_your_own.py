@@ -1,9 +1,11 @@
 """Components are swappable: a user's own grasp generator, odometry and hand model plug into the pipeline."""
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from byogg.depth import DEPTH
 from byogg.grasp.base import GRASP, GraspGenerator
@@ -14,16 +16,21 @@ from byogg.run.replay import replay_sequence
 from byogg.types import GraspSet, HandCommand, OdometryResult
 
 
-def _load_example():
+@pytest.fixture
+def example_generator():
+    """The example's module loaded (it registers ``nearest_top``), and the registration undone afterwards:
+    the registries are process-wide, and other tests see every registered name."""
     path = Path(__file__).resolve().parents[1] / "examples" / "custom_grasp_generator.py"
     spec = importlib.util.spec_from_file_location("custom_grasp_generator", path)
     mod = importlib.util.module_from_spec(spec)
-    if "nearest_top" not in GRASP.names():
-        import sys
-
-        sys.modules[spec.name] = mod  # dataclasses look their module up there
+    sys.modules[spec.name] = mod  # dataclasses look their module up there
+    try:
         spec.loader.exec_module(mod)
-    return mod
+        yield mod
+    finally:
+        if "nearest_top" in GRASP.names():
+            GRASP.unregister("nearest_top")
+        sys.modules.pop(spec.name, None)
 
 
 class GroundTruthOdometry:
@@ -44,8 +51,7 @@ class GroundTruthOdometry:
         pass
 
 
-def test_example_generator_registers_and_runs(analytic_seq):
-    _load_example()
+def test_example_generator_registers_and_runs(analytic_seq, example_generator):
     assert "nearest_top" in GRASP.names()
     gen = GRASP.create("nearest_top")
     assert isinstance(gen, GraspGenerator)
