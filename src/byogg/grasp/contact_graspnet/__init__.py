@@ -1,0 +1,1 @@
+"""Contact-GraspNet (NVlabs) in PyTorch."""

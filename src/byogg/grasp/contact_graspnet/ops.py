@@ -1,0 +1,190 @@
+"""PointNet++ operators of Contact-GraspNet in pure PyTorch, with the semantics of the original kernels.
+
+Written here rather than taken from a PointNet++ port because the ports differ from the kernels that
+NVIDIA's weights were trained with (random FPS start, sorted or unordered ball queries, other
+interpolation epsilons); these follow the original TF ops (``pointnet2/tf_ops``) step for step, in
+float32, and run the same on CPU and CUDA. Distances are computed chunk by chunk (``chunk_elems``
+distances at a time), so memory stays bounded for 20 000 points on a laptop.
+
+Semantics (``b`` batch, ``n`` points, ``m`` centres or queries; indices are int64):
+
+* :func:`farthest_point_sample`: starts at index 0; each step takes the point whose squared distance
+  ``(dx^2 + dy^2) + dz^2`` to the chosen set is largest. Ties go to the point the CUDA kernel's
+  512-thread reduction keeps: the smallest ``index % 512``, then the smallest index (for ``n <= 512``
+  that is the smallest index).
+* :func:`ball_query`: for each centre, the FIRST ``nsample`` point indices in ascending index order
+  with ``max(sqrt(d^2), 1e-20) < radius``; when fewer are found the rest repeat the first hit
+  (a centre with no hit gets index 0; it cannot happen when the centres are drawn from the points).
+* :func:`group_points`: a gather, ``points[idx]``.
+* :func:`three_nn`: the three nearest known points by squared distance, ascending, ties to the lower
+  index; with fewer than three known points the missing ones are index 0 at distance ``inf``
+  (the kernel's 1e40 in float32).
+* :func:`three_interpolate`: ``p[i1] w1 + p[i2] w2 + p[i3] w3``; :func:`inverse_distance_weights` are
+  ``(1 / max(d^2, 1e-10))`` normalised to sum 1, i.e. inverse *squared* distance.
+"""
+
+from __future__ import annotations
+
+import torch
+
+__all__ = [
+    "FPS_BLOCK_SIZE",
+    "farthest_point_sample",
+    "gather_points",
+    "ball_query",
+    "group_points",
+    "three_nn",
+    "inverse_distance_weights",
+    "three_interpolate",
+]
+
+FPS_BLOCK_SIZE = 512
+"""Threads per block of the original FPS kernel; its tie rule depends on it."""
+
+_CHUNK_ELEMS = 1 << 22
+
+
+def _sq_dist(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """(..., p, 3) and (..., q, 3) -> (..., p, q) float32 squared distances summed as ``(dx^2 + dy^2) + dz^2``."""
+    d = a[..., :, None, :] - b[..., None, :, :]
+    d = d * d
+    return (d[..., 0] + d[..., 1]) + d[..., 2]
+
+
+def _check_xyz(xyz: torch.Tensor, name: str) -> None:
+    if xyz.ndim != 3 or xyz.shape[-1] != 3:
+        raise ValueError(f"{name}: expected (B, N, 3), got {tuple(xyz.shape)}")
+
+
+def farthest_point_sample(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
+    """Deterministic farthest-point sampling from index 0.
+
+    Args:
+        xyz: (B, N, 3) float32 points.
+        npoint: number of samples (may exceed N: the last point repeats as the kernel's does).
+
+    Returns:
+        (B, npoint) int64 indices into N.
+    """
+    _check_xyz(xyz, "farthest_point_sample")
+    b, n, _ = xyz.shape
+    out = torch.zeros(b, npoint, dtype=torch.long, device=xyz.device)
+    if npoint <= 1 or n == 0:
+        return out
+    k = torch.arange(n, device=xyz.device)
+    # keep the running distances in the order (k % 512, k): torch.argmax's first maximum is then the
+    # point the kernel's reduction keeps on ties
+    perm = torch.argsort((k % FPS_BLOCK_SIZE) * n + k)
+    for i in range(b):
+        pts = xyz[i, perm]
+        temp = torch.full((n,), 1e38, dtype=xyz.dtype, device=xyz.device)
+        old = torch.zeros((), dtype=torch.long, device=xyz.device)
+        for j in range(1, npoint):
+            d = pts - xyz[i, old]
+            d = d * d
+            temp = torch.minimum(temp, (d[:, 0] + d[:, 1]) + d[:, 2])
+            old = perm[torch.argmax(temp)]
+            out[i, j] = old
+    return out
+
+
+def gather_points(points: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+    """(B, N, C) and (B, M) int64 -> (B, M, C)."""
+    return torch.gather(points, 1, idx[..., None].expand(-1, -1, points.shape[-1]))
+
+
+def ball_query(
+    xyz: torch.Tensor,
+    centres: torch.Tensor,
+    radii: list[float] | tuple[float, ...],
+    nsamples: list[int] | tuple[int, ...],
+    *,
+    chunk_elems: int = _CHUNK_ELEMS,
+) -> list[torch.Tensor]:
+    """First-in-index-order ball query at several radii (one distance computation for all of them).
+
+    Args:
+        xyz: (B, N, 3) float32 points.
+        centres: (B, M, 3) float32 query centres.
+        radii: one radius per scale, metres (compared in float32).
+        nsamples: neighbours per scale.
+        chunk_elems: distances held at once (memory bound; the result does not depend on it).
+
+    Returns:
+        one (B, M, nsample) int64 index tensor per scale.
+    """
+    _check_xyz(xyz, "ball_query xyz")
+    _check_xyz(centres, "ball_query centres")
+    b, n, _ = xyz.shape
+    m = centres.shape[1]
+    outs = [torch.zeros(b, m, ns, dtype=torch.long, device=xyz.device) for ns in nsamples]
+    if m == 0 or n == 0:
+        return outs
+    r32 = [torch.tensor(r, dtype=torch.float32, device=xyz.device) for r in radii]
+    step = max(1, chunk_elems // max(n, 1))
+    ar = torch.arange(n, device=xyz.device)
+    for i in range(b):
+        for s0 in range(0, m, step):
+            c = centres[i, s0 : s0 + step]
+            dist = torch.sqrt(_sq_dist(c, xyz[i])).clamp_min_(1e-20)
+            for out, r, ns in zip(outs, r32, nsamples, strict=True):
+                out[i, s0 : s0 + step] = _first_hits(dist < r, ns, ar)
+    return outs
+
+
+def _first_hits(mask: torch.Tensor, nsample: int, ar: torch.Tensor) -> torch.Tensor:
+    """(C, N) bool -> (C, nsample): the first ``nsample`` True columns of each row, padded with the first."""
+    cnt = torch.cumsum(mask, dim=1)
+    keep = mask & (cnt <= nsample)
+    col = torch.where(keep, cnt - 1, torch.full_like(cnt, nsample))
+    buf = torch.zeros(mask.shape[0], nsample + 1, dtype=torch.long, device=mask.device)
+    buf.scatter_(1, col, ar.expand(mask.shape[0], -1))  # column nsample collects the rest, dropped
+    found = cnt[:, -1].clamp(max=nsample)
+    slot = torch.arange(nsample, device=mask.device)
+    return torch.where(slot[None, :] < found[:, None], buf[:, :nsample], buf[:, :1])
+
+
+def group_points(points: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+    """(B, N, C) and (B, M, S) int64 -> (B, M, S, C)."""
+    b, m, s = idx.shape
+    flat = gather_points(points, idx.reshape(b, m * s))
+    return flat.reshape(b, m, s, points.shape[-1])
+
+
+def three_nn(queries: torch.Tensor, known: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Three nearest known points of each query.
+
+    Args:
+        queries: (B, N, 3) float32.
+        known: (B, M, 3) float32.
+
+    Returns:
+        ``(dist2 (B, N, 3) float32 squared distances ascending, idx (B, N, 3) int64)``.
+    """
+    _check_xyz(queries, "three_nn queries")
+    _check_xyz(known, "three_nn known")
+    b, n, _ = queries.shape
+    m = known.shape[1]
+    d2 = _sq_dist(queries, known)
+    d2s, idx = torch.sort(d2, dim=2, stable=True)
+    k = min(3, m)
+    dist = torch.full((b, n, 3), float("inf"), dtype=queries.dtype, device=queries.device)
+    out = torch.zeros(b, n, 3, dtype=torch.long, device=queries.device)
+    dist[..., :k] = d2s[..., :k]
+    out[..., :k] = idx[..., :k]
+    return dist, out
+
+
+def inverse_distance_weights(dist2: torch.Tensor) -> torch.Tensor:
+    """(..., 3) squared distances -> (..., 3) weights ``(1/max(d2, 1e-10)) / sum``."""
+    inv = 1.0 / torch.clamp_min(dist2, 1e-10)
+    norm = (inv[..., 0] + inv[..., 1]) + inv[..., 2]
+    return inv / norm[..., None]
+
+
+def three_interpolate(points: torch.Tensor, idx: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """(B, M, C) features, (B, N, 3) int64, (B, N, 3) -> (B, N, C) weighted sums of three features."""
+    b, n, _ = idx.shape
+    g = gather_points(points, idx.reshape(b, n * 3)).reshape(b, n, 3, points.shape[-1])
+    w = weight[..., None]
+    return (g[:, :, 0] * w[:, :, 0] + g[:, :, 1] * w[:, :, 1]) + g[:, :, 2] * w[:, :, 2]
