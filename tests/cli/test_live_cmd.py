@@ -151,3 +151,22 @@ def test_list_shows_every_registry(capsys):
 def test_trials_is_for_the_sim_components(capsys):
     assert main(["live", "--camera", "folder", "--emg", "keyboard", "--trials", "3", "--print-config"]) == 2
     assert "--trials: expected the sim camera" in capsys.readouterr().err
+
+
+def test_trials_print_the_studys_settings_and_explicit_ones_win(tmp_path, capsys):
+    """--trials with the sim components: --print-config shows the study's trigger distance, hold and trigger;
+    an option or --set is kept; the rows go to the recording."""
+    rec = tmp_path / "R"
+    sim = ["--camera", "sim", "--emg", "sim", "--hand", "sim", "--trials", "2"]
+    assert main(["live", *sim, "--record", str(rec), "--print-config"]) == 0
+    table = tomllib.loads(capsys.readouterr().out)
+    assert table["pipeline"]["selection"]["trigger_distance_m"] == 0.08
+    assert table["controller"]["hold_s"] == pytest.approx(5.3) and table["controller"]["thumb_preshape"] == "pinch"
+    assert table["trigger"]["name"] == "cocontraction" and table["pipeline"]["hand"]["params"]["right_hand_fold_wps"]
+    for key in ("camera", "emg", "hand"):
+        assert table["live"][key]["params"]["trials"] == 2
+        assert table["live"][key]["params"]["trials_csv"] == str(rec / "trials.csv")
+    assert main(["live", *sim, "--seed", "7", "--set", "controller.hold_s=8.0", "--print-config"]) == 0
+    table = tomllib.loads(capsys.readouterr().out)
+    assert table["controller"]["hold_s"] == 8.0 and table["pipeline"]["seed"] == 7
+    assert table["pipeline"]["selection"]["trigger_distance_m"] == 0.08

@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 import click
 
-from byogg.errors import ConfigError
 from byogg.io.outputs import check_out_dir
 from byogg.io.toml import toml_text
-from byogg.live.config import LiveConfig, build_live_config, live_config_table
+from byogg.live.config import build_live_config, live_config_table
 from byogg.live.session import run_session
 
 _HEADER = """byogg live configuration, complete (every component's parameters resolved).
@@ -45,25 +43,6 @@ def _summary_lines(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _sim_overrides(cfg: LiveConfig, trials: int) -> list[str]:
-    """``--trials N``: the ``trials`` (and, when recording, ``trials_csv``) of every ``sim`` component, which share
-    one world and so one equal config.
-
-    Raises:
-        ConfigError: no component is ``sim``.
-    """
-    sims = [key for key in ("camera", "emg", "hand") if getattr(cfg.live, key).name == "sim"]
-    if not sims:
-        raise ConfigError(f"--trials: expected the sim camera, EMG or hand (--camera sim ...), got "
-                          f"camera={cfg.live.camera.name or '-'}, emg={cfg.live.emg.name or '-'}, "
-                          f"hand={cfg.live.hand.name}")
-    out = [f"live.{key}.params.trials={trials}" for key in sims]
-    if cfg.live.record is not None and not any(getattr(cfg.live, k).params.get("trials_csv") for k in sims):
-        csv = json.dumps(str(Path(cfg.live.record) / "trials.csv"))
-        out += [f"live.{key}.params.trials_csv={csv}" for key in sims]
-    return out
-
-
 @click.command("live")
 @click.option("--config", "config_path", default=None, type=click.Path(path_type=Path),
               help="TOML configuration: the run tables ([pipeline], [controller], [trigger]) and [live] "
@@ -87,7 +66,8 @@ def _sim_overrides(cfg: LiveConfig, trials: int) -> list[str]:
               "--config and the options above).")
 @click.option("--trials", default=None, type=int,
               help="With the sim camera, EMG and hand: how many of the study's trials the simulated user does "
-              "(their rows go to trials.csv, in the --record folder when there is one).")
+              "(their rows go to trials.csv, in the --record folder when there is one). The study's pipeline, "
+              "trigger and controller are the defaults then: a key the file, an option or --set gives wins.")
 @click.option("--print-config", is_flag=True, help="Print the complete configuration and exit (nothing opens).")
 def live_cmd(config_path: Path | None, camera: str | None, emg: str | None, hand: str | None, record: Path | None,
              view: str | None, depth: str | None, grasps: str | None, odometry: str | None, seed: int | None,
@@ -96,12 +76,9 @@ def live_cmd(config_path: Path | None, camera: str | None, emg: str | None, hand
     """Run the controller live: the camera's newest frame every tick, the EMG trigger, perception in a
     worker, commands to the hand, the safe state on every fault. Ctrl-C sends the hand home and ends
     (exit code 130; SIGTERM 143; a fault that ends the session 1)."""
-    kw: dict[str, Any] = dict(camera=camera, emg=emg, hand=hand, record=record, view=view, depth=depth,
-                              grasps=grasps, odometry=odometry, seed=seed, max_attempts=max_attempts,
-                              duration_s=duration_s, status=status)
-    cfg = build_live_config(config_path, **kw, overrides=overrides)
-    if trials is not None:
-        cfg = build_live_config(config_path, **kw, overrides=(*_sim_overrides(cfg, trials), *overrides))
+    cfg = build_live_config(config_path, camera=camera, emg=emg, hand=hand, record=record, view=view, depth=depth,
+                            grasps=grasps, odometry=odometry, seed=seed, max_attempts=max_attempts,
+                            duration_s=duration_s, status=status, trials=trials, overrides=overrides)
     if print_config:
         click.echo(toml_text(live_config_table(cfg), header=_HEADER), nl=False)
         return

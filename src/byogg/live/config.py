@@ -35,7 +35,9 @@ name = "simulated"
 Every key is optional except the camera and the EMG source, which a session must name (in the file or with
 ``--camera``/``--emg``). ``[trigger] source`` is ``"emg"`` in a live session (the default here); ``frame`` is
 refused. The command line overrides the file (:func:`build_live_config`), then ``--set KEY=VALUE`` any key.
-:func:`live_config_table` is the complete document (every component's params resolved): a recorded session
+With ``--trials N`` (the ``sim`` components), the study the sim world simulates gives every run key the file,
+the options and ``--set`` leave unset (:func:`with_study_settings`). :func:`live_config_table` is the complete
+document (every component's params resolved): a recorded session
 keeps it, and ``byogg live --config`` of it runs the same setup again.
 """
 
@@ -47,12 +49,14 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import byogg.live.sources  # noqa: F401  (registers the folder camera and the csv EMG source, which a config names)
 from byogg.components import component_params
 from byogg.errors import ConfigError
 from byogg.hw.base import PROSTHESIS
 from byogg.hw.sources import CAMERA, EMG
 from byogg.io.toml import parse_with_overrides, read_toml
-from byogg.pipeline import StageSpec
+from byogg.live.sim.study import study_run_table
+from byogg.pipeline import PipelineConfig, StageSpec
 from byogg.registry import Registry
 from byogg.run.config import (
     RunConfig,
@@ -63,10 +67,19 @@ from byogg.run.config import (
 )
 from byogg.validate import check_bool, check_int, check_positive, fail
 
-__all__ = ["LiveConfig", "LiveSettings", "build_live_config", "live_config_from_dict", "live_config_table"]
+__all__ = [
+    "LiveConfig",
+    "LiveSettings",
+    "build_live_config",
+    "live_config_from_dict",
+    "live_config_table",
+    "with_study_settings",
+]
 
 _COMPONENTS: dict[str, Registry] = {"camera": CAMERA, "emg": EMG, "hand": PROSTHESIS}
 _VIEWS = ("none", "rerun")
+_RUN_TABLES = ("pipeline", "controller", "trigger")
+_PIPELINE_FIELDS = frozenset(f.name for f in fields(PipelineConfig))
 
 
 def _check_view(view: Any) -> str:
@@ -215,13 +228,62 @@ def live_config_from_dict(data: Mapping[str, Any]) -> LiveConfig:
             raise ConfigError(f"[trigger] source: expected 'emg' (a live session starts from the EMG trigger), "
                               f"got {source!r}")
         trigger.pop("frame", None)
+    for key in sorted(set(doc) - set(_RUN_TABLES)):
+        if key in _PIPELINE_FIELDS:  # a [pipeline] key at the top: the run configuration says where it lives
+            run_config_from_dict({key: doc[key]})
+        raise ConfigError(f"{key}: unknown key; valid: {', '.join(f'[{t}]' for t in (*_RUN_TABLES, 'live'))}")
+    return LiveConfig(run=run_config_from_dict(doc), live=live)
+
+
+def _lay_under(user: dict[str, Any], base: Mapping[str, Any]) -> dict[str, Any]:
+    """``user`` with every key of ``base`` that it lacks, tables merged key by key. A component's table (one with
+    a ``name`` in ``base``) that names another component is the user's alone (``base``'s params belong to the
+    other one); without a name it is ``base``'s component."""
+    out = dict(user)
+    for key, value in base.items():
+        if key not in out:
+            out[key] = copy.deepcopy(value)
+        elif isinstance(value, Mapping) and isinstance(out[key], dict):
+            if "name" in value and out[key].get("name", value["name"]) != value["name"]:
+                continue
+            out[key] = _lay_under(out[key], value)
+    return out
+
+
+def with_study_settings(doc: Mapping[str, Any], trials: int) -> dict[str, Any]:
+    """The document of ``byogg live --trials N``: ``trials`` in the params of every ``sim`` component (and, with
+    a recording and no ``trials_csv`` of theirs, ``trials_csv = "RECORD/trials.csv"``), then the study's run
+    tables (:func:`byogg.live.sim.study.study_run_table` of the sim world's study: its pipeline, the
+    ``cocontraction`` trigger of ``trial.cocontraction``, its controller) under the document: every key of
+    ``[pipeline]``, ``[controller]`` and ``[trigger]`` that ``doc`` does not set is the study's, every key it sets
+    is kept (:func:`_lay_under`).
+
+    Raises:
+        ConfigError: no component is ``sim``; a bad component table; the study cannot be read.
+    """
+    out = copy.deepcopy(dict(doc))
+    live = out.get("live", {})
+    if not isinstance(live, dict):
+        return out  # live_config_from_dict names the bad table
+    specs = {key: _component(key, live[key]) for key in _COMPONENTS if key in live}
+    sims = [key for key, spec in specs.items() if spec.name == "sim"]
+    if not sims:
+        names = {key: getattr(LiveSettings(), key).name for key in _COMPONENTS} | {k: s.name for k, s in specs.items()}
+        raise ConfigError(f"--trials: expected the sim camera, EMG or hand (--camera sim ...), got "
+                          f"camera={names['camera'] or '-'}, emg={names['emg'] or '-'}, hand={names['hand']}")
+    record = live.get("record")
+    csv = isinstance(record, str) and bool(record) and not any(specs[k].params.get("trials_csv") for k in sims)
+    for key in sims:
+        raw = live[key].get("params", {}) if isinstance(live[key], dict) else {}
+        params = {**raw, "trials": trials}
+        if csv:
+            params["trials_csv"] = str(Path(record) / "trials.csv")
+        live[key] = {"name": "sim", "params": params}
     try:
-        run = run_config_from_dict(doc)
+        world = _COMPONENTS[sims[0]].make_config("sim", live[sims[0]]["params"])
     except ConfigError as exc:
-        if str(exc).endswith("valid: [pipeline], [controller], [trigger]"):
-            raise ConfigError(f"{exc}, [live]") from None
-        raise
-    return LiveConfig(run=run, live=live)
+        raise ConfigError(f"[live.{sims[0]}]: {exc}") from None
+    return _lay_under(out, study_run_table(world))
 
 
 def build_live_config(
@@ -239,10 +301,13 @@ def build_live_config(
     max_attempts: int | None = None,
     duration_s: float | None = None,
     status: bool | None = None,
+    trials: int | None = None,
     overrides: tuple[str, ...] | list[str] = (),
 ) -> LiveConfig:
     """The configuration of ``byogg live``: the ``--config`` file (or the defaults), the options over it (a
-    component name other than the file's drops the file's params), then each ``--set KEY=VALUE``.
+    component name other than the file's drops the file's params), then each ``--set KEY=VALUE``; with
+    ``trials`` (``--trials N``, the ``sim`` components), the study's settings for every run key still unset
+    (:func:`with_study_settings`).
 
     Raises:
         ConfigError, UnknownComponentError: a missing or invalid file, an unknown key, a bad value (naming the
@@ -269,7 +334,11 @@ def build_live_config(
                            ("max_attempts", max_attempts), ("duration_s", duration_s), ("status", status)):
             if value is not None:
                 live[key] = value
-    return parse_with_overrides(data, overrides, live_config_from_dict, config_path)
+
+    def parse(doc: dict[str, Any]) -> LiveConfig:
+        return live_config_from_dict(doc if trials is None else with_study_settings(doc, trials))
+
+    return parse_with_overrides(data, overrides, parse, config_path)
 
 
 def live_config_table(cfg: LiveConfig) -> dict[str, Any]:

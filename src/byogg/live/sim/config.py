@@ -25,8 +25,9 @@ class SimWorldConfig:
     Attributes:
         world: the name the three components share: components with the same name (and an equal config)
             drive one world; another name is another, independent world.
-        study: a ``byogg sim trials`` study file (TOML); "" = the default study. Its ``[pipeline]`` is not
-            used here (the live session has its own pipeline), its ``study.method`` must be ``byogg``.
+        study: a ``byogg sim trials`` study file (TOML); "" = the default study. Its ``study.method`` must be
+            ``byogg``. Its ``[pipeline]`` (with its trigger and controller) is the session's default under
+            ``byogg live --trials N`` (:mod:`byogg.live.sim.study`); the world itself does not use it.
         overrides: ``KEY=VALUE`` dotted overrides of the study (as ``byogg sim trials --set``).
         trials: how many trials to run, the first of the study's plan in its order (0 = all of them).
         size_wh: the rendered palm camera's size in pixels; the study's intrinsics are scaled to it. 320x240
