@@ -70,7 +70,9 @@ def metadata() -> dict[str, Any]:
 
 
 def write_result(name: str, data: dict[str, Any]) -> Path:
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / f"{name}.json"
+    """Write ``results/<name>.json``, or the file ``$BYOGG_BENCH_RESULT`` names (compare.py's rounds)."""
+    override = os.environ.get("BYOGG_BENCH_RESULT")
+    path = Path(override) if override else RESULTS / f"{name}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"benchmark": name, **metadata(), **data}, indent=2) + "\n")
     return path
