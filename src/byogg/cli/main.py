@@ -33,6 +33,7 @@ _USAGE_ERRORS = (ConfigError, InputError, UnknownComponentError, MissingDependen
 # name -> ("module:attribute", one-line help shown by ``byogg --help`` without importing the module)
 COMMANDS: dict[str, tuple[str, str]] = {
     "analyze": ("byogg.cli.analyze_cmd:analyze", "Analyses of recorded studies: cognitive load, trial results."),
+    "convert": ("byogg.cli.convert_cmd:convert_group", "Convert other layouts into byogg's (public RGB-D datasets)."),
     "demo": ("byogg.cli.demo_cmd:demo_cmd", "The main job: synthesise a sequence and run the whole pipeline."),
     "depth": ("byogg.cli.depth_cmd:depth_cmd", "Metric depth PNGs for a folder of RGB images."),
     "eval": ("byogg.cli.eval_cmd:eval_group", "Evaluate the pipeline or a depth model against ground truth."),
