@@ -182,3 +182,76 @@ def test_group_is_registered_and_extensible():
     res = CliRunner().invoke(cli, ["analyze", "pupil", "--help"])
     assert res.exit_code == 0 and "--baseline" in res.output and "--velocity-threshold-degps" in res.output
     assert main(["analyze", "pupil", "--trials", "/nonexistent/trials.csv", "--out", "/tmp/x"]) == 2
+
+
+SHORT_FIXATIONS = {
+    "real-hand": MethodProfile(pupil_factor=1.0, fixation_range_s=(0.25, 0.7)),
+    "ours": MethodProfile(pupil_factor=1.04, fixation_range_s=(0.25, 0.7)),
+    "cc-ssc": MethodProfile(pupil_factor=1.10, fixation_range_s=(0.06, 0.15)),
+}
+
+
+@pytest.fixture(scope="module")
+def switching_study(tmp_path_factory):
+    """One method switches gaze every ~0.1 s (60-150 ms fixations) and has a post-saccadic tail to trim."""
+    root = tmp_path_factory.mktemp("switching")
+    trials = make_synthetic_study(np.random.default_rng(3), subjects=("A1", "A2"), methods=SHORT_FIXATIONS,
+                                  n_trials=3, base=SyntheticGazeConfig(duration_s=10.0, saccade_artefact_frac=0.3,
+                                                                       saccade_artefact_tail_s=0.01))
+    return root, write_synthetic_study(root, trials, fmt="g3"), study_truth_pct(trials)
+
+
+def test_short_fixations_keep_their_trials_and_say_what_they_rest_on(switching_study, tmp_path):
+    root, table, truth = switching_study
+    res = _run(["pupil", "--trials", str(table), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 0, res.output + repr(res.exception)
+    rows = _read(tmp_path / "out" / "pupil_trials.csv")
+    assert len(rows) == 18 and all(r["pd_left_pct"] and r["pd_right_pct"] for r in rows)
+    est = _means(rows)
+    assert max(float(np.abs(est[k] - np.array(truth[k])).max()) for k in truth) < 1.0
+    cc = [r for r in rows if r["method"] == "cc-ssc"]
+    # 40 ms wanted after onsets: the 60 and 70 ms fixations keep half of their samples, the others get it all
+    assert all(0 < int(r["n_fixations_trim_bounded"]) < 0.5 * int(r["n_fixations"]) for r in cc)
+    assert all(0.03 < float(r["edge_trim_start_s"]) < 0.04 and r["edge_trim_end_s"] == "0" for r in cc)
+    long = [r for r in rows if r["method"] != "cc-ssc"]  # a blink may split one into shorter pieces
+    assert all(int(r["n_fixations_trim_bounded"]) <= 2 and float(r["edge_trim_start_s"]) == pytest.approx(0.04, abs=1e-3)
+               for r in long)
+    summ = _read(tmp_path / "out" / "pupil_summary.csv")
+    assert all(r["n_trials_in_table"] == "3" and r["n_without_value"] == "0" and r["trials"] == "1 2 3" for r in summ)
+    stats = _read(tmp_path / "out" / "pupil_stats.csv")
+    assert all(r["trials_a"] == "1 2 3" and r["trials_b"] == "1 2 3" and not r["note"] for r in stats)
+    assert "A1           cc-ssc             3/3" in res.stdout
+    assert "have no value" not in res.stderr
+
+
+def test_a_condition_without_values_is_explained_and_warned_about_last(switching_study, tmp_path):
+    root, table, _ = switching_study
+    lines = table.read_text().splitlines()
+    # A2's cc-ssc trial 3 points at a recording that is not there
+    lines = [ln.replace("A2_cc-ssc_3", "A2_cc-ssc_missing") for ln in lines]
+    t2 = root / "trials_one_missing.csv"
+    t2.write_text("\n".join(lines) + "\n")
+    # a nearly unbounded 150 ms trim and 150 usable samples needed: the short fixations cannot give them
+    res = _run(["pupil", "--trials", str(t2), "--out", str(tmp_path / "out"), "--edge-trim", "0.15",
+                "--max-edge-trim-frac", "0.99", "--min-fixation-samples-kept", "1", "--min-samples", "150"])
+    assert res.exit_code == 0, res.output + repr(res.exception)
+    rows = {(r["subject"], r["method"], r["trial"]): r for r in _read(tmp_path / "out" / "pupil_trials.csv")}
+    r = rows[("A1", "cc-ssc", "1")]
+    assert r["status"] == "no_value" and r["no_value_reason_left"] == "edge_trim" and "most lost to edge trim" in r["notes"]
+    assert rows[("A2", "cc-ssc", "3")]["status"] == "skipped"
+    summ = {(r["subject"], r["method"], r["eye"]): r for r in _read(tmp_path / "out" / "pupil_summary.csv")}
+    s = summ[("A2", "cc-ssc", "left")]
+    assert (s["n_trials"], s["n_trials_in_table"], s["n_without_value"]) == ("0", "3", "3")
+    assert s["why_without_value"].startswith("2 edge_trim; 1 skipped: ") and "not found" in s["why_without_value"]
+    assert summ[("A1", "ours", "left")]["trials"] == "1 2 3"
+    stats = _read(tmp_path / "out" / "pupil_stats.csv")
+    st = next(r for r in stats if r["subject"] == "A1" and r["method_b"] == "ours" and r["eye"] == "left")
+    assert st["trials_b"] == "1 2 3" and st["n_b"] == "3"
+    st = next(r for r in stats if r["subject"] == "A1" and r["method_b"] == "cc-ssc" and r["eye"] == "left")
+    assert st["n_b"] == "0" and st["trials_b"] == "" and "no trial values" in st["note"]
+    assert "A2           cc-ssc             0/3" in res.stdout
+    err = res.stderr.strip().splitlines()
+    assert err[-2].startswith("warning: A1/cc-ssc: 3 of 3 trials have no value (3 edge_trim); its numbers rest on no trial")
+    assert err[-1].startswith("warning: A2/cc-ssc: 3 of 3 trials have no value (2 edge_trim; 1 skipped: ")
+    rep = json.loads((tmp_path / "out" / "pupil_report.json").read_text())
+    assert len(rep["condition_warnings"]) == 2 and rep["config"]["max_edge_trim_frac"] == 0.99

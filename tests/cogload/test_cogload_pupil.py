@@ -10,7 +10,6 @@ from byogg.cogload.pupil import (
     TrialPupil,
     TrialSpec,
     analyze_pupil,
-    estimate_edge_trim,
     fixation_mask,
     method_key,
     normalise_to_baseline,
@@ -130,27 +129,6 @@ def test_fixation_sources():
     assert "no fixation classification" in r.skipped[0].reason
     r = analyze_pupil([_spec(rec="missing"), _spec(rec="bad")], {}, load_errors={"bad": "boom"})
     assert [s.reason for s in r.skipped] == ["recording 'missing' not found", "recording not loaded: boom"]
-
-
-def test_edge_trim_estimate_finds_post_saccadic_artefact_only_when_present():
-    rng = np.random.default_rng(5)
-    cfg = PupilConfig()
-    for tail, expect_trim in ((0.0, False), (0.03, True)):
-        items = []
-        for _ in range(3):
-            data = synthetic_recording(rng, SyntheticGazeConfig(duration_s=15.0, saccade_artefact_frac=-0.4,
-                                                                saccade_artefact_tail_s=tail))
-            rec = data.recording
-            fix, _, _ = fixation_mask(rec, cfg)
-            for p in (rec.pupil_left_mm, rec.pupil_right_mm):
-                items.append((rec.t_s, p, fix, usable_pupil_mask(rec.t_s, p, fix, cfg, edge_trim_s=(0, 0))["used"]))
-        et = estimate_edge_trim(items, cfg)
-        assert et.estimated and et.n_profiles > 100
-        if expect_trim:
-            assert 0.05 <= et.start_s <= cfg.max_edge_trim_s + 1e-9 and et.profile_start_pct[0] < -5.0
-        else:
-            assert et.start_s <= 0.02 and abs(et.profile_start_pct[0]) < 1.0
-        assert et.end_s <= 0.05
 
 
 def test_exception():

@@ -31,7 +31,13 @@ from byogg.cogload.pupil import (
     SkippedTrial,
     analyze_pupil,
 )
-from byogg.cogload.stats import MethodComparison, MethodSummary, compare_methods, summarise_methods
+from byogg.cogload.stats import (
+    MethodComparison,
+    MethodSummary,
+    compare_methods,
+    condition_warnings,
+    summarise_methods,
+)
 from byogg.errors import InputError
 from byogg.eval.trials import analyze_trials
 from byogg.io.outputs import check_out_dir, write_json
@@ -61,12 +67,16 @@ class PupilStudyResult:
         table_skipped: trial-table rows that could not be used at all.
         messages: every warning (tables, recordings, analysis).
         files: output name -> path.
+        summaries: per subject, method and eye (``pupil_summary.csv``).
+        condition_warnings: conditions most of whose trials have no value.
     """
 
     analysis: PupilAnalysis
     table_skipped: tuple[SkippedTrial, ...]
     messages: tuple[str, ...]
     files: dict[str, Path]
+    summaries: tuple[MethodSummary, ...] = ()
+    condition_warnings: tuple[str, ...] = ()
 
     @property
     def skipped(self) -> tuple[SkippedTrial, ...]:
@@ -108,8 +118,10 @@ def run_pupil_study(
         messages.extend(f"{k}: {m}" if not m.startswith(k) else m for m in r.report.messages)
     res = analyze_pupil(specs, recs, cfg, baseline=baseline, load_errors=errors)
     messages += list(res.messages)
-    summ = summarise_methods(res.trials, baseline)
-    comp = compare_methods(res.trials, baseline)
+    all_skipped = table_skipped + list(res.skipped)
+    summ = summarise_methods(res.trials, baseline, skipped=all_skipped)
+    comp = compare_methods(res.trials, baseline, skipped=all_skipped)
+    warn = condition_warnings(summ)
 
     out.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {}
@@ -122,7 +134,6 @@ def run_pupil_study(
     if plot:
         files["figure"] = write_pupil_figure(out / "pupil_dilation.png", res.trials, baseline=baseline,
                                              include_baseline=include_baseline_in_plot)
-    all_skipped = table_skipped + list(res.skipped)
     report: dict[str, Any] = {
         "version": __version__,
         "baseline": baseline,
@@ -136,6 +147,7 @@ def run_pupil_study(
         "skipped": [{"subject": s.spec.subject, "method": s.spec.method, "trial": s.spec.trial,
                      "recording": s.spec.recording, "origin": s.spec.origin, "reason": s.reason} for s in all_skipped],
         "messages": messages,
+        "condition_warnings": warn,
         "recordings": res.recordings,
         "files": {k: str(v) for k, v in files.items()},
         "effect_size": "rank-biserial r = 2 U_a / (n_a n_b) - 1 (positive: method_a larger); "
@@ -143,7 +155,8 @@ def run_pupil_study(
     }
     files["report"] = out / "pupil_report.json"
     write_json(files["report"], report)
-    return PupilStudyResult(analysis=res, table_skipped=tuple(table_skipped), messages=tuple(messages), files=files)
+    return PupilStudyResult(analysis=res, table_skipped=tuple(table_skipped), messages=tuple(messages), files=files,
+                            summaries=tuple(summ), condition_warnings=tuple(warn))
 
 
 def _edge_trim(value: str) -> float | None:
@@ -172,7 +185,12 @@ def _edge_trim(value: str) -> float | None:
               help="Samples this close to a missing pupil value (blink, lost eye) are not used.")
 @click.option("--edge-trim", "edge_trim", default="auto", show_default=True,
               help="Trim of each fixation's start and end: 'auto' (estimated from the data) or seconds.")
-@click.option("--max-edge-trim-s", type=float, default=_PUP.max_edge_trim_s, show_default=True)
+@click.option("--max-edge-trim-s", type=float, default=_PUP.max_edge_trim_s, show_default=True,
+              help="Longest trim per end the estimate may choose.")
+@click.option("--max-edge-trim-frac", type=float, default=_PUP.max_edge_trim_frac, show_default=True,
+              help="The trim takes at most this fraction of each fixation's samples (both ends together).")
+@click.option("--min-fixation-samples-kept", type=int, default=_PUP.min_fixation_samples_kept, show_default=True,
+              help="And keeps at least this many samples of each fixation (all of a shorter one).")
 @click.option("--pupil-range-mm", nargs=2, type=float, default=(_PUP.pupil_min_mm, _PUP.pupil_max_mm),
               show_default=True, help="Plausible pupil diameters.")
 @click.option("--min-samples", type=int, default=_PUP.min_samples, show_default=True,
@@ -192,7 +210,8 @@ def _edge_trim(value: str) -> float | None:
 @click.option("--plot-baseline", is_flag=True, help="Also draw the baseline trials in the figure.")
 def analyze_pupil_cmd(trial_tables: tuple[Path, ...], baseline: str, out: Path, method: str | None,
                       recordings_dir: Path | None, fixations: str, statistic: str, blink_margin_s: float,
-                      edge_trim: str, max_edge_trim_s: float, pupil_range_mm: tuple[float, float], min_samples: int,
+                      edge_trim: str, max_edge_trim_s: float, max_edge_trim_frac: float,
+                      min_fixation_samples_kept: int, pupil_range_mm: tuple[float, float], min_samples: int,
                       velocity_threshold_degps: float, velocity_window_s: float, gap_fill_max_s: float,
                       eye_selection: str, noise_reduction: str, noise_window_samples: int, merge_max_gap_s: float,
                       merge_max_angle_deg: float, min_fixation_s: float, plot: bool, plot_baseline: bool) -> None:
@@ -207,29 +226,45 @@ def analyze_pupil_cmd(trial_tables: tuple[Path, ...], baseline: str, out: Path, 
                     merge_max_angle_deg=merge_max_angle_deg, min_fixation_s=min_fixation_s)
     cfg = PupilConfig(fixations=fixations, ivt=ivt, statistic=statistic, blink_margin_s=blink_margin_s,
                       fixation_edge_trim_s=_edge_trim(edge_trim), max_edge_trim_s=max_edge_trim_s,
+                      max_edge_trim_frac=max_edge_trim_frac, min_fixation_samples_kept=min_fixation_samples_kept,
                       pupil_min_mm=pupil_range_mm[0], pupil_max_mm=pupil_range_mm[1], min_samples=min_samples)
     r = run_pupil_study(trial_tables, out, cfg, baseline=baseline, method=method, recordings_dir=recordings_dir,
                         plot=plot, include_baseline_in_plot=plot_baseline)
+    _print_pupil_study(r)
+    if not r.analysis.trials:
+        raise InputError(f"no trial could be analysed ({len(r.skipped)} skipped); see {r.files['report']}")
+
+
+def _print_pupil_study(r: PupilStudyResult) -> None:
+    """The per-condition table, the edge trim, the counts, skipped trials and warnings; condition warnings last."""
     a = r.analysis
-    summ = {(s.subject, s.method, s.eye): s for s in summarise_methods(a.trials, baseline)}
-    click.echo(f"{'subject':<12} {'method':<14} {'n':>3} {'left %':>8} {'right %':>8} {'fixations':>9}")
+    summ = {(s.subject, s.method, s.eye): s for s in r.summaries}
+    fmt = lambda v: "-" if v != v else f"{v:.1f}"  # noqa: E731
+    click.echo(f"{'subject':<12} {'method':<14} {'value':>7} {'left %':>8} {'right %':>8} {'fixations':>9} "
+               f"{'trim ms':>9}")
     for (subj, meth) in dict.fromkeys((s, m) for s, m, _ in summ):
         sl, sr = summ[(subj, meth, "left")], summ[(subj, meth, "right")]
-        ff = [t.fixation_fraction for t in a.trials if t.spec.subject == subj and t.spec.method == meth]
-        fmt = lambda v: "-" if v != v else f"{v:.1f}"  # noqa: E731
-        ffm = sum(ff) / len(ff) if ff else float("nan")
-        click.echo(f"{subj:<12} {meth:<14} {max(sl.n_trials, sr.n_trials):>3} {fmt(sl.mean_pct):>8} "
-                   f"{fmt(sr.mean_pct):>8} {fmt(100 * ffm):>8}%")
+        ts = [t for t in a.trials if t.spec.subject == subj and t.spec.method == meth]
+        ffm = sum(t.fixation_fraction for t in ts) / len(ts) if ts else float("nan")
+        nf = sum(t.n_fixations for t in ts)
+        trim = (f"{1e3 * sum(t.edge_trim_start_s * t.n_fixations for t in ts) / nf:.0f}/"
+                f"{1e3 * sum(t.edge_trim_end_s * t.n_fixations for t in ts) / nf:.0f}") if nf else "-"
+        n_val = f"{max(sl.n_trials, sr.n_trials)}/{sl.n_trials_in_table}"
+        click.echo(f"{subj:<12} {meth:<14} {n_val:>7} {fmt(sl.mean_pct):>8} {fmt(sr.mean_pct):>8} "
+                   f"{fmt(100 * ffm):>8}% {trim:>9}")
     c = a.counts()
     et = a.edge_trim
     if et is not None:
         click.echo(f"fixation edge trim: {1e3 * et.start_s:.0f} ms after onsets, {1e3 * et.end_s:.0f} ms before "
-                   f"offsets ({'estimated' if et.estimated else 'fixed'})")
+                   f"offsets ({'estimated' if et.estimated else 'fixed'}"
+                   + (f" on {et.n_profiles} of {et.n_fixations} fixation-eye pairs" if et.estimated else "")
+                   + "), bounded by each fixation's length ('trim ms' above: what the fixations got on average)")
     n_sk = len(r.skipped)
     click.echo(f"trials: {c['trials_analysed']} analysed, {n_sk} skipped, {c['trials_without_value']} without a value; "
                f"samples used L/R: {c['samples_used_left']}/{c['samples_used_right']}, not on fixations "
                f"{c['samples_not_fixation_left']}/{c['samples_not_fixation_right']}, near blinks "
-               f"{c['samples_near_blink_left']}/{c['samples_near_blink_right']}, missing "
+               f"{c['samples_near_blink_left']}/{c['samples_near_blink_right']}, edge trim "
+               f"{c['samples_edge_trim_left']}/{c['samples_edge_trim_right']}, missing "
                f"{c['samples_missing_left']}/{c['samples_missing_right']}; corrupt lines skipped "
                f"{c['recording_lines_corrupt']}")
     for s in r.skipped:
@@ -238,8 +273,8 @@ def analyze_pupil_cmd(trial_tables: tuple[Path, ...], baseline: str, out: Path, 
         click.echo(f"warning: {m}", err=True)
     for k, p in r.files.items():
         click.echo(f"{k}: {p}")
-    if not a.trials:
-        raise InputError(f"no trial could be analysed ({n_sk} skipped); see {r.files['report']}")
+    for w in r.condition_warnings:
+        click.echo(f"warning: {w}", err=True)
 
 
 @analyze.command("trials")

@@ -27,6 +27,7 @@ from byogg.cogload.stats import (
     MethodComparison,
     MethodSummary,
     compare_methods,
+    condition_warnings,
     mann_whitney,
     summarise_methods,
 )
@@ -51,6 +52,7 @@ __all__ = [
     "MethodComparison",
     "MethodSummary",
     "compare_methods",
+    "condition_warnings",
     "mann_whitney",
     "summarise_methods",
 ]

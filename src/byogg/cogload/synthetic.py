@@ -59,6 +59,8 @@ class SyntheticGazeConfig:
         pupil_noise_mm: measurement noise (SD) of the pupil diameter.
         fixation_mean_s: mean fixation duration (gamma distributed, shape 3).
         fixation_min_s: shortest fixation.
+        fixation_range_s: (shortest, longest) fixation, uniform; when given it replaces
+            ``fixation_mean_s`` / ``fixation_min_s`` (None: gamma distributed).
         saccade_amplitude_deg: (min, max) saccade amplitude, uniform.
         field_deg: targets stay within +-field_deg in yaw and pitch.
         saccade_artefact_frac: relative change of the measured pupil at peak saccade velocity.
@@ -87,6 +89,7 @@ class SyntheticGazeConfig:
     pupil_noise_mm: float = 0.03
     fixation_mean_s: float = 0.4
     fixation_min_s: float = 0.1
+    fixation_range_s: tuple[float, float] | None = None
     saccade_amplitude_deg: tuple[float, float] = (3.0, 20.0)
     field_deg: float = 25.0
     saccade_artefact_frac: float = -0.4
@@ -112,6 +115,9 @@ class SyntheticGazeConfig:
         check_positive(p + "pupil_right_mm", self.pupil_right_mm)
         check_positive(p + "fixation_min_s", self.fixation_min_s)
         check_range(p + "fixation_mean_s", self.fixation_mean_s, self.fixation_min_s, unit="s (>= fixation_min_s)")
+        if self.fixation_range_s is not None:
+            check_pair(p + "fixation_range_s", self.fixation_range_s, lo=0.0, hi=60.0, unit="s")
+            check_positive(p + "fixation_range_s[0]", self.fixation_range_s[0])
         check_pair(p + "saccade_amplitude_deg", self.saccade_amplitude_deg, lo=0.0, hi=2 * self.field_deg, unit="deg")
         check_positive(p + "saccade_amplitude_deg[0]", self.saccade_amplitude_deg[0])
         check_range(p + "dropout_fraction", self.dropout_fraction, 0.0, 0.5, hi_open=True)
@@ -177,7 +183,10 @@ def _true_gaze(
     drift_dir = rng.normal(size=2)
     tt = 0.0
     while tt < cfg.duration_s + 1.0:
-        fd = max(cfg.fixation_min_s, rng.gamma(3.0, cfg.fixation_mean_s / 3.0))
+        if cfg.fixation_range_s is not None:
+            fd = rng.uniform(*cfg.fixation_range_s)
+        else:
+            fd = max(cfg.fixation_min_s, rng.gamma(3.0, cfg.fixation_mean_s / 3.0))
         m = (rel >= tt) & (rel < tt + fd)
         drift_dir = drift_dir + 0.5 * rng.normal(size=2)
         drift = drift_dir / (np.linalg.norm(drift_dir) + 1e-12) * cfg.drift_degps
@@ -305,10 +314,13 @@ class MethodProfile:
     Attributes:
         pupil_factor: true pupil level relative to the subject's baseline level.
         fixation_mean_s: mean fixation duration under this method (less = more gaze switching).
+        fixation_range_s: (shortest, longest) fixation under this method, uniform (replaces
+            ``fixation_mean_s``; None: gamma distributed around ``fixation_mean_s``).
     """
 
     pupil_factor: float
-    fixation_mean_s: float
+    fixation_mean_s: float = 0.4
+    fixation_range_s: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -367,7 +379,8 @@ def make_synthetic_study(
                 jl, jr = 1.0 + rng.normal(0, eye_sd_frac, 2)
                 cfg = dataclasses.replace(base, pupil_left_mm=left * prof.pupil_factor * j * jl,
                                           pupil_right_mm=right * prof.pupil_factor * j * jr,
-                                          fixation_mean_s=max(prof.fixation_mean_s, base.fixation_min_s))
+                                          fixation_mean_s=max(prof.fixation_mean_s, base.fixation_min_s),
+                                          fixation_range_s=prof.fixation_range_s or base.fixation_range_s)
                 out.append(SyntheticTrial(subject=subj, method=m, trial=k,
                                           data=synthetic_recording(rng, cfg, source=f"{subj}/{m}/{k}")))
     return out

@@ -11,7 +11,8 @@ The recipe (paper, "Analysis on Cognitive Load"; ``docs/cognitive-load.md``):
    (the eyelid covers part of the pupil just before and after a blink, so the tracker reports
    too small a pupil there; the margin also covers tracking drop-outs), and are not in the first
    or last part of a fixation that saccade artefacts still reach (estimated from the data by
-   :func:`estimate_edge_trim`, 0 on clean data).
+   :func:`estimate_edge_trim`, 0 on clean data; bounded per fixation by :func:`fixation_trims`
+   so that every fixation keeps at least half of its samples and at least three).
 3. Per subject and eye, the baseline is the mean of that eye's trial values over the
    subject's baseline-method trials (``real-hand``); every trial is expressed as
    ``100 * value / baseline`` percent.
@@ -29,7 +30,12 @@ Its parts: :mod:`~byogg.cogload.pupil.config` (:class:`PupilConfig`),
 
 from byogg.cogload.pupil.analysis import analyze_pupil
 from byogg.cogload.pupil.config import FIXATION_SOURCES, STATISTICS, PupilConfig
-from byogg.cogload.pupil.edge_trim import estimate_edge_trim
+from byogg.cogload.pupil.edge_trim import (
+    FixationTrims,
+    bounded_trim_samples,
+    estimate_edge_trim,
+    fixation_trims,
+)
 from byogg.cogload.pupil.results import (
     BaselineLevel,
     EdgeTrim,
@@ -57,7 +63,10 @@ __all__ = [
     "fixation_mask",
     "usable_pupil_mask",
     "EdgeTrim",
+    "FixationTrims",
+    "bounded_trim_samples",
     "estimate_edge_trim",
+    "fixation_trims",
     "trial_pupil",
     "normalise_to_baseline",
     "analyze_pupil",

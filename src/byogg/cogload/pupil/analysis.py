@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.cogload.pupil.config import PupilConfig
-from byogg.cogload.pupil.edge_trim import estimate_edge_trim
+from byogg.cogload.pupil.edge_trim import FixationTrims, estimate_edge_trim, fixation_trims
 from byogg.cogload.pupil.results import EdgeTrim, PupilAnalysis, SkippedTrial, TrialPupil, TrialSpec
 from byogg.cogload.pupil.samples import fixation_mask, usable_pupil_mask
 from byogg.cogload.pupil.trials import normalise_to_baseline, trial_pupil
@@ -21,7 +21,7 @@ __all__ = ["analyze_pupil"]
 logger = logging.getLogger(__name__)
 
 _Fixations = tuple[NDArray[np.bool_] | None, str, dict[str, Any]]
-_Masks = tuple[dict[str, NDArray[np.bool_]], dict[str, NDArray[np.bool_]]]
+_Masks = tuple[dict[str, NDArray[np.bool_]], dict[str, NDArray[np.bool_]], FixationTrims | None]
 
 
 def analyze_pupil(
@@ -48,9 +48,12 @@ def analyze_pupil(
     load_errors = dict(load_errors or {})
     fixations, rec_info, messages = _fixations(specs, recordings, load_errors, cfg)
     trim = _edge_trim(fixations, recordings, cfg)
+    if trim.note:
+        messages.append(f"fixation edge trim {trim.note}")
     done, skipped = _trials(specs, recordings, load_errors, fixations, trim, cfg)
     normalised, levels, msgs = normalise_to_baseline(done, baseline)
     messages.extend(msgs)
+    messages.extend(_bounded_trim_messages(done, trim))
     for sk in skipped:
         logger.info("trial %s/%s/%s skipped: %s", sk.spec.subject, sk.spec.method, sk.spec.trial, sk.reason)
     return PupilAnalysis(
@@ -144,14 +147,49 @@ def _trials(
             skipped.append(SkippedTrial(spec=spec, reason=f"no fixations: {info['reason']}"))
             continue
         if key not in masks_cache:
-            et = (trim.start_s, trim.end_s)
+            tr = fixation_trims(rec.t_s, mask, (trim.start_s, trim.end_s), cfg) if mask is not None else None
             masks_cache[key] = (
-                usable_pupil_mask(rec.t_s, rec.pupil_left_mm, mask, cfg, edge_trim_s=et),
-                usable_pupil_mask(rec.t_s, rec.pupil_right_mm, mask, cfg, edge_trim_s=et),
+                usable_pupil_mask(rec.t_s, rec.pupil_left_mm, mask, cfg, trims=tr),
+                usable_pupil_mask(rec.t_s, rec.pupil_right_mm, mask, cfg, trims=tr),
+                tr,
             )
-        res = trial_pupil(rec, spec, cfg, fixation=mask, fixation_source=source, masks=masks_cache[key])
+        ml, mr, tr = masks_cache[key]
+        res = trial_pupil(rec, spec, cfg, fixation=mask, fixation_source=source, masks=(ml, mr), trims=tr)
         if isinstance(res, SkippedTrial):
             skipped.append(res)
         else:
             done.append(res)
     return done, skipped
+
+
+def _bounded_trim_messages(trials: Sequence[TrialPupil], trim: EdgeTrim) -> list[str]:
+    """A message per method most of whose fixations got less trim than wanted (they are shorter than it).
+
+    With an estimated trim it adds the estimate's profile at the offset these fixations were trimmed
+    to: how far off the pupil still is in the samples they keep first.
+    """
+    by: dict[str, list[TrialPupil]] = {}
+    for t in trials:
+        by.setdefault(t.spec.method, []).append(t)
+    out = []
+    for m, ts in by.items():
+        n = sum(t.n_fixations for t in ts)
+        nb = sum(t.n_fixations_trim_bounded for t in ts)
+        if n == 0 or 2 * nb <= n:
+            continue
+        got = (sum(t.edge_trim_start_s * t.n_fixations for t in ts) / n,
+               sum(t.edge_trim_end_s * t.n_fixations for t in ts) / n)
+        msg = (f"{m}: {nb} of {n} fixations are shorter than the edge trim allows; they got "
+               f"{1e3 * got[0]:.0f}/{1e3 * got[1]:.0f} ms after onsets/before offsets on average "
+               f"({1e3 * trim.start_s:.0f}/{1e3 * trim.end_s:.0f} ms wanted)")
+        dev = []
+        if np.isfinite(trim.dt_s) and trim.dt_s > 0:
+            for prof, g, want in ((trim.profile_start_pct, got[0], trim.start_s),
+                                  (trim.profile_end_pct, got[1], trim.end_s)):
+                k = int(round(g / trim.dt_s))
+                if want > g + 1e-9 and k < len(prof) and np.isfinite(prof[k]):
+                    dev.append(prof[k])
+        if dev:
+            msg += f"; the estimate's profile has the pupil {max(dev, key=abs):+.1f}% off at that offset"
+        out.append(msg)
+    return out

@@ -28,10 +28,16 @@ class PupilConfig:
             pupil sample of the same eye (0 = off). 0.1 s follows the usual pupillometry
             practice of removing ~100 ms around blinks (e.g. Kret & Sjak-Shie 2019).
         fixation_edge_trim_s: drop this much from both ends of every fixation; None (default) =
-            estimate it from the data (:func:`estimate_edge_trim`: the pupil profile at fixation
-            onsets and offsets, averaged over every fixation of the study, shows how long
-            saccade artefacts last into fixations), 0 = off.
-        max_edge_trim_s: the largest trim the estimate may choose.
+            estimate it from the data (:func:`estimate_edge_trim`: the pupil at each sample after
+            the onset and before the offset of the study's long fixations, relative to the same
+            fixation's middle, shows how long saccade artefacts last into fixations), 0 = off.
+            Estimated or fixed, the trim of each fixation is bounded by
+            ``max_edge_trim_frac`` and ``min_fixation_samples_kept``.
+        max_edge_trim_s: the largest trim the estimate may choose (per end).
+        max_edge_trim_frac: the trim takes at most this fraction of each fixation's samples (both
+            ends together); 0.5 keeps at least half of every fixation.
+        min_fixation_samples_kept: and keeps at least this many samples of each fixation (all of a
+            shorter one): a trim never empties a fixation.
         pupil_min_mm: smallest plausible diameter (Kret & Sjak-Shie 2019: 1.5 mm).
         pupil_max_mm: largest plausible diameter (Kret & Sjak-Shie 2019: 9 mm).
         min_samples: fewer usable samples than this in a trial gives no value for that eye.
@@ -43,6 +49,8 @@ class PupilConfig:
     blink_margin_s: float = 0.1
     fixation_edge_trim_s: float | None = None
     max_edge_trim_s: float = 0.15
+    max_edge_trim_frac: float = 0.5
+    min_fixation_samples_kept: int = 3
     pupil_min_mm: float = 1.5
     pupil_max_mm: float = 9.0
     min_samples: int = 10
@@ -57,6 +65,8 @@ class PupilConfig:
             if name == "fixation_edge_trim_s" and v is None:
                 continue
             check_range(f"PupilConfig.{name}", v, 0.0, 5.0, unit="s")
+        check_range("PupilConfig.max_edge_trim_frac", self.max_edge_trim_frac, 0.0, 1.0, hi_open=True)
+        check_int("PupilConfig.min_fixation_samples_kept", self.min_fixation_samples_kept, min_value=1)
         check_pair(
             "PupilConfig.pupil_min_mm/pupil_max_mm",
             (self.pupil_min_mm, self.pupil_max_mm),

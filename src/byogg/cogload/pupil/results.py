@@ -69,7 +69,10 @@ class EyePupil:
         n_out_of_range: values outside the plausible range.
         n_not_fixation: plausible values not on a fixation.
         n_near_blink: fixation values within ``blink_margin_s`` of a missing value.
-        n_edge_trim: fixation values dropped by ``fixation_edge_trim_s``.
+        n_edge_trim: fixation values dropped by the fixation edge trim.
+        no_value_reason: without a value, the step that took most of the window's samples
+            (``missing``, ``out_of_range``, ``not_fixation``, ``near_blink``, ``edge_trim``; ``window``
+            when the window itself has fewer samples than needed); empty with a value.
     """
 
     mm: float
@@ -79,6 +82,7 @@ class EyePupil:
     n_not_fixation: int = 0
     n_near_blink: int = 0
     n_edge_trim: int = 0
+    no_value_reason: str = ""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -97,6 +101,10 @@ class TrialPupil:
         pd_left_pct: left value as % of the subject's left baseline (NaN until normalised / no baseline).
         pd_right_pct: right value as % of the subject's right baseline.
         notes: warnings about this trial.
+        n_fixations: fixations that start in the window (0 without fixation filtering).
+        edge_trim_start_s: mean trim these fixations got after their onsets, seconds.
+        edge_trim_end_s: mean trim they got before their offsets, seconds.
+        n_fixations_trim_bounded: fixations whose trim their length bounded.
     """
 
     spec: TrialSpec
@@ -110,6 +118,10 @@ class TrialPupil:
     pd_left_pct: float = float("nan")
     pd_right_pct: float = float("nan")
     notes: tuple[str, ...] = ()
+    n_fixations: int = 0
+    edge_trim_start_s: float = 0.0
+    edge_trim_end_s: float = 0.0
+    n_fixations_trim_bounded: int = 0
 
     @property
     def status(self) -> str:
@@ -139,16 +151,23 @@ class BaselineLevel:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class EdgeTrim:
-    """How much of each fixation's start and end is not used, and the evidence for it.
+    """How much of each fixation's start and end the analysis wants to drop, and the evidence for it.
+
+    The trim each fixation actually gets is bounded by its length (``PupilConfig.max_edge_trim_frac``,
+    ``min_fixation_samples_kept``); :class:`TrialPupil` reports what each trial's fixations got.
 
     Attributes:
-        start_s: trimmed after each fixation onset, seconds.
-        end_s: trimmed before each fixation offset, seconds.
+        start_s: wanted trim after each fixation onset, seconds.
+        end_s: wanted trim before each fixation offset, seconds.
         estimated: whether it was estimated from the data (else fixed by the config).
-        profile_start_pct: median deviation (%) of the pupil from its recording-eye level at
-            sample 0, 1, 2, ... after fixation onsets, over every fixation of the study.
-        profile_end_pct: the same at sample 0, 1, 2, ... before fixation offsets.
-        n_profiles: fixation-eye pairs that contributed.
+        profile_start_pct: median deviation (%) of the pupil from its own fixation's middle at
+            sample 0, 1, 2, ... after the onsets of the fixations long enough to take part.
+        profile_end_pct: the same at sample 0, 1, 2, ... before the offsets.
+        n_profiles: fixation-eye pairs the profiles rest on.
+        n_fixations: fixation-eye pairs in the study.
+        min_fixation_s: the shortest fixation that could take part in the estimate, seconds.
+        dt_s: the sample interval of the profiles' offsets, seconds.
+        note: why it was not estimated, or that it reached the longest trim considered.
     """
 
     start_s: float
@@ -157,6 +176,10 @@ class EdgeTrim:
     profile_start_pct: tuple[float, ...] = ()
     profile_end_pct: tuple[float, ...] = ()
     n_profiles: int = 0
+    n_fixations: int = 0
+    min_fixation_s: float = float("nan")
+    dt_s: float = float("nan")
+    note: str = ""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -7,8 +7,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from byogg.cogload.ivt import classify_ivt, runs_of
+from byogg.cogload.ivt import classify_ivt
 from byogg.cogload.pupil.config import PupilConfig
+from byogg.cogload.pupil.edge_trim import FixationTrims, fixation_trims
 from byogg.cogload.recording import GazeRecording
 
 __all__ = ["fixation_mask", "usable_pupil_mask"]
@@ -91,6 +92,7 @@ def usable_pupil_mask(
     cfg: PupilConfig,
     *,
     edge_trim_s: tuple[float, float] | None = None,
+    trims: FixationTrims | None = None,
 ) -> dict[str, NDArray[np.bool_]]:
     """Per-sample reasons for one eye over a whole recording.
 
@@ -99,8 +101,10 @@ def usable_pupil_mask(
         pupil_mm: (N,) millimetres, NaN missing.
         fixation: (N,) bool or None (no fixation filtering).
         cfg: selection parameters.
-        edge_trim_s: (start, end) trim of every fixation, seconds; None = ``cfg.fixation_edge_trim_s``
-            at both ends (0 when that is None, i.e. still to be estimated).
+        edge_trim_s: (start, end) wanted trim of every fixation, seconds, bounded per fixation by
+            :func:`fixation_trims`; None = ``cfg.fixation_edge_trim_s`` at both ends (0 when that is
+            None, i.e. still to be estimated).
+        trims: the bounded trims of ``fixation`` already computed (then ``edge_trim_s`` is unused).
 
     Returns:
         Masks (N,) bool, mutually exclusive, keyed ``missing``, ``out_of_range``, ``not_fixation``,
@@ -125,13 +129,12 @@ def usable_pupil_mask(
     if edge_trim_s is None:
         v = cfg.fixation_edge_trim_s or 0.0
         edge_trim_s = (v, v)
-    ts, te = edge_trim_s
     trim = np.zeros(n, dtype=bool)
-    if fixation is not None and (ts > 0 or te > 0):
-        for s, e in runs_of(np.asarray(fixation, dtype=bool)):
-            seg = t[s:e]
-            trim[s:e] = (seg < seg[0] + ts - 1e-9) | (seg > seg[-1] - te + 1e-9)
-        trim &= rest
+    if fixation is not None:
+        if trims is None and (edge_trim_s[0] > 0 or edge_trim_s[1] > 0):
+            trims = fixation_trims(t, fixation, edge_trim_s, cfg)
+        if trims is not None:
+            trim = trims.mask(n) & rest
     rest &= ~trim
     return {
         "missing": missing,

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.cogload.pupil.config import PupilConfig
+from byogg.cogload.pupil.edge_trim import FixationTrims, fixation_trims
 from byogg.cogload.pupil.results import (
     BaselineLevel,
     EyePupil,
@@ -20,7 +21,10 @@ from byogg.cogload.pupil.results import (
 from byogg.cogload.pupil.samples import usable_pupil_mask
 from byogg.cogload.recording import GazeRecording
 
-__all__ = ["normalise_to_baseline", "trial_pupil"]
+__all__ = ["LOSS_STEPS", "normalise_to_baseline", "trial_pupil"]
+
+LOSS_STEPS = ("missing", "out_of_range", "not_fixation", "near_blink", "edge_trim")
+"""The steps that take samples away, in the order they are applied (:func:`usable_pupil_mask`)."""
 
 
 def _eye(
@@ -28,19 +32,41 @@ def _eye(
 ) -> EyePupil:
     used = masks["used"][sl]
     vals = p[sl][used]
+    counts = {k: int(masks[k][sl].sum()) for k in LOSS_STEPS}
+    reason = ""
     if len(vals) >= cfg.min_samples:
         mm = float(np.median(vals) if cfg.statistic == "median" else np.mean(vals))
     else:
         mm = float("nan")
-    return EyePupil(
-        mm=mm,
-        n_used=int(used.sum()),
-        n_missing=int(masks["missing"][sl].sum()),
-        n_out_of_range=int(masks["out_of_range"][sl].sum()),
-        n_not_fixation=int(masks["not_fixation"][sl].sum()),
-        n_near_blink=int(masks["near_blink"][sl].sum()),
-        n_edge_trim=int(masks["edge_trim"][sl].sum()),
-    )
+        n = len(used)
+        reason = "window" if n < cfg.min_samples else max(LOSS_STEPS, key=lambda k: counts[k])
+    return EyePupil(mm=mm, n_used=int(used.sum()), no_value_reason=reason, **{f"n_{k}": v for k, v in counts.items()})
+
+
+def _no_value_note(name: str, e: EyePupil, n: int, cfg: PupilConfig) -> str:
+    """Why an eye has no value: its usable samples and every step that took samples, largest first."""
+    if e.no_value_reason == "window":
+        return f"{name} eye: the window has {n} samples (< {cfg.min_samples}), no value"
+    lost = sorted(((getattr(e, f"n_{k}"), k) for k in LOSS_STEPS), reverse=True)
+    what = ", ".join(f"{v} {k.replace('_', ' ')}" for v, k in lost if v)
+    return (f"{name} eye: {e.n_used} usable samples of {n} (< {cfg.min_samples}), no value; "
+            f"most lost to {e.no_value_reason.replace('_', ' ')} ({what})")
+
+
+def _trim_report(trims: FixationTrims | None, i0: int, i1: int) -> dict[str, float | int]:
+    """The trim the fixations that start in samples ``[i0, i1)`` got: count, mean per end (s), bounded."""
+    if trims is None:
+        return {}
+    sel = (trims.runs[:, 0] >= i0) & (trims.runs[:, 0] < i1)
+    k = int(sel.sum())
+    if k == 0:
+        return {"n_fixations": 0}
+    return {
+        "n_fixations": k,
+        "edge_trim_start_s": float(trims.start_n[sel].mean() * trims.dt_s),
+        "edge_trim_end_s": float(trims.end_n[sel].mean() * trims.dt_s),
+        "n_fixations_trim_bounded": int(trims.bounded[sel].sum()),
+    }
 
 
 def trial_pupil(
@@ -51,6 +77,7 @@ def trial_pupil(
     fixation: NDArray[np.bool_] | None = None,
     fixation_source: str = "none",
     masks: tuple[dict[str, NDArray[np.bool_]], dict[str, NDArray[np.bool_]]] | None = None,
+    trims: FixationTrims | None = None,
 ) -> TrialPupil | SkippedTrial:
     """Pupil diameter per eye over one trial window of ``rec``.
 
@@ -61,6 +88,7 @@ def trial_pupil(
         fixation: (N,) bool fixation mask of the whole recording, or None (no filtering).
         fixation_source: where the mask came from (for the output).
         masks: precomputed :func:`usable_pupil_mask` results (left, right) for the whole recording.
+        trims: the bounded fixation trims the masks were made with (reported per trial).
 
     Returns:
         A :class:`TrialPupil`, or a :class:`SkippedTrial` when the window has no samples.
@@ -93,18 +121,18 @@ def trial_pupil(
     if n == 0:
         return SkippedTrial(spec=spec, reason=f"no samples in the trial window [{ca:.3f}, {cb:.3f}] s")
     if masks is None:
+        if fixation is not None and trims is None:
+            v = cfg.fixation_edge_trim_s or 0.0
+            trims = fixation_trims(t, fixation, (v, v), cfg)
         masks = (
-            usable_pupil_mask(t, rec.pupil_left_mm, fixation, cfg),
-            usable_pupil_mask(t, rec.pupil_right_mm, fixation, cfg),
+            usable_pupil_mask(t, rec.pupil_left_mm, fixation, cfg, trims=trims),
+            usable_pupil_mask(t, rec.pupil_right_mm, fixation, cfg, trims=trims),
         )
     left = _eye(masks[0], sl, rec.pupil_left_mm, cfg)
     right = _eye(masks[1], sl, rec.pupil_right_mm, cfg)
     for name, e in (("left", left), ("right", right)):
         if not np.isfinite(e.mm):
-            notes.append(
-                f"{name} eye: {e.n_used} usable samples (< {cfg.min_samples}), no value "
-                f"({e.n_missing} missing, {e.n_not_fixation} not on fixations, {e.n_near_blink} near blinks)"
-            )
+            notes.append(_no_value_note(name, e, n, cfg))
     frac = float(np.mean(fixation[sl])) if fixation is not None else float("nan")
     return TrialPupil(
         spec=spec,
@@ -116,6 +144,7 @@ def trial_pupil(
         left=left,
         right=right,
         notes=tuple(notes),
+        **_trim_report(trims, i0, i1),
     )
 
 

@@ -40,6 +40,12 @@ PUPIL_TRIALS_COLUMNS = (
     "n_edge_trim_right",
     "n_out_of_range_left",
     "n_out_of_range_right",
+    "no_value_reason_left",
+    "no_value_reason_right",
+    "n_fixations",
+    "edge_trim_start_s",
+    "edge_trim_end_s",
+    "n_fixations_trim_bounded",
     "fixation_source",
     "start_s",
     "stop_s",
@@ -74,6 +80,10 @@ def _trial_row(t: TrialPupil, baselines: dict[str, Any]) -> dict[str, Any]:
         "baseline_right_mm": b.right_mm if b else None,
         "status": t.status if b else (t.status if t.status == "no_value" else "no_baseline"),
         "n_samples": t.n_samples,
+        "n_fixations": t.n_fixations,
+        "edge_trim_start_s": t.edge_trim_start_s,
+        "edge_trim_end_s": t.edge_trim_end_s,
+        "n_fixations_trim_bounded": t.n_fixations_trim_bounded,
         "fixation_source": t.fixation_source,
         "start_s": t.start_s,
         "stop_s": t.stop_s,
@@ -84,6 +94,7 @@ def _trial_row(t: TrialPupil, baselines: dict[str, Any]) -> dict[str, Any]:
         e = getattr(t, eye)
         for k in ("n_used", "n_missing", "n_not_fixation", "n_near_blink", "n_edge_trim", "n_out_of_range"):
             r[f"{k}_{eye}"] = getattr(e, k)
+        r[f"no_value_reason_{eye}"] = e.no_value_reason
     r.update(t.spec.extra)
     return r
 
