@@ -63,6 +63,8 @@ def test_registry_and_protocol():
         ("surface_check_px", -1),
         ("surface_depth_span", 0.0),
         ("guided_pyramid_levels", 7),
+        ("min_isotropy", 1.0),
+        ("min_isotropy", -0.1),
     ],
 )
 def test_config_validation(field, value):
@@ -335,3 +337,34 @@ def test_smooth_surface_check_rejects_silhouettes(seq_qvga):
     assert jump.sum() > 20 and flat.sum() > 200
     assert ok[jump].mean() < 0.1
     assert ok[flat].mean() > 0.9
+
+
+def _slanted_edge_image(angle_deg: float = 8.0) -> np.ndarray:
+    """(240, 320) uint8: a straight, anti-aliased step edge (the crease of a plain box) on flat grey, no corner."""
+    import cv2
+
+    big = np.full((240 * 8, 320 * 8), 70, np.uint8)
+    t = np.tan(np.deg2rad(angle_deg))
+    v, u = np.mgrid[0 : 240 * 8, 0 : 320 * 8]
+    big[u > 160 * 8 + t * (v - 120 * 8)] = 150
+    return cv2.resize(big, (320, 240), interpolation=cv2.INTER_AREA)
+
+
+def test_isotropy_separates_edges_from_corners():
+    """The window's eigenvalue ratio is ~0 along a straight edge and high at a corner."""
+    from byogg.odometry.anchored.tracking import isotropy
+
+    iso = isotropy(_slanted_edge_image(), 15)
+    assert float(iso[60:180, 150:175].max()) < 0.02  # along the edge
+    corner = np.full((240, 320), 70, np.uint8)
+    corner[120:, 160:] = 150
+    assert float(isotropy(corner, 15)[120, 160]) > 0.3
+
+
+def test_detect_keeps_no_corners_on_a_straight_edge():
+    """An anti-aliased straight edge has Shi-Tomasi maxima (its stairs) but no two-dimensional corner."""
+    gray = _slanted_edge_image()
+    mask = np.full(gray.shape, 255, np.uint8)
+    mask[:20], mask[-20:] = 0, 0  # away from where the edge meets the image border
+    assert len(detect_corners(gray, mask, 300, AnchoredConfig(min_isotropy=0.0))) >= 5
+    assert len(detect_corners(gray, mask, 300, AnchoredConfig())) == 0

@@ -28,6 +28,9 @@ class AnchoredConfig:
         feature_block_px: corner detector block size, pixels (in the detection image).
         feature_min_eig: corners must have a minimum-eigenvalue response above this (OpenCV's
             ``cornerMinEigenVal`` units); it only rejects flat image regions.
+        min_isotropy: corners must have a ratio of the smaller to the larger eigenvalue of the
+            gradient structure tensor over the KLT window of at least this (0 = no test): points on
+            straight edges, whose KLT tracks slide along the edge, are not used.
         grid_cells: (columns, rows) of the detection grid; each cell gets its share of
             ``max_features`` (the share cells cannot use goes to the strongest corners elsewhere).
         detect_downsample: corners are detected on the image reduced by this integer factor
@@ -83,6 +86,7 @@ class AnchoredConfig:
     feature_quality: float = 0.001
     feature_block_px: int = 7
     feature_min_eig: float = 1e-6
+    min_isotropy: float = 0.05
     grid_cells: tuple[int, int] = (4, 3)
     detect_downsample: int = 1
     border_px: int = 8
@@ -148,6 +152,7 @@ class AnchoredConfig:
             check_positive(_P + name, getattr(self, name))
         for name in ("feature_min_eig", "point_sigma_m"):
             check_positive(_P + name, getattr(self, name), allow_zero=True)
+        check_range(_P + "min_isotropy", self.min_isotropy, 0.0, 1.0, hi_open=True)
         check_range(_P + "feature_quality", self.feature_quality, 0.0, 1.0, lo_open=True, hi_open=True)
         check_range(_P + "ransac_confidence", self.ransac_confidence, 0.0, 1.0, lo_open=True, hi_open=True)
         check_range(_P + "keyframe_min_fraction", self.keyframe_min_fraction, 0.0, 1.0, hi_open=True)

@@ -10,7 +10,13 @@ tremor) decides the choices, each measured on rendered MuJoCo approaches
   points stay spread over the image (a better conditioned PnP);
 * ``klt_min_eig`` well below OpenCV's default (1e-4): at 2-4 cm most windows on a soft texture
   have a small gradient and were dropped by KLT's own eigenvalue test although they track well;
-  the forward-backward check and RANSAC reject the ones that do not.
+  the forward-backward check and RANSAC reject the ones that do not;
+* corners must be two-dimensional over the KLT window (``min_isotropy``): on a straight edge (a
+  box's crease, a silhouette against a plain table, a stripe) KLT cannot see motion along the
+  edge and slides along it, which pulls the pose as much as a true corner holds it. On plain
+  scenes such edges are most of the strongest Shi-Tomasi responses (measured on MuJoCo approaches
+  with plain tables and objects: of the F0 corners whose frame-1 track missed the true motion by
+  over 1 px, 95 % had a window eigenvalue ratio under 0.05, against 2 % of the others).
 
 The Python binding of OpenCV cannot pass pre-built pyramids to ``calcOpticalFlowPyrLK``
 (opencv/opencv#4777), so the pyramids are rebuilt by each call; the cost is kept down by the
@@ -26,7 +32,7 @@ from numpy.typing import NDArray
 from byogg.geometry.camera import Intrinsics
 from byogg.odometry.anchored.config import AnchoredConfig
 
-__all__ = ["detect_corners", "mask_border", "track_klt"]
+__all__ = ["detect_corners", "isotropy", "mask_border", "track_klt"]
 
 F64 = NDArray[np.float64]
 
@@ -41,6 +47,21 @@ def mask_border(mask: NDArray[np.uint8], border_px: int) -> None:
         mask[:, -b:] = 0
 
 
+def isotropy(gray: NDArray[np.uint8], window_px: int) -> NDArray[np.float32]:
+    """(H, W) ratio of the smaller to the larger eigenvalue of the gradient structure tensor over a
+    ``window_px`` square: 0 on a straight edge or a flat region, 1 where the gradients point every way."""
+    g = gray.astype(np.float32)
+    gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
+    win = (window_px, window_px)
+    a = cv2.boxFilter(gx * gx, -1, win)
+    b = cv2.boxFilter(gy * gy, -1, win)
+    c = cv2.boxFilter(gx * gy, -1, win)
+    half_tr = 0.5 * (a + b)
+    disc = np.sqrt(np.maximum(0.25 * (a - b) ** 2 + c * c, 0.0))
+    return (half_tr - disc) / np.maximum(half_tr + disc, 1e-12)
+
+
 def detect_corners(
     gray: NDArray[np.uint8],
     mask: NDArray[np.uint8],
@@ -51,7 +72,8 @@ def detect_corners(
     """Up to ``n`` corners (M, 2) where ``mask`` is set, spread over a grid of cells.
 
     Corners are local maxima of the minimum-eigenvalue (Shi-Tomasi) response, at least
-    ``min_feature_distance_px`` apart. Each cell gets the corners it lacks (its share of
+    ``min_feature_distance_px`` apart, whose structure tensor over the KLT window is at least
+    ``min_isotropy`` isotropic (:func:`isotropy`; no straight edges). Each cell gets the corners it lacks (its share of
     ``max_features`` minus the ``existing`` tracks (K, 2) in it), the strongest first, keeping those
     above ``feature_quality`` times the strongest response *of the cell*: a soft, low-contrast
     part of the image still gets corners next to a high-contrast one (a close-up of the target
@@ -62,7 +84,7 @@ def detect_corners(
         mask: (H, W) uint8, corners only where > 0.
         n: most corners to return.
         cfg: ``min_feature_distance_px``, ``feature_*``, ``grid_cells``, ``detect_downsample``,
-            ``max_features``.
+            ``max_features``, ``min_isotropy``, ``window_px``.
         existing: (K, 2) current tracks, pixels (they count against their cell's share).
     """
     if n <= 0:
@@ -79,6 +101,10 @@ def detect_corners(
     peak = cv2.dilate(eig, np.ones((2 * half + 1, 2 * half + 1), np.uint8))
     cand = (eig >= peak) & (small_mask > 0) & (eig > cfg.feature_min_eig)
     v, u = np.nonzero(cand)
+    if u.size and cfg.min_isotropy > 0:
+        win = max(3, int(round(cfg.window_px / f)) | 1)
+        iso = isotropy(small, win)[v, u] >= cfg.min_isotropy
+        v, u = v[iso], u[iso]
     if u.size == 0:
         return np.zeros((0, 2), np.float32)
     score = eig[v, u]
