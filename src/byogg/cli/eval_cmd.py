@@ -10,13 +10,24 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
+from byogg import __version__
 from byogg.cli.depth_cmd import make_estimator, model_weights_options
 from byogg.cli.run_cmd import build_run_config, stage_options
+from byogg.components import registries
 from byogg.errors import InputError
 from byogg.eval.depth import METRICS, DepthBand, aggregate_metrics, depth_metrics
+from byogg.eval.odometry import (
+    check_ground_truth,
+    evaluate_track,
+    summarise_odometry,
+    table_lines,
+    track_sequence,
+    write_tum_pair,
+)
+from byogg.eval.odometry_plot import plot_odometry
 from byogg.eval.pipeline import evaluate_run, summarise
 from byogg.io.outputs import AtomicDir, check_out_dir, write_json
-from byogg.io.sequence import open_depth_dataset
+from byogg.io.sequence import open_depth_dataset, open_sequence
 from byogg.io.toml import write_toml
 from byogg.pipeline import Pipeline
 from byogg.run.config import run_config_table
@@ -184,3 +195,81 @@ def eval_depth(
                 wr.writerows(rows)
             write_json(tmp / "metrics.json", report)
         click.echo(f"written: {out}/per_image.csv, {out}/metrics.json")
+
+
+@eval_group.command("odometry")
+@click.argument("sequences", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--odometry", required=True, help="Odometry component (see `byogg list odometry`).")
+@click.option("--depth", default=None,
+              help="Depth component for D0 on frame 0; default: the config's (sensor: frame 0's recorded depth).")
+@click.option("--config", "config_path", default=None, type=click.Path(path_type=Path),
+              help="TOML run configuration; its [pipeline.odometry] params (with the same name) and [pipeline.depth].")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Set any key of the configuration, e.g. --set pipeline.depth.params.max_depth_m=4 (repeatable).")
+@click.option("--out", default=None, type=click.Path(path_type=Path),
+              help="Folder for results.json, config.toml and per sequence estimate.tum, groundtruth.tum, plot.png.")
+@click.option("--rpe-delta-s", default=1.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
+              help="RPE over frame pairs this many seconds apart.")
+def eval_odometry(
+    sequences: tuple[Path, ...],
+    odometry: str,
+    depth: str | None,
+    config_path: Path | None,
+    overrides: tuple[str, ...],
+    out: Path | None,
+    rpe_delta_s: float,
+) -> None:
+    """Run an odometry over every frame of each sequence (folders, or folders of sequences, with poses.txt)
+    from frame 0 and report ATE (no, SE(3), Sim(3) alignment), RPE per second, frames tracked and ms per frame."""
+    if out is not None:
+        check_out_dir(out)
+    cfg = build_run_config(config_path, depth, None, odometry, None, overrides=overrides)
+    table = run_config_table(cfg)  # every component's config checked before any work
+    seqs = _find_sequences(sequences)
+    names = [s.name for s in seqs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"two sequences are named {dup[0]!r}; give folders with distinct names")
+    opened = []
+    for path in seqs:  # every folder checked before any work
+        seq = open_sequence(path)
+        check_ground_truth(seq)
+        if cfg.pipeline.depth.name == "sensor" and not seq.has_depth:
+            raise InputError(f"{path}: the 'sensor' depth needs depth/ for D0; choose another with --depth")
+        opened.append(seq)
+    regs = registries()
+    odo_spec, depth_spec = cfg.pipeline.odometry, cfg.pipeline.depth
+    odo = regs["odometry"].create(odo_spec.name, **dict(odo_spec.params))
+    depth_est = regs["depth"].create(depth_spec.name, **dict(depth_spec.params))
+    tracks, reports = [], []
+    for seq in tqdm(opened, desc="sequences", disable=not sys.stderr.isatty() or len(opened) < 2):
+        with tqdm(desc=seq.root.name, unit="fr", disable=not sys.stderr.isatty(), leave=False) as bar:
+            def progress(k: int, n: int, bar: tqdm = bar) -> None:
+                bar.total = n
+                bar.update(k - bar.n)
+
+            track = track_sequence(seq, odo, depth_est, progress=progress)
+        tracks.append(track)
+        reports.append(evaluate_track(track, rpe_delta_s=rpe_delta_s))
+    overall = summarise_odometry(reports, [t.update_ms for t in tracks])
+    for line in table_lines(reports, overall):
+        click.echo(line)
+    if out is None:
+        return
+    results = {
+        "byogg_version": __version__,
+        "odometry": {"name": odo_spec.name, "params": table["pipeline"]["odometry"].get("params", {})},
+        "depth": {"name": depth_spec.name, "params": table["pipeline"]["depth"].get("params", {})},
+        "rpe_delta_s": rpe_delta_s,
+        "overall": overall,
+        "sequences": [dict(r.to_dict(), path=str(s.root)) for r, s in zip(reports, opened, strict=True)],
+    }
+    with AtomicDir(out) as tmp:
+        write_toml(tmp / "config.toml", table, header="byogg eval odometry configuration ([pipeline.odometry], "
+                   "[pipeline.depth] are the ones used)")
+        write_json(tmp / "results.json", results)
+        for track, rep in zip(tracks, reports, strict=True):
+            (tmp / track.name).mkdir()
+            write_tum_pair(tmp / track.name, track)
+            plot_odometry(tmp / track.name / "plot.png", track, rep)
+    click.echo(f"written: {out}/results.json, config.toml, <sequence>/estimate.tum, groundtruth.tum, plot.png")
