@@ -15,6 +15,8 @@ import click
 
 from byogg.sim.depth_dataset import VIEW_PRESETS, DepthDatasetConfig, generate_depth_dataset
 from byogg.sim.objects import object_names
+from byogg.sim.pybullet_world import generate_sequences as generate_bullet_sequences
+from byogg.sim.pybullet_world.config import bullet_config
 from byogg.sim.sequences import SequenceConfig, generate_sequences
 
 
@@ -43,11 +45,23 @@ def synth() -> None:
 @click.option("--camera", default="hannes", show_default=True, help="hannes | d435 | an intrinsics file.")
 @click.option("--size", nargs=2, type=int, default=None, help="Image width and height (scales the camera).")
 @click.option("--image-format", type=click.Choice(["png", "jpg"]), default="png", show_default=True)
+@click.option("--renderer", type=click.Choice(["mujoco", "pybullet"]), default="mujoco", show_default=True,
+              help="mujoco: the world the components are developed in; pybullet: a second world for "
+                   "evaluation (another renderer, other meshes and textures; the render2 extra; at most 4 "
+                   "objects, --objects from its catalogue or named/blobs/all, --distractors unused).")
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Processes.")
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distractors: str, max_objects: int,
-                  camera: str, size: tuple[int, int] | None, image_format: str, workers: int, no_progress: bool) -> None:
+                  camera: str, size: tuple[int, int] | None, image_format: str, renderer: str,
+                  workers: int, no_progress: bool) -> None:
     """Eye-in-hand approach sequences (rgb, depth, poses, truth/) in the sequence contract."""
+    if renderer == "pybullet":
+        w, h = size if size else (None, None)
+        bcfg = bullet_config(camera=camera, width_px=w, height_px=h, objects=_names(objects),
+                             max_objects=max_objects, image_format=image_format)
+        paths = generate_bullet_sequences(n, seed, out, bcfg, workers=workers, progress=not no_progress)
+        click.echo(f"{len(paths)} sequences in {out} (pybullet)")
+        return
     names = _names(objects)
     if len(names) == 1 and names[0] in ("known", "unknown", "all", "paper"):
         names = object_names(names[0])
