@@ -26,8 +26,8 @@ from byogg.errors import ConfigError, require_package
 from byogg.geometry.se3 import rot_x
 from byogg.validate import check_one_of
 
-__all__ = ["ObjectSpec", "BulletObjectModel", "CATALOGUE", "NAMED", "N_BLOBS", "object_names", "load_object",
-           "data_path"]
+__all__ = ["ObjectSpec", "BulletObjectModel", "CATALOGUE", "NAMED", "N_BLOBS", "object_names", "spec_for",
+           "load_object", "data_path"]
 
 F64 = NDArray[np.float64]
 
@@ -100,6 +100,11 @@ def object_names(which: str = "all") -> tuple[str, ...]:
 
 
 def spec_for(name: str) -> ObjectSpec:
+    """The :class:`ObjectSpec` of a catalogue name.
+
+    Raises:
+        ConfigError: a name not in the catalogue.
+    """
     if name in NAMED:
         return NAMED[name]
     if name.startswith("blob_") and name[5:].isdigit() and 0 <= int(name[5:]) < N_BLOBS and len(name) == 8:

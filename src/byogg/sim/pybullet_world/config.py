@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from byogg.geometry.camera import Intrinsics
 from byogg.sim.approach import ApproachConfig
-from byogg.sim.pybullet_world.catalogue import CATALOGUE
+from byogg.sim.pybullet_world.catalogue import object_names, spec_for
 from byogg.sim.pybullet_world.textures import STRUCTURE_KINDS
 from byogg.sim.sequences import resolve_intrinsics
 from byogg.validate import (
@@ -25,7 +25,7 @@ from byogg.validate import (
     fail,
 )
 
-__all__ = ["WorldConfig", "BulletSequenceConfig"]
+__all__ = ["WorldConfig", "BulletSequenceConfig", "bullet_config"]
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ class WorldConfig:
         check_int("n_objects_min", self.n_objects_min, min_value=1, max_value=12)
         check_int("n_objects_max", self.n_objects_max, min_value=self.n_objects_min, max_value=12)
         for n in self.targets + self.objects:
-            check_one_of("objects", n, CATALOGUE)
+            spec_for(n)  # a one-line error for a name not in the catalogue
         for name in ("p_named_target", "p_upright", "p_plain_object", "p_own_texture", "p_shadow"):
             check_unit_interval(name, getattr(self, name))
         for name in ("table_size_x_m", "table_size_y_m", "table_height_m", "table_tile_m", "target_y_from_front_m"):
@@ -169,3 +169,30 @@ class BulletSequenceConfig:
 
     def intrinsics(self) -> Intrinsics:
         return resolve_intrinsics(self.camera, self.width_px, self.height_px)
+
+
+def bullet_config(*, camera: str = "hannes", width_px: int | None = None, height_px: int | None = None,
+                  objects: tuple[str, ...] = (), max_objects: int = 4, image_format: str = "png") -> BulletSequenceConfig:
+    """The config of ``byogg synth sequences --renderer pybullet``.
+
+    Args:
+        camera: ``"hannes"``, ``"d435"`` or an intrinsics file.
+        width_px: image width (with ``height_px``; None: the camera's own).
+        height_px: image height.
+        objects: target names from this world's catalogue, or one of ``"named"`` / ``"blobs"`` / ``"all"``
+            (empty: named objects and blobs, :class:`WorldConfig`'s rule).
+        max_objects: most objects on the table; this world puts at most 4 there.
+        image_format: ``"png"`` or ``"jpg"``.
+
+    Raises:
+        ConfigError: a name not in the catalogue, or a bad camera.
+    """
+    targets = tuple(objects)
+    if len(targets) == 1 and targets[0] in ("named", "blobs", "all"):
+        targets = object_names(targets[0])
+    n_max = min(int(max_objects), 4)
+    world = WorldConfig(targets=targets, n_objects_max=n_max, n_objects_min=min(WorldConfig.n_objects_min, n_max))
+    cfg = BulletSequenceConfig(camera=camera, width_px=width_px, height_px=height_px, world=world,
+                               image_format=image_format)
+    cfg.intrinsics()  # fail early on a bad camera
+    return cfg
