@@ -13,11 +13,14 @@ from dataclasses import replace
 
 import click
 
+from byogg.sim.camera_effects import CAMERA_EFFECT_PRESETS, camera_effects_preset
 from byogg.sim.depth_dataset import VIEW_PRESETS, DepthDatasetConfig, generate_depth_dataset
+from byogg.sim.hand_in_view import HandInViewConfig
 from byogg.sim.objects import object_names
 from byogg.sim.pybullet_world import generate_sequences as generate_bullet_sequences
 from byogg.sim.pybullet_world.config import bullet_config
 from byogg.sim.sequences import SequenceConfig, generate_sequences
+from byogg.sim.surfaces import SURFACE_PRESETS, surface_preset
 
 
 def _names(value: tuple[str, ...]) -> tuple[str, ...]:
@@ -45,6 +48,12 @@ def synth() -> None:
 @click.option("--camera", default="hannes", show_default=True, help="hannes | d435 | an intrinsics file.")
 @click.option("--size", nargs=2, type=int, default=None, help="Image width and height (scales the camera).")
 @click.option("--image-format", type=click.Choice(["png", "jpg"]), default="png", show_default=True)
+@click.option("--camera-effects", type=click.Choice(["off", *CAMERA_EFFECT_PRESETS]), default="off", show_default=True,
+              help="A real camera on rgb/ (blur, rolling shutter, noise, exposure, white balance, vignetting, JPEG), "
+                   "drawn per sequence; depth/ and truth/ stay clean (docs/synthetic.md).")
+@click.option("--surfaces", type=click.Choice(["textured", *SURFACE_PRESETS]), default="textured", show_default=True,
+              help="Table and object surfaces: textured, or plain / glossy / repetitive, or a mix drawn per sequence.")
+@click.option("--hand-in-view", is_flag=True, help="Fingers and a palm edge of the hand at an image border.")
 @click.option("--renderer", type=click.Choice(["mujoco", "pybullet"]), default="mujoco", show_default=True,
               help="mujoco: the world the components are developed in; pybullet: a second world for "
                    "evaluation (another renderer, other meshes and textures; the render2 extra; at most 4 "
@@ -52,7 +61,8 @@ def synth() -> None:
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Processes.")
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distractors: str, max_objects: int,
-                  camera: str, size: tuple[int, int] | None, image_format: str, renderer: str,
+                  camera: str, size: tuple[int, int] | None, image_format: str, camera_effects: str, surfaces: str,
+                  hand_in_view: bool, renderer: str,
                   workers: int, no_progress: bool) -> None:
     """Eye-in-hand approach sequences (rgb, depth, poses, truth/) in the sequence contract."""
     if renderer == "pybullet":
@@ -69,7 +79,9 @@ def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distrac
     scene = replace(base.scene, targets=names or base.scene.targets, split=distractors,
                     n_objects_max=max_objects, n_objects_min=min(base.scene.n_objects_min, max_objects))
     w, h = size if size else (None, None)
-    cfg = replace(base, camera=camera, width_px=w, height_px=h, scene=scene, image_format=image_format)
+    cfg = replace(base, camera=camera, width_px=w, height_px=h, scene=scene, image_format=image_format,
+                  camera_effects=camera_effects_preset(camera_effects), surfaces=surface_preset(surfaces),
+                  hand=HandInViewConfig() if hand_in_view else None)
     cfg.intrinsics()  # fail early on a bad camera
     paths = generate_sequences(n, seed, out, cfg, workers=workers, progress=not no_progress)
     click.echo(f"{len(paths)} sequences in {out}")

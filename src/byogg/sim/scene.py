@@ -41,9 +41,11 @@ from byogg.errors import ConfigError
 from byogg.geometry.camera import HANNES_640x480
 from byogg.geometry.se3 import make_T
 from byogg.sim import textures as tx
+from byogg.sim.hand_in_view import HAND_LABEL, HandInView
 from byogg.sim.mjspec import add_material, add_texture, load_mujoco, quat_wxyz
 from byogg.sim.objects import CATALOGUE, ObjectModel, make_object, object_names
 from byogg.sim.render import camera_intrinsic_attributes
+from byogg.sim.surfaces import MaterialValues, Surfacer
 from byogg.validate import check_int, check_one_of, check_pair, check_positive, check_unit_interval
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -353,8 +355,12 @@ def new_spec(cfg: SceneConfig, rng: np.random.Generator, size_wh: tuple[int, int
     return spec, {"ambient": amb}
 
 
-def add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, sy: float, top_z: float) -> tuple:
-    """Floor, four walls and a table with procedural textures -> (geom names with classes, room, texture kinds)."""
+def add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, sy: float, top_z: float,
+                  surfaces: Surfacer | None = None) -> tuple:
+    """Floor, four walls and a table with procedural textures -> (geom names with classes, room, texture kinds).
+
+    ``surfaces`` restyles the table's material after it is drawn (:mod:`byogg.sim.surfaces`).
+    """
     mj = load_mujoco()
     S = cfg.structure_texture_px
     kinds = {
@@ -365,9 +371,14 @@ def add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, s
     tile_m = {"floor": (0.4, 1.2), "wall": (0.3, 1.0), "table": (0.25, 0.6)}
     shine = {"floor": ((0.05, 0.4), (0.1, 0.5)), "wall": ((0.0, 0.2), (0.0, 0.3)), "table": ((0.05, 0.5), (0.1, 0.6))}
     for part, kind in kinds.items():
-        add_texture(spec, f"tex_{part}", tx.random_texture(kind, S, rng))
-        add_material(spec, f"mat_{part}", f"tex_{part}", repeat=(1 / rng.uniform(*tile_m[part]),) * 2, uniform=True,
-                      specular=rng.uniform(*shine[part][0]), shininess=rng.uniform(*shine[part][1]))
+        img = tx.random_texture(kind, S, rng)
+        rep = 1 / rng.uniform(*tile_m[part])
+        mat = MaterialValues(img, (rep, rep), rng.uniform(*shine[part][0]), rng.uniform(*shine[part][1]))
+        if surfaces is not None and part == "table":
+            mat = surfaces.table(mat, S)
+        add_texture(spec, f"tex_{part}", mat.image)
+        add_material(spec, f"mat_{part}", f"tex_{part}", repeat=mat.repeat, uniform=True, specular=mat.specular,
+                     shininess=mat.shininess, reflectance=mat.reflectance)
     wb = spec.worldbody
     geoms: list[tuple[str, int]] = []
 
@@ -414,8 +425,12 @@ def add_lights(spec, rng: np.random.Generator, centre: F64) -> None:
         li.exponent = float(L["exponent"])
 
 
-def add_objects(spec, cfg: SceneConfig, rng: np.random.Generator, placements) -> list[dict]:
-    """One free body per placed object: textured mesh parts that collide as their convex hulls."""
+def add_objects(spec, cfg: SceneConfig, rng: np.random.Generator, placements,
+                surfaces: Surfacer | None = None) -> list[dict]:
+    """One free body per placed object: textured mesh parts that collide as their convex hulls.
+
+    ``surfaces`` restyles each object's materials after they are drawn (:mod:`byogg.sim.surfaces`).
+    """
     mj = load_mujoco()
     info = []
     for k, (m, _rest, R, p) in enumerate(placements):
@@ -423,9 +438,13 @@ def add_objects(spec, cfg: SceneConfig, rng: np.random.Generator, placements) ->
         for role, hint in m.materials.items():
             kind = str(rng.choice(hint.kinds))
             img = tx.random_texture(kind, px, rng, base=_colour_for(hint, rng, cfg.p_random_colour))
-            add_texture(spec, f"tex_o{k}_{role}", img)
-            add_material(spec, f"mat_o{k}_{role}", f"tex_o{k}_{role}", repeat=(hint.texrepeat, hint.texrepeat),
-                          specular=rng.uniform(*hint.specular), shininess=rng.uniform(*hint.shininess))
+            mat = MaterialValues(img, (hint.texrepeat, hint.texrepeat), rng.uniform(*hint.specular),
+                                 rng.uniform(*hint.shininess))
+            if surfaces is not None:
+                mat = surfaces.obj(k, role, mat, px)
+            add_texture(spec, f"tex_o{k}_{role}", mat.image)
+            add_material(spec, f"mat_o{k}_{role}", f"tex_o{k}_{role}", repeat=mat.repeat, specular=mat.specular,
+                         shininess=mat.shininess, reflectance=mat.reflectance)
             info.append({"object": k + 1, "role": role, "texture": kind})
         body = spec.worldbody.add_body(name=f"obj{k}", pos=p.tolist(), quat=quat_wxyz(R))
         j = body.add_freejoint()
@@ -470,7 +489,8 @@ def settle_objects(model, data, cfg: SceneConfig, dof_index: NDArray[np.int64] |
 
 
 def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, target: str | None = None,
-                n_objects: int | None = None, size_wh: tuple[int, int] = (640, 480)) -> Scene:
+                n_objects: int | None = None, size_wh: tuple[int, int] = (640, 480), surfaces: Surfacer | None = None,
+                hand: HandInView | None = None) -> Scene:
     """Draw, compile and settle a tabletop scene.
 
     Args:
@@ -481,6 +501,9 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
         target: catalogue name of the target (None: drawn from ``cfg.target_pool()``).
         n_objects: number of objects including the target (None: drawn in ``cfg``'s range).
         size_wh: largest image size renderers will ask for.
+        surfaces: restyles the table and the objects (:mod:`byogg.sim.surfaces`; its own generator, so the
+            scene is otherwise the same); info["surfaces"] says what was drawn.
+        hand: parts of the hand in view (:mod:`byogg.sim.hand_in_view`; its own generator); info["hand"].
 
     Returns:
         The settled :class:`Scene` (target = ``objects[0]``, id 1).
@@ -498,24 +521,31 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
         top_z = rng.uniform(*cfg.table_height_m)
         placements = place_objects(models, cfg, rng, (sx, sy), top_z)
         spec, info = new_spec(cfg, rng, size_wh)
-        structure, room, tex_kinds = add_structure(spec, cfg, rng, sx, sy, top_z)
+        if surfaces is not None:
+            surfaces.start()
+        structure, room, tex_kinds = add_structure(spec, cfg, rng, sx, sy, top_z, surfaces)
         add_lights(spec, rng, np.array([0.0, placements[0][3][1], top_z]))
         cam = spec.worldbody.add_camera(name="eye", pos=[0, -sy / 2 - 0.3, top_z + 0.3])  # posed per frame
         for key, val in camera_intrinsic_attributes(K).items():
             setattr(cam, key, val)
-        obj_tex = add_objects(spec, cfg, rng, placements)
+        obj_tex = add_objects(spec, cfg, rng, placements, surfaces)
+        extra = {} if surfaces is None else {"surfaces": surfaces.info()}
+        if hand is not None:
+            extra["hand"] = hand.add_to_spec(spec)
         model = spec.compile()
         data = load_mujoco().MjData(model)
         steps = settle_objects(model, data, cfg)
         # ---- objects, labels, checks
         geom_label, geom_class, objs, fell = label_objects(model, data, structure, placements, top_z, sx, sy)
+        if hand is not None:
+            geom_label[hand.bind(model)] = HAND_LABEL
         ok = fell is None
         if fell is not None:
             last_reason = fell
         scene = Scene(model=model, data=data, objects=objs, table_top_z_m=float(top_z), table_size_m=(float(sx), float(sy)),
                       camera_id=int(model.camera("eye").id), geom_label=geom_label, geom_class=geom_class,
                       info={"room": room, "textures": tex_kinds, "object_textures": obj_tex,
-                            "lights": lights_info(model), "settle_steps": steps, **info})
+                            "lights": lights_info(model), "settle_steps": steps, **info, **extra})
         if ok:
             pen = scene.max_penetration_m()
             if pen > cfg.max_penetration_m:

@@ -8,12 +8,15 @@ One sequence folder::
       intrinsics.txt            fx fy cx cy / width height
       poses.txt                 TUM, T_world_cam, world = camera frame of frame 0 (pose 0 = identity)
       meta.json                 fps, n_frames, generator, seed, target, camera, drawn parameters
+                                (``camera_effects``: the drawn camera, when the effects are on)
       truth/                    ground truth the pipeline does not read
         seg/000000.png ...      uint16 object ids: 0 = background (table, walls, floor), 1..N = objects
                                 (1 = the target), as listed in objects.json
         objects.json            ids, names, categories, splits, dimensions, T_world_obj, the target,
                                 the intended grasp (aim point, contact point, approach, standoff), the table
         trajectory.json         per frame: camera-to-contact and camera-to-aim distances, wrist roll, hold flag
+        camera.json             with camera effects: per frame the sub-frames rendered, the image motion
+                                during the exposure (px), the auto-exposure gain and the white-balance gains
 
 Every position and pose in these files is in the world frame of the run: the OpenCV camera
 frame of frame 0 (x right, y down, z forward), metres. Sequences are deterministic for a
@@ -27,6 +30,16 @@ planner or by the rendered-view checks).
 :func:`generate_sequences` makes many in parallel (one process per core, a progress bar)
 and skips sequences that already exist, so an interrupted run resumes where it stopped.
 Writers are atomic (``SequenceWriter``): a folder either is complete or does not exist.
+
+Options of the world, each off by default (a sequence made with them off is byte-identical to one made
+without them, and meta.json names them only when on; each draws from its own stream of the sequence's
+seed, so the scene and the reach are the same with and without them):
+
+* ``camera_effects`` (:mod:`byogg.sim.camera_effects`): motion blur, rolling shutter, vignetting, noise,
+  auto-exposure, white balance, gamma, JPEG in rgb/; depth/ and truth/ stay the clean render.
+* ``surfaces`` (:mod:`byogg.sim.surfaces`): plain, glossy and repetitive tables and objects.
+* ``hand`` (:mod:`byogg.sim.hand_in_view`): fingers and a palm edge in view, in rgb/ and depth/
+  (truth/seg id 65535).
 """
 
 from __future__ import annotations
@@ -53,9 +66,12 @@ from byogg.geometry.se3 import inverse, make_T
 from byogg.io.calibration import read_intrinsics
 from byogg.io.sequence import SequenceWriter
 from byogg.sim.approach import ApproachConfig, ApproachPlan, PlanStats, plan_approach
+from byogg.sim.camera_effects import CameraEffectsConfig, CameraSimulator
+from byogg.sim.hand_in_view import HAND_LABEL, HandInView, HandInViewConfig
 from byogg.sim.objects import PAPER_OBJECTS
 from byogg.sim.render import SceneRenderer
 from byogg.sim.scene import GROUP_TARGET, Scene, SceneConfig, build_scene
+from byogg.sim.surfaces import SurfaceConfig, Surfacer
 from byogg.validate import check_int, check_one_of, check_positive, check_range, check_unit_interval, fail
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -67,6 +83,10 @@ log = logging.getLogger(__name__)
 F64 = NDArray[np.float64]
 
 BACKGROUND_ID = 0
+
+# streams of a sequence's seed for the world's options (numpy SeedSequence spawn keys)
+_STREAM_CAMERA, _STREAM_CAMERA_NOISE, _STREAM_SURFACES, _STREAM_HAND = 1, 2, 3, 4
+_OPTIONS = ("camera_effects", "surfaces", "hand")  # SequenceConfig fields left out of meta.json while None
 
 
 def resolve_intrinsics(camera: str | Path, width_px: int | None = None, height_px: int | None = None) -> Intrinsics:
@@ -117,6 +137,9 @@ class SequenceConfig:
             fraction of the image size.
         max_tries: scenes tried (each with several reaches) before giving up.
         image_format: ``"png"`` or ``"jpg"`` for rgb/.
+        camera_effects: the camera's effects on rgb/ (None: the sharp render), drawn per sequence.
+        surfaces: surface kinds of the table and objects (None: the scene's textures), drawn per sequence.
+        hand: parts of the hand in view (None: no hand), drawn per sequence.
     """
 
     camera: str = "hannes"
@@ -130,6 +153,9 @@ class SequenceConfig:
     max_centre_offset: float = 0.25
     max_tries: int = 6
     image_format: str = "png"
+    camera_effects: CameraEffectsConfig | None = None
+    surfaces: SurfaceConfig | None = None
+    hand: HandInViewConfig | None = None
 
     def __post_init__(self) -> None:
         if (self.width_px is None) != (self.height_px is None):
@@ -143,6 +169,11 @@ class SequenceConfig:
         check_range("max_centre_offset", self.max_centre_offset, 0.0, 1.0, lo_open=True)
         check_int("max_tries", self.max_tries, min_value=1)
         check_one_of("image_format", self.image_format, ("png", "jpg"))
+        for name, kind in (("camera_effects", CameraEffectsConfig), ("surfaces", SurfaceConfig),
+                           ("hand", HandInViewConfig)):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, kind):
+                fail(name, f"None or a {kind.__name__}", value)
 
     def intrinsics(self) -> Intrinsics:
         return resolve_intrinsics(self.camera, self.width_px, self.height_px)
@@ -156,6 +187,11 @@ def sequence_name(index: int) -> str:
 def _seed_seq(seed: int | Seq[int]) -> np.random.SeedSequence:
     ent = [int(seed)] if np.isscalar(seed) else [int(s) for s in seed]
     return np.random.SeedSequence(ent)
+
+
+def _stream(seed_seq: np.random.SeedSequence, key: int) -> np.random.SeedSequence:
+    """An independent stream of the sequence's seed (the scene's own generator never sees it)."""
+    return np.random.SeedSequence(seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, key))
 
 
 def _check_views(r, plan, cfg: SequenceConfig, K: Intrinsics) -> tuple[bool, str, Any]:
@@ -255,15 +291,18 @@ def generate_sequence(cfg: SequenceConfig, seed: int | Seq[int], out_dir: str | 
     K = cfg.intrinsics()
     reason = ""
     stats = PlanStats()  # every reach drawn for this sequence, over all scenes
+    surf = None if cfg.surfaces is None else Surfacer(cfg.surfaces, np.random.default_rng(_stream(seed_seq, _STREAM_SURFACES)))
+    hand = None if cfg.hand is None else HandInView(cfg.hand, np.random.default_rng(_stream(seed_seq, _STREAM_HAND)), K)
     for attempt in range(cfg.max_tries):
-        scene = build_scene(cfg.scene, rng, intrinsics=K, size_wh=K.size_wh)
+        scene = build_scene(cfg.scene, rng, intrinsics=K, size_wh=K.size_wh, surfaces=surf, hand=hand)
         with SceneRenderer(scene, K, max_depth_m=cfg.max_depth_m) as r:
             plan, reason = _plan_with_views(r, scene, cfg, K, rng, stats)
             if plan is None:
                 log.debug("sequence %s: scene %d rejected (%s)", out_dir.name, attempt, reason)
                 continue
             return _write_sequence(r, scene, plan, cfg, K, out_dir,
-                                   {"seed": _seed_meta(seed_seq), "planning": {"scenes": attempt + 1, **stats.as_dict()}})
+                                   {"seed": _seed_meta(seed_seq), "planning": {"scenes": attempt + 1, **stats.as_dict()}},
+                                   seed_seq=seed_seq, hand=hand)
     raise ConfigError(f"sequence {out_dir}: no valid scene and reach in {cfg.max_tries} scenes (last: {reason})")
 
 
@@ -291,10 +330,11 @@ def _seed_meta(seed_seq: np.random.SeedSequence) -> int | list[int]:
 
 
 def _write_sequence(r: SceneRenderer, scene: Scene, plan: ApproachPlan, cfg: SequenceConfig, K: Intrinsics,
-                    out_dir: Path, meta_run: dict[str, Any]) -> Path:
+                    out_dir: Path, meta_run: dict[str, Any], *, seed_seq: np.random.SeedSequence,
+                    hand: HandInView | None = None) -> Path:
     """Render every frame of ``plan`` and write the sequence folder (atomically) -> ``out_dir``.
 
-    ``meta_run`` holds meta.json's ``seed`` and ``planning`` entries.
+    ``meta_run`` holds meta.json's ``seed`` and ``planning`` entries; ``seed_seq`` seeds the camera effects.
     """
     T_w_mj = inverse(plan.T_mj_cam[0])
     T_world_cams = np.einsum("ij,njk->nik", T_w_mj, plan.T_mj_cam)
@@ -302,20 +342,45 @@ def _write_sequence(r: SceneRenderer, scene: Scene, plan: ApproachPlan, cfg: Seq
     writer = SequenceWriter(out_dir, K, fps=cfg.approach.fps, image_format=cfg.image_format)
     seg_dir = writer.extra_dir / "truth" / "seg"
     seg_dir.mkdir(parents=True)
+    hand_on = hand is not None and bool(hand.geom_ids)
+
+    def render(T: F64, **kw: Any):  # the renderer with the hand in front of the camera
+        if hand_on:
+            hand.place(r.data, T)
+        return r.render(T, **kw)
+
+    cam = None
+    if cfg.camera_effects is not None:
+        params = cfg.camera_effects.draw(np.random.default_rng(_stream(seed_seq, _STREAM_CAMERA)))
+        cam = CameraSimulator(params, K, plan.T_mj_cam, cfg.approach.fps, _stream(seed_seq, _STREAM_CAMERA_NOISE))
     try:
         # encode files on a helper thread while the next frame renders (OpenCV releases the GIL)
         with ThreadPoolExecutor(max_workers=1) as pool:
             futures = []
             for k, T in enumerate(plan.T_mj_cam):
-                o = r.render(T)
-                futures.append(pool.submit(_write_frame, writer, seg_dir, k, o.rgb, o.depth_m,
+                o = render(T)
+                rgb = o.rgb
+                if cam is not None:  # the hand moves with the camera: its pixels do not size the blur's sub-frames
+                    world = np.where(o.labels == HAND_LABEL, 0.0, o.depth_m) if hand_on else o.depth_m
+                    rgb = cam.frame(k, lambda T_sub: render(T_sub, depth=False, labels=False).rgb, depth_m=world,
+                                    sharp_rgb=o.rgb)
+                futures.append(pool.submit(_write_frame, writer, seg_dir, k, rgb, o.depth_m,
                                            o.labels.astype(np.uint16), T_world_cams[k]))
             for f in futures:
                 f.result()
         truth = writer.extra_dir / "truth"
-        (truth / "objects.json").write_text(json.dumps(_objects_truth(scene, plan, T_w_mj), indent=1))
+        objects = _objects_truth(scene, plan, T_w_mj)
+        if hand_on:
+            objects["ids"][str(HAND_LABEL)] = "the hand in view (meta.json scene.hand)"
+        (truth / "objects.json").write_text(json.dumps(objects, indent=1))
         (truth / "trajectory.json").write_text(
             json.dumps(_trajectory_truth(plan, T_world_cams, T_w_mj, cfg.approach.fps), indent=1, default=_jd))
+        if cam is not None:
+            (truth / "camera.json").write_text(json.dumps({
+                "note": "per frame: renders averaged (subframes), image motion during the exposure (motion_px, "
+                        "95th percentile of the frame's surfaces), auto-exposure gain, (r, g, b) white-balance gains, "
+                        "metered linear mean",
+                "frames": cam.records}, indent=1, default=_jd))
         meta = {
             "generator": "byogg.sim.sequences",
             "seed": meta_run["seed"],
@@ -330,6 +395,8 @@ def _write_sequence(r: SceneRenderer, scene: Scene, plan: ApproachPlan, cfg: Seq
             "ground_truth": "truth/ (seg, objects.json, trajectory.json); poses.txt",
             "config": describe(cfg),
         }
+        if cam is not None:
+            meta["camera_effects"] = {"preset": cfg.camera_effects.preset, **cam.params.as_dict()}
         return writer.finish(meta=json.loads(json.dumps(meta, default=_jd)))
     except BaseException:
         writer.abort()
@@ -447,5 +514,9 @@ def config_with(cfg: SequenceConfig, **changes: Any) -> SequenceConfig:
 
 
 def describe(cfg: SequenceConfig) -> dict:
-    """The config as plain data (for meta files and logs)."""
-    return json.loads(json.dumps(asdict(cfg), default=_jd))
+    """The config as plain data (for meta files and logs); the world's options only when they are on."""
+    d = json.loads(json.dumps(asdict(cfg), default=_jd))
+    for name in _OPTIONS:
+        if d.get(name) is None:
+            d.pop(name, None)
+    return d

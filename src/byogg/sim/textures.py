@@ -27,6 +27,9 @@ __all__ = [
     "label",
     "speckle",
     "stitched_ball",
+    "plain",
+    "repetitive",
+    "REPETITIVE_MOTIFS",
     "random_texture",
     "TEXTURE_KINDS",
 ]
@@ -266,6 +269,59 @@ def stitched_ball(size_px: int, rng: np.random.Generator, *, base: NDArray[np.fl
     img[seam_mask] *= 0.75
     img[stitches] = s
     return _to_u8(img)
+
+
+def plain(size_px: int, colour: NDArray[np.float32]) -> U8:
+    """A textureless surface: (S, S, 3) uint8 of one colour (``colour`` (3,) RGB in [0, 1])."""
+    img = np.empty((size_px, size_px, 3), np.float32)
+    img[:] = np.asarray(colour, np.float32)
+    return _to_u8(img)
+
+
+#: the motifs of :func:`repetitive`
+REPETITIVE_MOTIFS = ("checker", "dots", "grid", "stripes", "crosses")
+
+
+def repetitive(size_px: int, rng: np.random.Generator, *, cells: int | None = None, motif: str | None = None,
+               base: NDArray[np.float32] | None = None) -> U8:
+    """A repetitive surface: one motif repeated exactly on a ``cells`` x ``cells`` grid, no noise. Tileable.
+
+    Every cell is identical (a printed tablecloth, a tiled counter, a checked label): each corner has many
+    look-alikes a cell away, which is what a feature tracker finds hardest. Drawn without anti-aliasing at
+    an integer cell size, so cells are pixel-identical.
+
+    Args:
+        size_px: the largest side S; the image is ``cells * (S // cells)`` pixels square (cells are pixel-identical).
+        rng: random generator (motif, colours, cells when not given).
+        cells: motifs per side (default: 4..16).
+        motif: one of :data:`REPETITIVE_MOTIFS` (default: drawn).
+        base: the motif's colour (default: drawn); the ground is a lighter or darker shade or a second colour.
+    """
+    n = int(cells) if cells is not None else int(rng.choice([4, 6, 8, 12, 16]))
+    kind = motif if motif is not None else str(rng.choice(REPETITIVE_MOTIFS))
+    if kind not in REPETITIVE_MOTIFS:
+        raise ValueError(f"repetitive motif: expected one of {REPETITIVE_MOTIFS}, got {kind!r}")
+    c0 = base if base is not None else random_colour(rng)
+    c1 = random_colour(rng, val=(0.85, 1.0), sat=(0.0, 0.2)) if rng.random() < 0.6 else random_colour(rng)
+    cs = max(4, size_px // n)  # the cell side in pixels
+    cell = np.empty((cs, cs, 3), np.float32)
+    cell[:] = c1
+    y, x = np.mgrid[0:cs, 0:cs]
+    if kind == "checker":
+        cell[: cs // 2, : cs // 2] = c0
+        cell[cs // 2 :, cs // 2 :] = c0
+    elif kind == "dots":
+        cell[(x - cs / 2 + 0.5) ** 2 + (y - cs / 2 + 0.5) ** 2 <= (cs * rng.uniform(0.2, 0.35)) ** 2] = c0
+    elif kind == "grid":
+        w = max(1, int(cs * rng.uniform(0.08, 0.2)))
+        cell[(x < w) | (y < w)] = c0
+    elif kind == "stripes":
+        cell[: cs // 2] = c0
+    else:  # crosses
+        w = max(1, int(cs * rng.uniform(0.1, 0.2)))
+        arm = (np.abs(x - cs // 2) < w) | (np.abs(y - cs // 2) < w)
+        cell[arm & (np.abs(x - cs // 2) < cs // 3) & (np.abs(y - cs // 2) < cs // 3)] = c0
+    return _to_u8(np.tile(cell, (n, n, 1)))
 
 
 def random_texture(kind: str, size_px: int, rng: np.random.Generator, base: NDArray[np.float32] | None = None) -> U8:
