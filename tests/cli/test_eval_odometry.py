@@ -142,3 +142,14 @@ def test_convert_then_evaluate(still_odometry, tmp_path, capsys):
     assert main(["convert", "tum-rgbd", str(tmp_path / "nothing"), "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "not a TUM RGB-D sequence folder" in err and not (tmp_path / "x").exists()
+
+
+def test_sequences_sharing_a_name_take_their_parent_folder(still_odometry, seqs, tmp_path):
+    root, _ = seqs
+    _write_seq(tmp_path / "other" / "a", 6, 4)
+    out = tmp_path / "out"
+    assert main(["eval", "odometry", str(root), str(tmp_path / "other"), "--odometry", "test_still",
+                 "--out", str(out)]) == 0
+    names = [s["sequence"] for s in json.loads((out / "results.json").read_text())["sequences"]]
+    assert names == ["seqs-a", "b", "other-a"]
+    assert (out / "seqs-a" / "estimate.tum").is_file() and (out / "other-a" / "plot.png").is_file()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import click
@@ -197,6 +198,16 @@ def eval_depth(
         click.echo(f"written: {out}/per_image.csv, {out}/metrics.json")
 
 
+def _sequence_names(seqs: list[Path]) -> list[str]:
+    """Each sequence's name in the outputs: its folder's, or ``parent-folder`` where two share a name."""
+    names = [p.name for p in seqs]
+    names = [f"{p.parent.name}-{n}" if names.count(n) > 1 else n for p, n in zip(seqs, names, strict=True)]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"two sequences are named {dup[0]!r} (folder and parent); give folders with distinct names")
+    return names
+
+
 @eval_group.command("odometry")
 @click.argument("sequences", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--odometry", required=True, help="Odometry component (see `byogg list odometry`).")
@@ -226,10 +237,7 @@ def eval_odometry(
     cfg = build_run_config(config_path, depth, None, odometry, None, overrides=overrides)
     table = run_config_table(cfg)  # every component's config checked before any work
     seqs = _find_sequences(sequences)
-    names = [s.name for s in seqs]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise InputError(f"two sequences are named {dup[0]!r}; give folders with distinct names")
+    names = _sequence_names(seqs)
     opened = []
     for path in seqs:  # every folder checked before any work
         seq = open_sequence(path)
@@ -249,7 +257,7 @@ def eval_odometry(
                 bar.update(k - bar.n)
 
             track = track_sequence(seq, odo, depth_est, progress=progress)
-        tracks.append(track)
+        tracks.append(replace(track, name=names[len(tracks)]))
         reports.append(evaluate_track(track, rpe_delta_s=rpe_delta_s))
     overall = summarise_odometry(reports, [t.update_ms for t in tracks])
     for line in table_lines(reports, overall):
