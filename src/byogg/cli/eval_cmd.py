@@ -256,8 +256,8 @@ def eval_odometry(
                 bar.total = n
                 bar.update(k - bar.n)
 
-            track = track_sequence(seq, odo, depth_est, progress=progress)
-        tracks.append(replace(track, name=names[len(tracks)]))
+            track = replace(track_sequence(seq, odo, depth_est, progress=progress), name=names[len(tracks)])
+        tracks.append(track)
         reports.append(evaluate_track(track, rpe_delta_s=rpe_delta_s))
     overall = summarise_odometry(reports, [t.update_ms for t in tracks])
     for line in table_lines(reports, overall):
