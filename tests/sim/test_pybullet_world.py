@@ -181,12 +181,12 @@ def test_sequence_contract(small_bullet_sequence):
     assert traj["camera_to_contact_m"][-1] == pytest.approx(objs["grasp"]["standoff_m"], abs=0.004)
     seg0 = cv2.imread(str(seq_dir / "truth" / "seg" / "000000.png"), cv2.IMREAD_UNCHANGED)
     assert seg0.dtype == np.uint16 and set(np.unique(seg0)) <= set(range(len(objs["objects"]) + 1)) and (seg0 == 1).any()
-    # every object rests on the table top (its lowest vertex on the table plane)
+    # every object rests on the table top (its lowest vertex on the table plane, settled by the physics)
     T_w_table = np.asarray(objs["table"]["T_world_table"])
     for o in objs["objects"]:
         v = load_object(o["name"]).vertices_m
         T = inverse(T_w_table) @ np.asarray(o["T_world_obj"])
-        assert abs((v @ T[:3, :3].T + T[:3, 3])[:, 2].min()) < 0.004, o["name"]
+        assert abs((v @ T[:3, :3].T + T[:3, 3])[:, 2].min()) < 0.0006, o["name"]
 
 
 def test_poses_depth_and_truth_agree(small_bullet_sequence):

@@ -50,6 +50,7 @@ F64 = NDArray[np.float64]
 
 _DT_S = 1.0 / 240.0
 _TABLE_THICK_M = 0.03
+_MARGIN_M = 0.0002  # Bullet's collision margin (its default keeps resting objects about 1 mm above the table)
 _OBJECT_KINDS = tuple(k for k in TEXTURE_KINDS if k != "plain")
 _PYBULLET: dict = {}
 _LIBC = ctypes.CDLL(None)
@@ -159,7 +160,8 @@ def settle(pb, placements, cfg: WorldConfig, table_xy: tuple[float, float],
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
         table = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, _TABLE_THICK_M / 2],
                                         physicsClientId=c)
-        pb.createMultiBody(0, table, -1, [0, 0, top_z - _TABLE_THICK_M / 2], physicsClientId=c)
+        tb = pb.createMultiBody(0, table, -1, [0, 0, top_z - _TABLE_THICK_M / 2], physicsClientId=c)
+        pb.changeDynamics(tb, -1, collisionMargin=_MARGIN_M, physicsClientId=c)
         bodies = []
         for m, _, R, p in placements:
             hull = pb.createCollisionShape(pb.GEOM_MESH, vertices=m.vertices_m[np.unique(m.faces)].tolist(),
@@ -167,7 +169,8 @@ def settle(pb, placements, cfg: WorldConfig, table_xy: tuple[float, float],
             b = pb.createMultiBody(m.mass_kg, hull, -1, p.tolist(), quat_xyzw_from_matrix(R).tolist(),
                                    physicsClientId=c)
             pb.changeDynamics(b, -1, lateralFriction=0.8, rollingFriction=0.002, spinningFriction=0.002,
-                              linearDamping=0.05, angularDamping=0.3, restitution=0.0, physicsClientId=c)
+                              linearDamping=0.05, angularDamping=0.3, restitution=0.0, collisionMargin=_MARGIN_M,
+                              physicsClientId=c)
             bodies.append(b)
         steps, still = int(cfg.settle_time_s / _DT_S), False
         i = 0
