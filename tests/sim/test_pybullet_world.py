@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -17,6 +18,7 @@ from byogg.geometry.se3 import inverse, make_T, rot_x, rot_y
 from byogg.io.images import read_depth_png
 from byogg.io.sequence import open_sequence
 from byogg.sim.approach import ApproachConfig
+from byogg.sim.camera_effects import camera_effects_preset
 from byogg.sim.objects import CATALOGUE as MUJOCO_CATALOGUE
 from byogg.sim.pybullet_world.camera import (
     project_ndc_to_px,
@@ -232,6 +234,22 @@ def test_same_seed_same_bytes(small_bullet_sequence, tmp_path):
         assert (small_bullet_sequence / f).read_bytes() == (again / f).read_bytes(), f
 
 
+def test_camera_effects_change_only_rgb(small_bullet_sequence, tmp_path):
+    cfg = replace(SMALL, camera_effects=camera_effects_preset("default"))
+    fx = generate_sequence(cfg, (5, 1), tmp_path / "fx")
+    meta = json.loads((fx / "meta.json").read_text())
+    assert meta["camera_effects"]["preset"] == "default" and "exposure_s" in meta["camera_effects"]
+    frames = json.loads((fx / "truth" / "camera.json").read_text())["frames"]
+    assert len(frames) == meta["n_frames"] and max(f["subframes"] for f in frames) > 1  # motion blur rendered
+    same = ["poses.txt", "intrinsics.txt", "truth/objects.json", "truth/trajectory.json"]
+    same += [str(p.relative_to(fx)) for p in sorted(fx.glob("depth/*.png")) + sorted(fx.glob("truth/seg/*.png"))]
+    for f in same:
+        assert (fx / f).read_bytes() == (small_bullet_sequence / f).read_bytes(), f
+    a = cv2.imread(str(fx / "rgb" / "000005.png")).astype(float)
+    b = cv2.imread(str(small_bullet_sequence / "rgb" / "000005.png")).astype(float)
+    assert np.abs(a - b).mean() > 1.0
+
+
 def test_cli_renderer_pybullet(tmp_path, capsys):
     args = ["sequences", "--n", "1", "--seed", "3", "--out", str(tmp_path / "s"), "--size", "96", "72",
             "--workers", "1", "--no-progress"]
@@ -244,3 +262,5 @@ def test_cli_renderer_pybullet(tmp_path, capsys):
     assert main([*bad, "--renderer", "pybullet", "--objects", "baseball"]) == 2
     assert "baseball" in capsys.readouterr().err and not (tmp_path / "bad").exists()
     assert main([*bad, "--renderer", "blender"]) == 2
+    assert main([*bad, "--renderer", "pybullet", "--hand-in-view"]) == 2
+    assert "MuJoCo world" in capsys.readouterr().err and not (tmp_path / "bad").exists()

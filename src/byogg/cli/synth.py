@@ -13,6 +13,7 @@ from dataclasses import replace
 
 import click
 
+from byogg.errors import ConfigError
 from byogg.sim.camera_effects import CAMERA_EFFECT_PRESETS, camera_effects_preset
 from byogg.sim.depth_dataset import VIEW_PRESETS, DepthDatasetConfig, generate_depth_dataset
 from byogg.sim.hand_in_view import HandInViewConfig
@@ -57,7 +58,8 @@ def synth() -> None:
 @click.option("--renderer", type=click.Choice(["mujoco", "pybullet"]), default="mujoco", show_default=True,
               help="mujoco: the world the components are developed in; pybullet: a second world for "
                    "evaluation (another renderer, other meshes and textures; the render2 extra; at most 4 "
-                   "objects, --objects from its catalogue or named/blobs/all, --distractors unused).")
+                   "objects, --objects from its catalogue or named/blobs/all; --camera-effects apply, --distractors "
+                   "does not).")
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Processes.")
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distractors: str, max_objects: int,
@@ -66,9 +68,12 @@ def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distrac
                   workers: int, no_progress: bool) -> None:
     """Eye-in-hand approach sequences (rgb, depth, poses, truth/) in the sequence contract."""
     if renderer == "pybullet":
+        if surfaces != "textured" or hand_in_view:
+            raise ConfigError("--surfaces, --hand-in-view: options of the MuJoCo world (--renderer mujoco)")
         w, h = size if size else (None, None)
         bcfg = bullet_config(camera=camera, width_px=w, height_px=h, objects=_names(objects),
-                             max_objects=max_objects, image_format=image_format)
+                             max_objects=max_objects, image_format=image_format,
+                             camera_effects=camera_effects_preset(camera_effects))
         paths = generate_bullet_sequences(n, seed, out, bcfg, workers=workers, progress=not no_progress)
         click.echo(f"{len(paths)} sequences in {out} (pybullet)")
         return

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from byogg.errors import ConfigError
 from byogg.geometry.camera import Intrinsics
 from byogg.sim.approach import ApproachConfig
+from byogg.sim.camera_effects import CameraEffectsConfig
 from byogg.sim.pybullet_world.catalogue import object_names, spec_for
 from byogg.sim.pybullet_world.textures import STRUCTURE_KINDS
 from byogg.sim.sequences import resolve_intrinsics
@@ -142,6 +144,8 @@ class BulletSequenceConfig:
             fraction of the image size.
         max_tries: scenes tried (each with several reaches) before giving up.
         image_format: ``"png"`` or ``"jpg"`` for rgb/.
+        camera_effects: a real camera's effects on rgb/ (:mod:`byogg.sim.camera_effects`, drawn per sequence;
+            None: the sharp render); depth/ and truth/ stay the clean render.
     """
 
     camera: str = "hannes"
@@ -154,8 +158,12 @@ class BulletSequenceConfig:
     max_centre_offset: float = 0.25
     max_tries: int = 6
     image_format: str = "png"
+    camera_effects: CameraEffectsConfig | None = None
 
     def __post_init__(self) -> None:
+        if self.camera_effects is not None and not isinstance(self.camera_effects, CameraEffectsConfig):
+            raise ConfigError(f"camera_effects: expected a CameraEffectsConfig or None, got "
+                              f"{type(self.camera_effects).__name__}")
         if (self.width_px is None) != (self.height_px is None):
             fail("width_px/height_px", "both or neither", (self.width_px, self.height_px))
         if self.width_px is not None:
@@ -172,7 +180,8 @@ class BulletSequenceConfig:
 
 
 def bullet_config(*, camera: str = "hannes", width_px: int | None = None, height_px: int | None = None,
-                  objects: tuple[str, ...] = (), max_objects: int = 4, image_format: str = "png") -> BulletSequenceConfig:
+                  objects: tuple[str, ...] = (), max_objects: int = 4, image_format: str = "png",
+                  camera_effects: CameraEffectsConfig | None = None) -> BulletSequenceConfig:
     """The config of ``byogg synth sequences --renderer pybullet``.
 
     Args:
@@ -183,6 +192,7 @@ def bullet_config(*, camera: str = "hannes", width_px: int | None = None, height
             (empty: named objects and blobs, :class:`WorldConfig`'s rule).
         max_objects: most objects on the table; this world puts at most 4 there.
         image_format: ``"png"`` or ``"jpg"``.
+        camera_effects: the camera's effects on rgb/ (None: none).
 
     Raises:
         ConfigError: a name not in the catalogue, or a bad camera.
@@ -193,6 +203,6 @@ def bullet_config(*, camera: str = "hannes", width_px: int | None = None, height
     n_max = min(int(max_objects), 4)
     world = WorldConfig(targets=targets, n_objects_max=n_max, n_objects_min=min(WorldConfig.n_objects_min, n_max))
     cfg = BulletSequenceConfig(camera=camera, width_px=width_px, height_px=height_px, world=world,
-                               image_format=image_format)
+                               image_format=image_format, camera_effects=camera_effects)
     cfg.intrinsics()  # fail early on a bad camera
     return cfg

@@ -195,6 +195,17 @@ class BulletScene:
         labels = np.where((seg >= 0) & (seg < len(self.geom_label)), self.geom_label[np.clip(seg, 0, len(self.geom_label) - 1)], 0)
         return RenderOutput(rgb=rgb, depth_m=depth, labels=labels.astype(np.int32))
 
+    def render_rgb(self, T_world_cam: F64) -> NDArray[np.uint8]:
+        """Only the RGB image (H, W, 3) uint8 of :meth:`render` (no segmentation pass, no depth conversion): the
+        ``render(T_world_cam) -> rgb`` of :mod:`byogg.sim.camera_effects`, called at poses between frames."""
+        pb = self.pb
+        W, H = self.K.width_px, self.K.height_px
+        _, _, rgba, _, _ = pb.getCameraImage(W, H, viewMatrix=gl_list(view_matrix(T_world_cam)),
+                                             projectionMatrix=gl_list(projection_matrix(self.K, self.near_m, self.far_m)),
+                                             flags=pb.ER_NO_SEGMENTATION_MASK, physicsClientId=self.client,
+                                             **self.light.kwargs(pb))
+        return np.asarray(rgba, dtype=np.uint8).reshape(H, W, 4)[..., :3].copy()
+
     def close(self) -> None:
         if self.client >= 0:
             self.pb.disconnect(physicsClientId=self.client)

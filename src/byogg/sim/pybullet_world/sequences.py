@@ -14,6 +14,8 @@ of frame 0, x right, y down, z forward, metres)::
         objects.json            ids, names, categories, dimensions, T_world_obj, the target, the intended grasp
                                 (aim point, contact point, approach, standoff), the table
         trajectory.json         per frame: camera-to-contact and camera-to-aim distances, wrist roll, hold flag
+        camera.json             with camera effects: per frame the sub-frames rendered, the image motion during
+                                the exposure (px), the auto-exposure and white-balance gains
 
 The reach is planned by the project's reach planner (:func:`byogg.sim.approach.plan_approach`,
 which casts its rays into the pybullet scene, :class:`~byogg.sim.pybullet_world.scene.BulletScene`),
@@ -23,6 +25,12 @@ the last) is checked with pybullet's ray casts. Then rendered-view checks as in 
 world: the target covers ``min_target_area`` of frame 0 near its centre, and the last frame's
 centre sees the target at about the standoff. meta.json ``planning`` counts the draws and why
 reaches were rejected.
+
+With ``camera_effects`` (:mod:`byogg.sim.camera_effects`, the same camera as the MuJoCo world's,
+drawn from its own streams of the sequence's seed, so the scene and the reach do not change),
+rgb/ is what a real camera makes of the renders (sub-frames rendered along the trajectory for the
+motion blur); depth/ and truth/ stay the clean render; meta.json ``camera_effects`` names the
+drawn camera.
 
 A ``(seed, index)`` gives byte-identical files on one machine and pybullet version.
 """
@@ -47,6 +55,7 @@ from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import inverse, make_T
 from byogg.io.sequence import SequenceWriter
 from byogg.sim.approach import ApproachPlan, PlanStats, plan_approach, target_surface_samples
+from byogg.sim.camera_effects import CameraSimulator
 from byogg.sim.pybullet_world.config import BulletSequenceConfig
 from byogg.sim.pybullet_world.scene import BulletScene
 from byogg.sim.pybullet_world.world import build_world
@@ -61,9 +70,16 @@ F64 = NDArray[np.float64]
 
 GENERATOR = "byogg.sim.pybullet_world"
 
+_STREAM_CAMERA, _STREAM_CAMERA_NOISE = 1, 2  # streams of the sequence's seed for the camera effects
+
 def _seed_seq(seed: int | Seq[int]) -> np.random.SeedSequence:
     ent = [int(seed)] if np.isscalar(seed) else [int(s) for s in seed]
     return np.random.SeedSequence(ent)
+
+
+def _stream(seed_seq: np.random.SeedSequence, key: int) -> np.random.SeedSequence:
+    """An independent stream of the sequence's seed (the scene's own generator never sees it)."""
+    return np.random.SeedSequence(seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, key))
 
 
 def _seed_meta(seed_seq: np.random.SeedSequence) -> int | list[int]:
@@ -152,7 +168,7 @@ def generate_sequence(cfg: BulletSequenceConfig, seed: int | Seq[int], out_dir: 
                 log.debug("sequence %s: scene %d rejected (%s)", out_dir.name, attempt, reason)
                 continue
             meta_run = {"seed": _seed_meta(seed_seq), "planning": {"scenes": attempt + 1, **stats.as_dict()}}
-            return _write_sequence(scene, plan, cfg, K, out_dir, meta_run)
+            return _write_sequence(scene, plan, cfg, K, out_dir, meta_run, seed_seq)
     raise ConfigError(f"sequence {out_dir}: no valid pybullet scene and reach in {cfg.max_tries} scenes "
                       f"(last: {reason})")
 
@@ -164,20 +180,28 @@ def renderer_info(scene: BulletScene) -> dict:
 
 
 def _write_sequence(scene: BulletScene, plan: ApproachPlan, cfg: BulletSequenceConfig, K: Intrinsics, out_dir: Path,
-                    meta_run: dict) -> Path:
-    """Render every frame of ``plan`` and write the sequence folder (atomically) -> ``out_dir``."""
+                    meta_run: dict, seed_seq: np.random.SeedSequence) -> Path:
+    """Render every frame of ``plan`` and write the sequence folder (atomically) -> ``out_dir``.
+
+    ``seed_seq`` (the sequence's seed) seeds the camera effects through their own streams.
+    """
     T_w_pb = inverse(plan.T_mj_cam[0])
     T_world_cams = np.einsum("ij,njk->nik", T_w_pb, plan.T_mj_cam)
     T_world_cams[0] = np.eye(4)
     writer = SequenceWriter(out_dir, K, fps=cfg.approach.fps, image_format=cfg.image_format)
     seg_dir = writer.extra_dir / "truth" / "seg"
     seg_dir.mkdir(parents=True)
+    cam = None
+    if cfg.camera_effects is not None:
+        params = cfg.camera_effects.draw(np.random.default_rng(_stream(seed_seq, _STREAM_CAMERA)))
+        cam = CameraSimulator(params, K, plan.T_mj_cam, cfg.approach.fps, _stream(seed_seq, _STREAM_CAMERA_NOISE))
     try:
         with ThreadPoolExecutor(max_workers=1) as pool:  # encode files while the next frame renders
             futures = []
             for k, T in enumerate(plan.T_mj_cam):
                 o = scene.render(T)
-                futures.append(pool.submit(_write_frame, writer, seg_dir, k, o.rgb, o.depth_m,
+                rgb = o.rgb if cam is None else cam.frame(k, scene.render_rgb, depth_m=o.depth_m, sharp_rgb=o.rgb)
+                futures.append(pool.submit(_write_frame, writer, seg_dir, k, rgb, o.depth_m,
                                            o.labels.astype(np.uint16), T_world_cams[k]))
             for f in futures:
                 f.result()
@@ -185,6 +209,11 @@ def _write_sequence(scene: BulletScene, plan: ApproachPlan, cfg: BulletSequenceC
         (truth / "objects.json").write_text(json.dumps(objects_truth(scene, plan, T_w_pb), indent=1))
         (truth / "trajectory.json").write_text(
             json.dumps(trajectory_truth(plan, T_world_cams, T_w_pb, cfg.approach.fps), indent=1, default=_jd))
+        if cam is not None:
+            (truth / "camera.json").write_text(json.dumps({
+                "note": "per frame: renders averaged (subframes), image motion during the exposure (motion_px), "
+                        "auto-exposure gain, (r, g, b) white-balance gains, metered linear mean",
+                "frames": cam.records}, indent=1, default=_jd))
         meta = {
             "generator": GENERATOR,
             "renderer": "pybullet",
@@ -201,6 +230,8 @@ def _write_sequence(scene: BulletScene, plan: ApproachPlan, cfg: BulletSequenceC
             "ground_truth": "truth/ (seg, objects.json, trajectory.json); poses.txt",
             "config": describe(cfg),
         }
+        if cam is not None:
+            meta["camera_effects"] = {"preset": cfg.camera_effects.preset, **cam.params.as_dict()}
         return writer.finish(meta=json.loads(json.dumps(meta, default=_jd)))
     except BaseException:
         writer.abort()
@@ -272,8 +303,11 @@ def _jd(o: Any) -> Any:
 
 
 def describe(cfg: BulletSequenceConfig) -> dict:
-    """The config as plain data (for meta files and logs)."""
-    return json.loads(json.dumps(asdict(cfg), default=_jd))
+    """The config as plain data (for meta files and logs); ``camera_effects`` only when on."""
+    d = json.loads(json.dumps(asdict(cfg), default=_jd))
+    if d["camera_effects"] is None:
+        del d["camera_effects"]
+    return d
 
 
 def _sequence_task(args: tuple) -> int:
