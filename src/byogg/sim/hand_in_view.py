@@ -90,6 +90,16 @@ def _look(z_axis: F64) -> F64:
     return np.stack([x, np.cross(z, x), z], 1)
 
 
+def _tip_offset(slope: float, z_m: float, radius_m: float) -> float:
+    """Offset across the border of a sphere centred at depth ``z_m`` whose inner silhouette edge is the ray of
+    ``slope`` (offset / depth): the centre's angle is the ray's plus ``asin(r / distance)``."""
+    phi = float(np.arctan(slope))
+    beta = phi
+    for _ in range(20):
+        beta = phi + float(np.arcsin(min(1.0, radius_m * np.cos(beta) / z_m)))
+    return z_m * float(np.tan(beta))
+
+
 class HandInView:
     """The hand's geometry in one scene, drawn from its own generator.
 
@@ -135,7 +145,7 @@ class HandInView:
             r = float(rng.uniform(*c.finger_radius_m))
             reach = float(rng.uniform(*c.reach))
             z_tip = float(rng.uniform(*c.tip_depth_m))
-            n_tip = (c_n - reach * side_n) / f_n * z_tip + r  # the finger's axis at the tip, metres across
+            n_tip = _tip_offset((c_n - reach * side_n) / f_n, z_tip, r)  # the finger's axis at the tip, across
             t_frac = (i + 0.5) / n_f - 0.5 + rng.uniform(-0.1, 0.1) / max(n_f, 1)
             t_tip = 0.7 * t_frac * side_t / f_t * z_tip
             z_base = 0.012
