@@ -9,9 +9,11 @@ extra; the cheap ones run on a synthetic input with outputs of the right types, 
 from __future__ import annotations
 
 import ast
+import contextlib
 import dataclasses
 import io
 import os
+import socket
 import sys
 import tempfile
 import time
@@ -37,6 +39,7 @@ from byogg.hw.tobii_glasses import GazeRecorder
 from byogg.io.sequence import open_sequence, write_emg_csv
 from byogg.io.toml import to_table, toml_text
 from byogg.odometry.base import Odometry
+from byogg.pipeline import StageSpec
 from byogg.pointcloud import depth_to_cloud
 from byogg.registry import Registry
 from byogg.types import DepthMap, GraspSet, HandCommand, OdometryResult, RgbFrame
@@ -57,8 +60,8 @@ PROTOCOLS = {
 }
 # The components there are, per registry: a new one must be added here (and so gets checked).
 EXPECTED = {
-    "depth": ["depth_anything_v2", "dinov2_dpt", "sensor", "tiny"],
-    "grasps": ["antipodal"],
+    "depth": ["depth_anything_v2", "dinov2_dpt", "remote", "sensor", "tiny"],
+    "grasps": ["antipodal", "remote"],
     "odometry": ["anchored"],
     "hand": ["hannes"],
     "trigger": ["cocontraction", "double_peak", "manual", "open_hold"],
@@ -80,7 +83,7 @@ def _ids(cases):
 
 def test_every_registry_and_component_is_covered():
     assert {s: REGISTRIES[s].names() for s in REGISTRIES} == EXPECTED
-    assert len(CASES) == 27
+    assert len(CASES) == 29
     assert set(PROTOCOLS) == set(REGISTRIES)
     assert all(reg.stage == s for s, reg in REGISTRIES.items())
     # every Registry(...) made in src/byogg is one of all_registries()
@@ -379,7 +382,45 @@ def _run_sim_emg(obj, frames):
         obj.close()
 
 
+@contextlib.contextmanager
+def _perception_node():
+    """An in-process perception node (sensor depth, antipodal grasps) on a free loopback port; yields its endpoint."""
+    from byogg.net.session import NetConfig, open_session  # the net extra
+    from byogg.nodes.perception import PerceptionServer, build_components
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ep = f"tcp/127.0.0.1:{port}"
+    session = open_session(NetConfig(listen=(ep,)))
+    depth, grasps = build_components(StageSpec("sensor"), StageSpec("antipodal"))
+    server = PerceptionServer(session, "hannes", depth=depth, grasps=grasps)
+    try:
+        yield ep
+    finally:
+        server.close()
+        session.close()
+
+
+def _run_remote_depth(obj, frames):
+    with _perception_node() as ep:
+        remote = type(obj)(dataclasses.replace(obj.cfg, connect=(ep,)))
+        _run_depth(remote, frames)
+        assert remote.status == "ok"
+
+
+def _run_remote_grasps(obj, frames):
+    cloud = depth_to_cloud(frames[2], frames[0].image_rgb_u8, rng=np.random.default_rng(0))
+    with _perception_node() as ep:
+        remote = type(obj)(dataclasses.replace(obj.cfg, connect=(ep,)))
+        g = remote.generate(cloud, rng=np.random.default_rng(0))
+    assert remote.status == "ok" and len(g) > 0
+    np.testing.assert_array_equal(g.contacts_m, _grasps(frames).contacts_m)  # the node's antipodal, the same rng
+
+
 RUN = {
+    ("depth", "remote"): _run_remote_depth,
+    ("grasps", "remote"): _run_remote_grasps,
     ("camera", "folder"): _run_folder,
     ("camera", "sim"): _run_sim_camera,
     ("emg", "sim"): _run_sim_emg,

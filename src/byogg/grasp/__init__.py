@@ -1,9 +1,10 @@
 """Grasp stage: point cloud (camera frame) -> parallel-jaw grasps (Contact-GraspNet representation).
 
-Importing this package registers the embedded generators (``antipodal``).
+Importing this package registers the embedded generators (``antipodal``) and ``remote`` (a perception node's).
 """
 
 from byogg.grasp import antipodal as _antipodal  # noqa: F401  (registers "antipodal")
+from byogg.grasp import remote as _remote  # noqa: F401  (registers "remote"; zenoh only when created)
 from byogg.grasp.antipodal import AntipodalConfig, AntipodalGraspGenerator, select_grasps
 from byogg.grasp.base import GRASP, GraspGenerator
 from byogg.grasp.gripper import ParallelJawGripper, count_collisions
