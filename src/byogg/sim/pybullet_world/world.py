@@ -57,34 +57,38 @@ _LIBC = ctypes.CDLL(None)
 
 
 def load_pybullet():
-    """The pybullet module (the ``render2`` extra), imported once with its C build banner kept off stdout."""
+    """The pybullet module (the ``render2`` extra), imported once with its C build banner kept off the terminal."""
     if "pb" not in _PYBULLET:
-        with _quiet_stdout():
+        with _quiet_c_output():
             _PYBULLET["pb"] = require_package("pybullet", "render2")
     return _PYBULLET["pb"]
 
 
 @contextlib.contextmanager
-def _quiet_stdout():
-    """Send file descriptor 1 to /dev/null for the block (pybullet's C code prints on import and connect)."""
+def _quiet_c_output():
+    """Send file descriptors 1 and 2 to /dev/null for the block (pybullet's C code prints a banner on import)."""
+    saved = []
     try:
-        fd = os.dup(1)
-    except OSError:  # pragma: no cover - no stdout at all
+        saved = [(fd, os.dup(fd)) for fd in (1, 2)]
+    except OSError:  # pragma: no cover - no such descriptor
+        for _, dup in saved:
+            os.close(dup)
         yield
         return
     try:
         with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
+            for fd, _ in saved:
+                os.dup2(null.fileno(), fd)
             yield
-            _LIBC.fflush(None)  # C stdio buffers what it printed: flush it while fd 1 is /dev/null
+            _LIBC.fflush(None)  # C stdio buffers what it printed: flush it while the descriptors are /dev/null
     finally:
-        os.dup2(fd, 1)
-        os.close(fd)
+        for fd, dup in saved:
+            os.dup2(dup, fd)
+            os.close(dup)
 
 
 def _connect(pb) -> int:
-    with _quiet_stdout():
-        return int(pb.connect(pb.DIRECT))
+    return int(pb.connect(pb.DIRECT))
 
 
 def _random_rotation(rng: np.random.Generator) -> F64:
