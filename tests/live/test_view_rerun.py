@@ -309,12 +309,6 @@ def test_logging_failure_reaches_the_loop(tmp_path: Path) -> None:
     view.close()  # reported once; close releases the recording
 
 
-@pytest.mark.parametrize("spec", ["viewer", "rerun:", "rerun:view.txt", "rerun:.rrd", "rerun-view.rrd", 3])
-def test_bad_spec(spec) -> None:
-    with pytest.raises(ConfigError, match="--view: expected 'rerun' or 'rerun:FILE.rrd'"):
-        RerunView(spec)
-
-
 def test_bad_options() -> None:
     with pytest.raises(ConfigError, match="jpeg_quality"):
         RerunView("rerun:x.rrd", jpeg_quality=0)

@@ -52,7 +52,8 @@ def _summary_lines(summary: dict[str, Any]) -> list[str]:
 @click.option("--hand", default=None, help="Hand driver (see `byogg list prosthesis`); default: simulated.")
 @click.option("--record", default=None, type=click.Path(path_type=Path),
               help="Record the session to this (absent or empty) folder.")
-@click.option("--view", default=None, help="'none', 'rerun' (a live viewer) or 'rerun:FILE.rrd'.")
+@click.option("--view", default=None, help="'none', 'rerun' (spawn a viewer: needs a display), 'rerun:FILE.rrd' or "
+              "a running viewer's URL 'rerun+http://HOST:PORT/proxy'.")
 @click.option("--depth", default=None, help="Depth estimator (see `byogg list depth`); default: sensor.")
 @click.option("--grasps", default=None, help="Grasp generator; default: antipodal.")
 @click.option("--odometry", default=None, help="Odometry; default: anchored.")

@@ -19,7 +19,7 @@ max_lag_frames = 2        # more approach frames waiting than this: the worker t
 max_pending_frames = 90   # approach frames waiting for the worker; more are dropped (counted)
 status = true             # the one-line console status
 record = "sessions/s01"   # --record DIR (absent: no recording)
-view = "none"             # "none" | "rerun" | "rerun:FILE.rrd"
+view = "none"             # "none" | "rerun" | "rerun:FILE.rrd" | "rerun+http://HOST:PORT/proxy"
 max_attempts = 10         # optional: end the session after this many attempts
 duration_s = 600.0        # optional: no new attempt after this long; the session ends once IDLE
 [live.camera]             # a byogg.hw.CAMERA source (`byogg list camera`)
@@ -56,6 +56,7 @@ from byogg.hw.base import PROSTHESIS
 from byogg.hw.sources import CAMERA, EMG
 from byogg.io.toml import parse_with_overrides, read_toml
 from byogg.live.sim.study import study_run_table
+from byogg.live.view_target import parse_view
 from byogg.pipeline import PipelineConfig, StageSpec
 from byogg.registry import Registry
 from byogg.run.config import (
@@ -77,15 +78,8 @@ __all__ = [
 ]
 
 _COMPONENTS: dict[str, Registry] = {"camera": CAMERA, "emg": EMG, "hand": PROSTHESIS}
-_VIEWS = ("none", "rerun")
 _RUN_TABLES = ("pipeline", "controller", "trigger")
 _PIPELINE_FIELDS = frozenset(f.name for f in fields(PipelineConfig))
-
-
-def _check_view(view: Any) -> str:
-    if not isinstance(view, str) or not (view in _VIEWS or (view.startswith("rerun:") and len(view) > 6)):
-        fail("live.view", "'none', 'rerun' or 'rerun:FILE.rrd'", view)
-    return view
 
 
 @dataclass(frozen=True)
@@ -108,7 +102,8 @@ class LiveSettings:
         max_pending_frames: approach frames allowed to wait for the worker (more are dropped and counted).
         status: print the one-line console status.
         record: the folder the session is recorded to (None: not recorded).
-        view: ``"none"``, ``"rerun"`` (a live viewer) or ``"rerun:FILE.rrd"``.
+        view: ``"none"``, ``"rerun"`` (spawn a viewer), ``"rerun:FILE.rrd"`` or ``"rerun+http://HOST:PORT/proxy"``
+            (a viewer or relay already running; :mod:`byogg.live.view_target`).
         max_attempts: end the session after this many attempts (None: no limit).
         duration_s: no new attempt after this long; the session ends once IDLE (None: no limit).
     """
@@ -139,7 +134,7 @@ class LiveSettings:
         check_bool("live.status", self.status)
         if self.record is not None and (not isinstance(self.record, str) or not self.record):
             fail("live.record", "a folder path", self.record)
-        _check_view(self.view)
+        parse_view(self.view)
         if self.max_attempts is not None:
             check_int("live.max_attempts", self.max_attempts, min_value=1)
         if self.duration_s is not None:

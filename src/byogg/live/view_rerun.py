@@ -1,4 +1,4 @@
-"""The live view: a session's events in rerun (``byogg live --view rerun`` / ``--view rerun:FILE.rrd``).
+"""The live view: a session's events in rerun (``byogg live --view rerun`` / ``rerun:FILE.rrd`` / a viewer's URL).
 
 :class:`RerunView` is a :class:`~byogg.live.events.SessionObserver`. ``handle`` only queues the event
 (a few microseconds); a background thread turns it into rerun data, so the control loop never waits
@@ -44,14 +44,13 @@ import json
 import logging
 import threading
 import time
-from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from byogg.errors import ConfigError, InputError, require_package
+from byogg.errors import ConfigError, require_package
 from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import inverse, transform_points
 from byogg.io.images import depth_to_mm_u16
@@ -68,6 +67,7 @@ from byogg.live.events import (
     SessionStarted,
     Transition,
 )
+from byogg.live.view_target import SPAWN_PORT, open_view, parse_view
 from byogg.pipeline import Reference
 from byogg.types import ControllerState, GraspSet
 from byogg.validate import check_int, check_positive, check_range
@@ -123,17 +123,19 @@ class RerunView:
     """A :class:`~byogg.live.events.SessionObserver` that shows the session in rerun.
 
     Args:
-        spec: ``"rerun"`` (spawn a viewer and stream to it) or ``"rerun:FILE.rrd"`` (write FILE; its
-            folder is created).
+        spec: ``"rerun"`` (spawn a viewer and stream to it), ``"rerun:FILE.rrd"`` (write FILE; its folder is
+            created) or ``"rerun+http://HOST:PORT/proxy"`` (stream to a viewer or relay running there); see
+            :mod:`byogg.live.view_target`.
         image_hz: the most camera images logged per second (about; 0 = every frame). Poses, timings
             and states are logged for every frame.
         jpeg_quality: JPEG quality of the logged images, 1..100.
         max_pending: frames plus EMG batches allowed to wait for the logging thread; more are dropped.
         recording_id: rerun's recording id (None: a new one).
+        spawn_port: the port a spawned viewer listens on (``"rerun"``).
 
     Raises:
         ConfigError: a malformed ``spec`` or option.
-        InputError: FILE cannot be written, or the viewer cannot be started.
+        InputError: FILE cannot be written, or the viewer cannot be started (no ``rerun`` program, no display).
         MissingDependencyError: rerun-sdk is not installed (the ``viz`` extra).
     """
 
@@ -145,25 +147,18 @@ class RerunView:
         jpeg_quality: int = 80,
         max_pending: int = 64,
         recording_id: str | None = None,
+        spawn_port: int = SPAWN_PORT,
     ) -> None:
         check_positive("view image_hz", image_hz, allow_zero=True)
         check_int("view jpeg_quality", jpeg_quality, min_value=1, max_value=100)
         check_int("view max_pending", max_pending, min_value=1)
-        self.path = _parse_spec(spec)
+        self.target = parse_view(spec, "--view")
+        if self.target.kind == "none":
+            raise ConfigError("--view: 'none' is no view (make no RerunView)")
         self._rr = rr = require_package("rerun", "viz")
         blueprint = _blueprint(require_package("rerun.blueprint", "viz"))
         self._rec = rr.RecordingStream("byogg", recording_id=recording_id)
-        if self.path is None:
-            try:
-                self._rec.spawn(default_blueprint=blueprint)
-            except (OSError, RuntimeError) as exc:
-                raise InputError(f"--view rerun: cannot start the rerun viewer ({exc})") from exc
-        else:
-            try:
-                self.path.parent.mkdir(parents=True, exist_ok=True)
-                self._rec.save(self.path, default_blueprint=blueprint)
-            except (OSError, RuntimeError) as exc:
-                raise InputError(f"--view rerun:{self.path}: cannot write it ({exc})") from exc
+        open_view(self._rec, self.target, blueprint, spawn_port=spawn_port)
         self.image_period_s = 0.0 if image_hz == 0 else 1.0 / image_hz
         self.jpeg_quality = int(jpeg_quality)
         self.max_pending = int(max_pending)
@@ -532,18 +527,6 @@ class _ViewState:
         self.lines_ref_px: NDArray[np.float64] | None = None
         self.visible: NDArray[np.bool_] | None = None
         self.colors: NDArray[np.uint8] = np.zeros((0, 3), np.uint8)
-
-
-def _parse_spec(spec: str) -> Path | None:
-    """``"rerun"`` -> None (spawn a viewer); ``"rerun:FILE.rrd"`` -> FILE."""
-    if not isinstance(spec, str):
-        raise ConfigError(f"--view: expected 'rerun' or 'rerun:FILE.rrd', got {spec!r}")
-    if spec == "rerun":
-        return None
-    kind, sep, path = spec.partition(":")
-    if kind != "rerun" or not sep or not path.endswith(".rrd") or path == ".rrd":
-        raise ConfigError(f"--view: expected 'rerun' or 'rerun:FILE.rrd', got {spec!r}")
-    return Path(path)
 
 
 def _project(
