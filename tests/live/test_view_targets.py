@@ -77,19 +77,26 @@ def _wait_listening(port: int, timeout_s: float = 20.0) -> None:
     raise AssertionError(f"nothing listens on 127.0.0.1:{port}")
 
 
-def _stop(pid: int, path: Path) -> None:
-    """Stop the server (SIGINT: it finishes its file) and wait until the file no longer grows."""
+def _missing_entities(path: Path) -> list[str]:
+    """The expected entities without their column in ``path`` (all of them while it cannot be read yet)."""
+    try:
+        data = _read(path)
+    except (OSError, ValueError):  # not written yet, or a chunk still being written
+        return list(EXPECTED)
+    return [e for e, column in EXPECTED.items() if not [r for r in data.get(e, []) if r.get(column) is not None]]
+
+
+def _wait_then_stop(pid: int, path: Path, timeout_s: float = 30.0) -> list[str]:
+    """Wait until the server wrote every entity (it writes as it receives; a loaded machine is slower), stop it
+    (SIGINT), and return what is missing."""
+    deadline = time.monotonic() + timeout_s
+    while (missing := _missing_entities(path)) and time.monotonic() < deadline:
+        time.sleep(0.2)
     try:
         os.kill(pid, signal.SIGINT)
     except ProcessLookupError:
         pass
-    size, deadline = -1, time.monotonic() + 10.0
-    while time.monotonic() < deadline:
-        now = path.stat().st_size if path.exists() else -1
-        if now == size and now > 0:
-            return
-        size = now
-        time.sleep(0.2)
+    return missing
 
 
 def _log_session(view: RerunView) -> None:
@@ -100,23 +107,18 @@ def _log_session(view: RerunView) -> None:
     assert view.logged == len(events) and view.dropped == 0
 
 
-def _assert_every_entity(path: Path) -> None:
-    data = _read(path)
-    for entity, column in EXPECTED.items():
-        assert [r for r in data.get(entity, []) if r.get(column) is not None], f"{entity}: no {column} rows"
-
-
 def test_streams_to_a_viewer_at_a_url(tmp_path):
     port, out = _free_port(), tmp_path / "served.rrd"
     server = subprocess.Popen([_real_rerun(), "--bind", "127.0.0.1", "--port", str(port), "--save", str(out)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    missing = list(EXPECTED)
     try:
         _wait_listening(port)
         _log_session(RerunView(f"rerun+http://127.0.0.1:{port}/proxy"))
     finally:
-        _stop(server.pid, out)
+        missing = _wait_then_stop(server.pid, out)
         server.wait(10)
-    _assert_every_entity(out)
+    assert not missing, f"entities that did not arrive: {missing}"
 
 
 def _fake_rerun_on_path(tmp_path: Path, monkeypatch, body: str) -> Path:
@@ -139,14 +141,15 @@ def test_spawns_a_viewer_and_streams_to_it(tmp_path, monkeypatch):
     _fake_rerun_on_path(tmp_path, monkeypatch, f'echo $$ > "{pidfile}"\n'
                         f'exec "$REAL" --bind 127.0.0.1 --port "$port" --save "{out}" >/dev/null 2>&1')
     monkeypatch.setenv("DISPLAY", ":byogg-test")
+    missing = list(EXPECTED)
     try:
         view = RerunView("rerun", spawn_port=port)
         assert view.target.kind == "spawn"
         _log_session(view)
     finally:
         if pidfile.exists():  # the viewer is detached: stop it by its pid
-            _stop(int(pidfile.read_text()), out)
-    _assert_every_entity(out)
+            missing = _wait_then_stop(int(pidfile.read_text()), out)
+    assert not missing, f"entities that did not arrive: {missing}"
 
 
 def test_spawn_without_a_display_is_a_clear_error(tmp_path, monkeypatch):
