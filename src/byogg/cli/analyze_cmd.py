@@ -184,7 +184,8 @@ def _edge_trim(value: str) -> float | None:
 @click.option("--blink-margin-s", type=float, default=_PUP.blink_margin_s, show_default=True,
               help="Samples this close to a missing pupil value (blink, lost eye) are not used.")
 @click.option("--edge-trim", "edge_trim", default="auto", show_default=True,
-              help="Trim of each fixation's start and end: 'auto' (estimated from the data) or seconds.")
+              help="Trim of each fixation's start and end: 'auto' (estimated from the data) or seconds; "
+                   "either is bounded per fixation by --max-edge-trim-frac and --min-fixation-samples-kept.")
 @click.option("--max-edge-trim-s", type=float, default=_PUP.max_edge_trim_s, show_default=True,
               help="Longest trim per end the estimate may choose.")
 @click.option("--max-edge-trim-frac", type=float, default=_PUP.max_edge_trim_frac, show_default=True,
