@@ -113,6 +113,17 @@ def test_surfaces_restyle_materials_and_keep_the_scene(small_seq_cfg, kind):
         assert np.ptp(img.reshape(-1, 3), axis=0).max() > 30
 
 
+def test_surfaces_keep_the_sequences_geometry(tiny_cfg, plain_seq, tmp_path):
+    seq = generate_sequence(replace(tiny_cfg, surfaces=SURFACE_PRESETS["plain"]), SEED, tmp_path / "plain")
+    meta = json.loads((seq / "meta.json").read_text())
+    assert meta["scene"]["surfaces"]["table"] == "plain" and meta["config"]["surfaces"]
+    off, on = _digest(plain_seq), _digest(seq)
+    for k in off:
+        if k.startswith(("depth/", "truth/seg/")) or k in ("poses.txt", "truth/objects.json"):
+            assert off[k] == on[k], k  # the same scene and reach: only the materials differ
+    assert sum(off[k] != on[k] for k in off if k.startswith("rgb/")) >= 8
+
+
 def test_hand_in_view_is_in_rgb_depth_and_seg(tiny_cfg, plain_seq, tmp_path):
     cfg = replace(tiny_cfg, hand=HandInViewConfig(borders=("bottom",), n_fingers=(2, 2), p_palm=1.0))
     seq = generate_sequence(cfg, SEED, tmp_path / "hand")
