@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 
 from byogg.cogload.pupil import EyePupil, TrialPupil, TrialSpec, normalise_to_baseline
 from byogg.viz.pupil import covariance_ellipse, write_pupil_figure
@@ -40,3 +41,23 @@ def test_figure_is_written_with_and_without_baselines(tmp_path):
     assert q.stat().st_size > 5_000
     empty = write_pupil_figure(tmp_path / "none.png", [], baseline="real-hand", dpi=40)
     assert empty.is_file()
+
+
+def test_figure_counts_trials_against_the_table(tmp_path, monkeypatch):
+    trials = [_t("A1", "real-hand", k, 4.0, 4.0) for k in range(3)] + [_t("A1", "ours", k, 4.2, 4.1) for k in range(2)]
+    trials.append(_t("A1", "cc-ssc", 1, float("nan"), float("nan")))  # no value
+    norm, _, _ = normalise_to_baseline(trials, "real-hand")
+    texts: list[str] = []
+    save = Figure.savefig
+
+    def spy(fig, *args, **kwargs):  # the titles and panel texts as drawn
+        texts.extend(t.get_text() for ax in fig.axes for t in [ax.title, *ax.texts])
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", spy)
+    p = write_pupil_figure(tmp_path / "fig.png", norm, baseline="real-hand", dpi=60,
+                           trials_in_table={("A1", "real-hand"): 3, ("A1", "ours"): 3, ("A1", "cc-ssc"): 4})
+    assert p.stat().st_size > 5_000
+    title = next(t for t in texts if t.startswith("A1"))
+    assert "trials with a value" in title and "ours 2/3" in title and "cc-ssc 0/4" in title
+    assert "no value: cc-ssc" in texts

@@ -133,7 +133,9 @@ def run_pupil_study(
                                     dataclass_rows(comp))
     if plot:
         files["figure"] = write_pupil_figure(out / "pupil_dilation.png", res.trials, baseline=baseline,
-                                             include_baseline=include_baseline_in_plot)
+                                             include_baseline=include_baseline_in_plot,
+                                             trials_in_table={(s.subject, s.method): s.n_trials_in_table
+                                                              for s in summ})
     report: dict[str, Any] = {
         "version": __version__,
         "baseline": baseline,

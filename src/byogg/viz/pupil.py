@@ -6,12 +6,15 @@ method), one point per trial, one colour per method, with each method's covarian
 per-method distributions of the left and right values (Gaussian kernel density, or the single
 values when there are fewer than three). The background darkens towards the upper right
 (larger pupils, more cognitive effort, as in the paper); dashed lines mark 100 % (the baseline).
+Each subject's title counts, per method, the trials drawn (those with a % value for both eyes)
+and, given the trial table's counts, of how many; a method none of whose trials has a value is
+named in the panel.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +69,7 @@ def write_pupil_figure(
     ellipse_coverage: float = 0.68,
     max_columns: int = 3,
     dpi: int = 130,
+    trials_in_table: Mapping[tuple[str, str], int] | None = None,
 ) -> Path:
     """Write the per-subject figure (PNG, or any format matplotlib knows from the suffix).
 
@@ -77,6 +81,8 @@ def write_pupil_figure(
         ellipse_coverage: probability mass of the covariance ellipses.
         max_columns: subjects per row.
         dpi: resolution.
+        trials_in_table: (subject, method) -> the trial table's rows of that condition (analysed or
+            skipped); given, the titles read "drawn/rows" and list methods without any value.
 
     Returns:
         The path written.
@@ -90,8 +96,9 @@ def write_pupil_figure(
 
     path = Path(path)
     bkey = method_key(baseline)
-    subjects = list(dict.fromkeys(t.spec.subject for t in trials))
-    first_seen = {m: i for i, m in enumerate(dict.fromkeys(t.spec.method for t in trials))}
+    table = dict(trials_in_table or {})
+    subjects = list(dict.fromkeys([t.spec.subject for t in trials] + [s for s, _ in table]))
+    first_seen = {m: i for i, m in enumerate(dict.fromkeys([t.spec.method for t in trials] + [m for _, m in table]))}
     methods_all = sorted(first_seen, key=lambda m: (method_key(m) != bkey, first_seen[m]))
     cmap = plt.get_cmap("tab10")
     colour = {m: ("0.45" if method_key(m) == bkey else cmap(i % 10)) for i, m in enumerate(
@@ -109,9 +116,11 @@ def write_pupil_figure(
     for si, subj in enumerate(subjects):
         st = [t for t in trials if t.spec.subject == subj
               and (include_baseline or method_key(t.spec.method) != bkey)]
+        shown = [m for m in methods_all if include_baseline or method_key(m) != bkey]
+        rows = {m: table[(subj, m)] for m in shown if (subj, m) in table}
         ax, drawn = _draw_subject(fig, outer[si // ncol, si % ncol], subj, st, methods_all, colour,
                                   baseline=baseline, has_trials=any(t.spec.subject == subj for t in trials),
-                                  ellipse_coverage=ellipse_coverage, ellipse_cls=Ellipse)
+                                  ellipse_coverage=ellipse_coverage, ellipse_cls=Ellipse, rows=rows)
         if drawn and not legend_done:
             ax.legend(loc="lower right", fontsize=7, framealpha=0.85)
             legend_done = True
@@ -135,8 +144,11 @@ def _draw_subject(
     has_trials: bool,
     ellipse_coverage: float,
     ellipse_cls: Any,
+    rows: Mapping[str, int] | None = None,
 ) -> tuple[Any, bool]:
     """One subject's panel in ``cell`` of the figure's grid: the left/right scatter and its two margins.
+
+    ``rows``: method -> the trial table's rows of this subject and method (titles read "drawn/rows").
 
     Returns:
         The scatter's axes, and whether any method had points to draw.
@@ -166,19 +178,27 @@ def _draw_subject(
               aspect="auto", zorder=0)
     ax.axvline(100.0, color="0.4", ls="--", lw=0.8, zorder=1)
     ax.axhline(100.0, color="0.4", ls="--", lw=0.8, zorder=1)
+    rows = dict(rows or {})
     n_txt = []
     for m, p in pts.items():
         _draw_method(ax, axt, axr, p, colour[m], m, grid, ellipse_coverage, ellipse_cls)
-        n_txt.append(f"{m} {len(p)}")
+        n_txt.append(f"{m} {len(p)}" + (f"/{rows[m]}" if m in rows else ""))
+    no_baseline = not pts and any(np.isfinite(t.left.mm) or np.isfinite(t.right.mm) for t in st)
+    empty = [] if no_baseline else [m for m in methods_all if m in rows and m not in pts]
+    n_txt += [f"{m} 0/{rows[m]}" for m in empty]
+    for k, m in enumerate(empty):
+        ax.text(0.02, 0.02 + 0.06 * k, f"no value: {m}", transform=ax.transAxes, ha="left",
+                va="bottom", fontsize=8, color=colour[m], fontweight="bold")
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
     ax.set_xlabel(f"PD left [% of {baseline}]")
     ax.set_ylabel(f"PD right [% of {baseline}]")
     ax.text(0.98, 0.98, "more effort", transform=ax.transAxes, ha="right", va="top", fontsize=7, color="0.35")
-    if not pts:
+    if not pts and not empty:  # no baseline (mm values only) or no trials
         ax.text(0.5, 0.5, f"no '{baseline}' baseline:\nno % values" if has_trials else "no trials",
                 transform=ax.transAxes, ha="center", va="center", fontsize=9)
-    axt.set_title(f"{subj}" + (f"  (trials: {', '.join(n_txt)})" if n_txt else ""), fontsize=9)
+    label = "trials with a value" if rows else "trials"
+    axt.set_title(f"{subj}" + (f"  ({label}: {', '.join(n_txt)})" if n_txt else ""), fontsize=9)
     return ax, bool(pts)
 
 
