@@ -187,9 +187,10 @@ class HandInView:
         g.group = GROUP_HAND
         self.parts.append((name, p, R))
 
-    def bind(self, model) -> list[int]:
-        """The compiled model's geom ids of the hand."""
+    def bind(self, model, geom_label: NDArray[np.int32]) -> list[int]:
+        """Find the hand's geoms in the compiled model and label them :data:`HAND_LABEL` in ``geom_label`` -> ids."""
         self.geom_ids = [int(model.geom(name).id) for name, _, _ in self.parts]
+        geom_label[self.geom_ids] = HAND_LABEL
         return self.geom_ids
 
     def place(self, data, T_mj_cam: F64) -> None:

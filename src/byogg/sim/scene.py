@@ -41,7 +41,7 @@ from byogg.errors import ConfigError
 from byogg.geometry.camera import HANNES_640x480
 from byogg.geometry.se3 import make_T
 from byogg.sim import textures as tx
-from byogg.sim.hand_in_view import HAND_LABEL, HandInView
+from byogg.sim.hand_in_view import HandInView
 from byogg.sim.mjspec import add_material, add_texture, load_mujoco, quat_wxyz
 from byogg.sim.objects import CATALOGUE, ObjectModel, make_object, object_names
 from byogg.sim.render import camera_intrinsic_attributes
@@ -357,10 +357,7 @@ def new_spec(cfg: SceneConfig, rng: np.random.Generator, size_wh: tuple[int, int
 
 def add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, sy: float, top_z: float,
                   surfaces: Surfacer | None = None) -> tuple:
-    """Floor, four walls and a table with procedural textures -> (geom names with classes, room, texture kinds).
-
-    ``surfaces`` restyles the table's material after it is drawn (:mod:`byogg.sim.surfaces`).
-    """
+    """Floor, four walls and a table (restyled by ``surfaces``) -> (geom names with classes, room, texture kinds)."""
     mj = load_mujoco()
     S = cfg.structure_texture_px
     kinds = {
@@ -427,10 +424,7 @@ def add_lights(spec, rng: np.random.Generator, centre: F64) -> None:
 
 def add_objects(spec, cfg: SceneConfig, rng: np.random.Generator, placements,
                 surfaces: Surfacer | None = None) -> list[dict]:
-    """One free body per placed object: textured mesh parts that collide as their convex hulls.
-
-    ``surfaces`` restyles each object's materials after they are drawn (:mod:`byogg.sim.surfaces`).
-    """
+    """One free body per placed object: textured mesh parts (restyled by ``surfaces``) colliding as convex hulls."""
     mj = load_mujoco()
     info = []
     for k, (m, _rest, R, p) in enumerate(placements):
@@ -521,8 +515,6 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
         top_z = rng.uniform(*cfg.table_height_m)
         placements = place_objects(models, cfg, rng, (sx, sy), top_z)
         spec, info = new_spec(cfg, rng, size_wh)
-        if surfaces is not None:
-            surfaces.start()
         structure, room, tex_kinds = add_structure(spec, cfg, rng, sx, sy, top_z, surfaces)
         add_lights(spec, rng, np.array([0.0, placements[0][3][1], top_z]))
         cam = spec.worldbody.add_camera(name="eye", pos=[0, -sy / 2 - 0.3, top_z + 0.3])  # posed per frame
@@ -538,7 +530,7 @@ def build_scene(cfg: SceneConfig, rng: np.random.Generator, *, intrinsics=None, 
         # ---- objects, labels, checks
         geom_label, geom_class, objs, fell = label_objects(model, data, structure, placements, top_z, sx, sy)
         if hand is not None:
-            geom_label[hand.bind(model)] = HAND_LABEL
+            hand.bind(model, geom_label)
         ok = fell is None
         if fell is not None:
             last_reason = fell

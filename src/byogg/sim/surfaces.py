@@ -111,18 +111,14 @@ class Surfacer:
         self.object_kinds: dict[int, str] = {}
         self.values: dict[str, dict] = {}
 
-    def start(self) -> None:
-        """Forget the kinds of the scene drawn before (a scene draw is retried from the start)."""
-        self.table_kind = ""
-        self.object_kinds = {}
-        self.values = {}
-
     def _kind(self, weights: tuple[float, ...]) -> str:
         w = np.asarray(weights, np.float64)
         return str(SURFACE_KINDS[int(self.rng.choice(len(w), p=w / w.sum()))])
 
     def table(self, mat: MaterialValues, texture_px: int) -> MaterialValues:
-        """The table top's material (and its legs') in the drawn kind."""
+        """The table top's material (and its legs') in the drawn kind; the first call of a scene draw (it forgets
+        the kinds of a draw before, which the scene retried)."""
+        self.object_kinds, self.values = {}, {}
         self.table_kind = kind = self._kind(self.cfg.table_weights)
         out, vals = self._restyle(kind, mat, texture_px, table=True)
         self.values["table"] = {"kind": kind, **vals}
