@@ -32,6 +32,7 @@ from byogg.live.events import (
     Transition,
 )
 from byogg.live.recorder import SessionRecorder
+from byogg.live.session_summary import summarize_session
 from byogg.run.config import load_run_config
 from byogg.run.result import FramePose, RunResult
 from byogg.types import ControllerState, HandCommand, RgbFrame
@@ -88,8 +89,13 @@ def _session() -> list:
     ev.append(CommandSent(t_s=T0 + 0.30, op="send", command=cmd, capture_s=T0 + 0.25))
     ev.append(_attempt(3, [3, 5, 6]))
     ev.append(SafeState(t_s=T0 + 0.40, reason="stopped", detail="end", detected_s=T0 + 0.39))
-    ev.append(SessionEnded(t_s=T0 + 0.41, summary={"trials": 0}))
+    ev.append(_ended(ev, T0 + 0.41, trials=0))
     return ev
+
+
+def _ended(events: list, t_s: float, **loop_figures) -> SessionEnded:
+    """The end of a session as the loop emits it: its summary of the events, with its own figures."""
+    return SessionEnded(t_s=t_s, summary={**summarize_session(events), "ended": True, **loop_figures})
 
 
 def _record(tmp_path, events, **kw) -> SessionRecorder:
@@ -156,9 +162,23 @@ def test_an_attempt_is_written_in_the_run_contract_in_the_recordings_numbers(tmp
     assert session["safe_states"][0]["reason"] == "stopped"
 
 
+def test_session_json_is_the_summary_the_session_ended_with(tmp_path):
+    """One summary: session.json holds what SessionEnded carries (the loop's), not a count of its own, with the
+    attempts renumbered to the recording's frames; without the end it says the session did not end."""
+    ev = _session()
+    mine = {**ev[-1].summary, "loop_ms": {"p50": 123.0, "p99": 456.0}, "frames": {"received": 99}}
+    _record(tmp_path, [*ev[:-1], SessionEnded(t_s=ev[-1].t_s, summary=mine)])
+    session = json.loads((tmp_path / "R" / "session.json").read_text())
+    assert session["loop_ms"] == {"p50": 123.0, "p99": 456.0} and session["frames"] == {"received": 99}
+    assert session["attempts"][0]["trigger_frame"] == 2 and session["attempts"][0]["camera_trigger_frame"] == 3
+    _record(tmp_path / "cut", ev[:-1])  # no SessionEnded (the recording stopped first)
+    cut = json.loads((tmp_path / "cut" / "R" / "session.json").read_text())
+    assert cut["ended"] is False and "loop_ms" not in cut and cut["recording"]["frames_recorded"] == 6
+
+
 def test_an_attempt_whose_frames_the_recording_cannot_name_keeps_the_cameras_numbers(tmp_path):
     ev = [_started(), _processed(3), _processed(5), _processed(6), _processed(3), _attempt(3, [3, 5, 6])]
-    _record(tmp_path, ev)  # camera frame 3 came twice: the counter went back
+    _record(tmp_path, [*ev, _ended(ev, T0 + 1.0)])  # camera frame 3 came twice: the counter went back
     R = tmp_path / "R"
     assert json.loads((R / "attempts" / "001" / "result.json").read_text())["trigger_frame"] == 3
     assert not (R / "attempts" / "001" / "config.toml").exists()

@@ -29,6 +29,7 @@ from byogg.live.events import (
     SessionStarted,
 )
 from byogg.live.recorder import SessionRecorder
+from byogg.live.session_summary import summarize_session
 from byogg.live.sources import CsvEmg, CsvEmgConfig, FolderCamera, FolderCameraConfig
 from byogg.pipeline import Pipeline
 from byogg.run import load_run_config, replay_sequence, run_config_table, run_to_dir
@@ -91,7 +92,7 @@ def _live_session(seq_dir: Path, cfg, seed: int = 2):
     attempt_frames = tuple(f for f in taken if f.index >= res.trigger_frame)
     events.append(AttemptEnded(t_s=clock.t_s, attempt=1, result=res, frames=attempt_frames))
     events.append(SafeState(t_s=clock.t_s + 0.01, reason="stopped", detected_s=clock.t_s))
-    events.append(SessionEnded(t_s=clock.t_s + 0.02, summary={}))
+    events.append(SessionEnded(t_s=clock.t_s + 0.02, summary={**summarize_session(events), "ended": True}))
     return events, res, cam.dropped
 
 

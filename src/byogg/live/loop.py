@@ -489,6 +489,7 @@ class LiveLoop(ApproachMixin):
     def _loop_summary(self, reason: str, detail: str) -> dict[str, Any]:
         out = self.summary.result()
         out.update({
+            "ended": True,  # the summary SessionEnded carries (session.json): the session's, complete
             "tick_ms": percentiles_ms(self._tick_ms),
             "frames_skipped": self._skipped,
             "attempts_started": self.attempts_started,

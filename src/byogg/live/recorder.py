@@ -13,7 +13,8 @@ DIR/
   log.jsonl            one JSON object a line: frame timings, transitions, references, commands, attempts,
                        safe states ("kind" says which)
   attempts/001/ ...    each attempt's run outputs (the contract of ``byogg run``) and its config.toml
-  session.json         on close: the summary (byogg.live.session_summary) and the recording's own figures
+  session.json         on close: the summary the session ended with (SessionEnded: byogg.live.session_summary),
+                       its attempts in the recording's frame numbers, and the recording's own figures
 ```
 
 DIR holds a sequence in the input contract: ``byogg run DIR`` replays it with the real capture times
@@ -27,8 +28,7 @@ replays the first attempt from the recorded EMG. (An attempt with a frame that w
 camera whose counter went back so that its numbers name no single frame, keeps the camera's numbers and
 gets no config.toml: ``frame_numbering`` in ``log.jsonl`` and ``session.json`` says which.)
 
-:meth:`SessionRecorder.handle` never blocks the loop: it counts the event into the summary and queues it
-for the writer thread (which encodes and writes). The queue is bounded:
+:meth:`SessionRecorder.handle` never blocks the loop: it queues the event for the writer thread (which encodes and writes). The queue is bounded:
 
 - frames: at most ``max_pending_frames`` wait to be written. A frame that finds them all waiting is not
   recorded (its timings still are, in ``log.jsonl``, with ``"recorded": null``); it is counted in
@@ -67,6 +67,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from byogg import __version__
 from byogg.errors import ByoggError, ConfigError, InputError, UnknownComponentError
 from byogg.io.atomic import atomic_path
 from byogg.io.images import depth_to_mm_u16
@@ -84,7 +85,7 @@ from byogg.live.events import (
     SessionStarted,
     Transition,
 )
-from byogg.live.session_summary import SessionSummary
+from byogg.live.session_summary import recorded_numbers
 from byogg.run.config import run_config_from_dict, run_config_table
 from byogg.run.outputs import write_run
 from byogg.run.result import RunResult
@@ -239,7 +240,7 @@ class SessionRecorder:
         self.checkpoint_s = float(checkpoint_s)
         self.close_timeout_s = float(close_timeout_s)
         self.png_compression = int(png_compression)
-        self.summary = SessionSummary()
+        self._final_summary: dict[str, Any] | None = None  # the session's summary, from SessionEnded
         self._cv = threading.Condition()
         self._queue: collections.deque[tuple[Any, ...]] = collections.deque()
         self._pending_frames = 0
@@ -293,9 +294,10 @@ class SessionRecorder:
                 raise InputError("recording: the recorder is closed")
             if self._t0_s is None and not isinstance(event, SessionStarted):
                 raise InputError(f"recording: expected SessionStarted first, got {type(event).__name__}")
-            self.summary.add(event)
             if isinstance(event, SessionStarted):
                 self._t0_s = event.t_s
+            elif isinstance(event, SessionEnded):
+                self._final_summary = dict(event.summary)
             if isinstance(event, FrameProcessed):
                 self._queue_frame(event)
             elif not isinstance(event, EmgReceived) or event.samples:
@@ -562,11 +564,22 @@ class SessionRecorder:
         self._write_session_json()
         self._finished = True
 
+    def _session_summary(self) -> dict[str, Any]:
+        """The summary the session ended with (:class:`SessionEnded`, the loop's one
+        :class:`~byogg.live.session_summary.SessionSummary`), its attempts in the recording's frame numbers; a
+        recording that stopped before the end has none: ``{"ended": False}`` (``log.jsonl`` has the events)."""
+        if self._final_summary is None:
+            return {"version": __version__, "ended": False}
+        summary = dict(self._final_summary)
+        if not self._numbering_ambiguous:
+            summary["attempts"] = recorded_numbers(summary.get("attempts", []), self._index.get)
+        return summary
+
     def _write_session_json(self) -> None:
         if self._started is None:
             return
         with self._cv:
-            summary = self.summary.result(None if self._numbering_ambiguous else self._index.get)
+            summary = self._session_summary()
             recording = {
                 "frames_recorded": self._n_accepted,
                 "frames_not_recorded": self.frames_not_recorded,
@@ -578,7 +591,7 @@ class SessionRecorder:
                 "t0_s": self._t0(),
                 "frame_numbering": "camera" if self._numbering_ambiguous else "recording",
             }
-        for entry in summary["attempts"]:
+        for entry in summary.get("attempts", []):
             entry["outputs"] = self._attempt_outputs.get(entry["attempt"])
         summary["recording"] = recording
         _write_file(self.root / "session.json", (json.dumps(to_jsonable(summary), indent=1) + "\n").encode())

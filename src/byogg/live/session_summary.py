@@ -40,7 +40,7 @@ from byogg.live.events import (
     SessionStarted,
 )
 
-__all__ = ["SessionSummary", "percentiles_ms", "summarize_session"]
+__all__ = ["SessionSummary", "percentiles_ms", "recorded_numbers", "summarize_session"]
 
 
 def percentiles_ms(values_ms: Iterable[float]) -> dict[str, float | None]:
@@ -125,13 +125,8 @@ class SessionSummary:
                 "selected": r.selected,
                 "n_grasps": len(r.reference.grasps) if r.reference is not None else 0,
             }
-            if frame_index is not None:
-                entry["camera_trigger_frame"] = r.trigger_frame
-                entry["camera_grasp_frame"] = r.grasp_frame
-                for key in ("trigger_frame", "grasp_frame"):
-                    entry[key] = None if entry[key] is None else frame_index(entry[key])
             out.append(entry)
-        return out
+        return out if frame_index is None else recorded_numbers(out, frame_index)
 
     def result(self, frame_index: Callable[[int], int | None] | None = None) -> dict[str, Any]:
         """The summary as a JSON-ready dict.
@@ -160,6 +155,21 @@ class SessionSummary:
         for key, value in self.loop_summary.items():  # the loop's own figures, where they add to these
             out.setdefault(key, value)
         return out
+
+
+def recorded_numbers(attempts: Iterable[dict[str, Any]], frame_index: Callable[[int], int | None]) -> list[dict]:
+    """The summary's attempt entries (camera frame numbers) with ``trigger_frame`` and ``grasp_frame`` in a
+    recording's numbers (``frame_index``: camera number -> recorded number, None for a frame not recorded) and
+    the camera's in ``camera_trigger_frame`` and ``camera_grasp_frame``. The recorder applies it to the summary
+    the session ended with."""
+    out = []
+    for a in attempts:
+        entry = dict(a)
+        for key in ("trigger_frame", "grasp_frame"):
+            entry[f"camera_{key}"] = camera = a[key]
+            entry[key] = None if camera is None else frame_index(camera)
+        out.append(entry)
+    return out
 
 
 def summarize_session(
