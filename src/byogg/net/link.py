@@ -26,7 +26,7 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-from byogg.errors import ByoggError
+from byogg.errors import ByoggError, require_package
 from byogg.net.heartbeat import HeartbeatPublisher, PeerWatch, instance_name
 from byogg.net.keys import key
 from byogg.net.session import NetConfig, open_session
@@ -91,6 +91,7 @@ class PerceptionLink:
                                             info=self._info, name=instance_name("control"))
         self.closed = False
         self.opened_s = time.monotonic()
+        self._zenoh = require_package("zenoh", "net")
 
     def _info(self) -> dict[str, float]:
         with self._lock:
@@ -142,7 +143,8 @@ class PerceptionLink:
         pending = _Pending(request_id, start + budget_s)
         self._count("requests")
         self.session.get(key(self.net.hand, service), lambda reply: self._on_reply(pending, reply, decode),
-                         payload=payload, timeout=budget_s + _LATE_GRACE_S)
+                         payload=payload, timeout=budget_s + _LATE_GRACE_S,
+                         consolidation=self._zenoh.ConsolidationMode.NONE)  # every reply seen (and checked)
         while not pending.event.wait(_POLL_S):
             now = time.monotonic()
             if not self.watch.alive(heartbeat_timeout_s, now):
