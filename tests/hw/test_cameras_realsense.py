@@ -5,7 +5,11 @@ The fake has the classes and methods of pyrealsense2's documented API that the s
 ``pipeline.start/stop/try_wait_for_frames``, the pipeline profile's ``get_stream(...)
 .as_video_stream_profile().get_intrinsics()`` (fx, fy, ppx, ppy, width, height) and
 ``get_device().first_depth_sensor().get_depth_scale()``, ``align(stream.color).process(frameset)``,
-and frames with ``get_data``, ``get_frame_number`` and truthiness. Like the SDK, a stream's frames
+and frames with ``get_data``, ``get_frame_number``, ``get_timestamp`` (milliseconds) and
+``get_frame_timestamp_domain`` (a member of ``timestamp_domain``: ``hardware_clock``, ``system_time``,
+``global_time``; in ``global_time`` the timestamp is on the host's system clock, ``time.time``) and
+truthiness. A real D400 gives ``global_time`` by default; so does the fake, with each frame captured
+``rs.latency_s`` before the SDK hands it over (``rs.stamp`` makes the timestamps). Like the SDK, a stream's frames
 share one buffer that the next frame overwrites, and the depth stream has its own size until it
 is aligned to colour. Frames come out when the test lets them (gated), so drops are exact.
 """
@@ -21,6 +25,7 @@ import numpy as np
 import pytest
 
 from byogg.errors import CalibrationError, ConfigError, DeviceNotConnectedError, MissingDependencyError
+from byogg.hw.cameras._device_time import SystemTimeMap
 from byogg.hw.cameras.realsense import RealsenseCamera, RealsenseConfig
 from byogg.hw.sources import CAMERA, CameraSource
 
@@ -33,6 +38,21 @@ def make_fake_rs(*, present=True, color_wh=COLOR_WH, intr_wh=COLOR_WH, scale=SCA
     """A fake ``pyrealsense2`` module; ``rs.log`` records the calls, ``rs.pipes`` the pipelines."""
     rs = types.ModuleType("pyrealsense2")
     rs.log, rs.pipes = [], []
+    rs.latency_s = 0.020
+    rs.domain = "global_time"
+    rs.stamp = lambda n: (time.time() - rs.latency_s) * 1000.0  # frame n's timestamp (ms) in rs.domain
+
+    class _domain:
+        def __init__(self, name):
+            self.name = name
+
+        def __repr__(self):
+            return f"timestamp_domain.{self.name}"
+
+    class timestamp_domain:  # noqa: N801
+        hardware_clock = _domain("hardware_clock")
+        system_time = _domain("system_time")
+        global_time = _domain("global_time")
 
     class stream:  # noqa: N801 - the SDK's names
         color = "stream.color"
@@ -95,8 +115,9 @@ def make_fake_rs(*, present=True, color_wh=COLOR_WH, intr_wh=COLOR_WH, scale=SCA
             self.serial = serial
 
     class frame:  # noqa: N801
-        def __init__(self, buf, number):
+        def __init__(self, buf, number, timestamp_ms=0.0, domain=None):
             self._buf, self._number = buf, number
+            self._ts, self._domain = timestamp_ms, domain or timestamp_domain.hardware_clock
 
         def __bool__(self):
             return self._buf is not None
@@ -106,6 +127,12 @@ def make_fake_rs(*, present=True, color_wh=COLOR_WH, intr_wh=COLOR_WH, scale=SCA
 
         def get_frame_number(self):
             return self._number
+
+        def get_timestamp(self):
+            return self._ts
+
+        def get_frame_timestamp_domain(self):
+            return self._domain
 
     class frameset:  # noqa: N801
         def __init__(self, color, depth, aligned=False):
@@ -130,7 +157,7 @@ def make_fake_rs(*, present=True, color_wh=COLOR_WH, intr_wh=COLOR_WH, scale=SCA
             h, w = fs.get_color_frame()._buf.shape[:2]
             rows = np.arange(h) * src.shape[0] // h
             cols = np.arange(w) * src.shape[1] // w
-            return frameset(fs.get_color_frame(), frame(src[rows][:, cols].copy(), d._number), True)
+            return frameset(fs.get_color_frame(), frame(src[rows][:, cols].copy(), d._number, d._ts, d._domain), True)
 
     class pipeline:  # noqa: N801
         def __init__(self):
@@ -170,12 +197,13 @@ def make_fake_rs(*, present=True, color_wh=COLOR_WH, intr_wh=COLOR_WH, scale=SCA
             n = self.number
             self.number += 1
             self.color_buf[...] = (n % 256, 100, 200)  # R holds the frame number
+            ts, dom = rs.stamp(n), getattr(timestamp_domain, rs.domain)
             depth = None
             if stream.depth in self.streams:
                 self.depth_buf[...] = 4000  # 1 m at SCALE_M
                 self.depth_buf[0, :] = 0  # a row without values
-                depth = frame(self.depth_buf, n)
-            return True, frameset(frame(self.color_buf, n), depth)
+                depth = frame(self.depth_buf, n, ts, dom)
+            return True, frameset(frame(self.color_buf, n, ts, dom), depth)
 
         def wait_for_frames(self, timeout_ms=5000):
             ok, fs = self.try_wait_for_frames(timeout_ms)
@@ -187,7 +215,7 @@ def make_fake_rs(*, present=True, color_wh=COLOR_WH, intr_wh=COLOR_WH, scale=SCA
             for _ in range(n):
                 self.gate.release()
 
-    for cls in (stream, format, intrinsics, video_stream_profile, stream_profile, depth_sensor, device,
+    for cls in (stream, format, timestamp_domain, intrinsics, video_stream_profile, stream_profile, depth_sensor, device,
                 pipeline_profile, config, frame, frameset, align, pipeline):
         setattr(rs, cls.__name__, cls)
     return rs
@@ -238,7 +266,8 @@ def test_smoke_colour_and_aligned_depth(rs):
         assert (K.fx, K.fy, K.cx, K.cy, K.width_px, K.height_px) == (60.0, 61.0, 31.75, 24.5, 64, 48)
         assert cam.fps == 30.0 and cam.depth_scale_m == SCALE_M
         f0 = cam.read(1.0)
-        assert f0.index == 0 and f0.timestamp_s >= 50.0
+        assert f0.index == 0 and f0.timestamp_s >= 50.0 - rs.latency_s - 0.002  # its capture time (below)
+        assert cam.timestamp_domain == "global_time" and cam.timestamps_from == "device"
         assert f0.image_rgb_u8.shape == (48, 64, 3) and tuple(f0.image_rgb_u8[5, 5]) == (0, 100, 200)
         d = f0.depth_sensor_m
         assert d is not None and d.shape == (48, 64) and d.dtype == np.float32  # aligned to colour
@@ -327,7 +356,113 @@ def test_missing_extra_names_hw(monkeypatch):
 
 @pytest.mark.parametrize("field, value", [("serial", "12 34"), ("serial", 123), ("width_px", 0),
                                           ("depth_height_px", 5000), ("fps", 29.97), ("depth", "yes"),
-                                          ("open_timeout_s", -1.0)])
+                                          ("open_timeout_s", -1.0), ("timestamps", "device_clock")])
 def test_exception_config(field, value):
     with pytest.raises(ConfigError, match=f"RealsenseConfig.{field}"):
         RealsenseConfig(**{field: value})
+
+
+def _session_clock():
+    t0 = time.monotonic()
+    return lambda: 50.0 + time.monotonic() - t0
+
+
+def _frames(cam, pipe, n, clock):
+    """Let ``n`` framesets out one by one; each frame with the session clock just before it was let out and
+    just after it was read."""
+    out = []
+    for _ in range(n):
+        time.sleep(0.04)  # a camera's frame period: the captures are in order whatever their transport delay
+        before = clock()
+        pipe.let_out(1)
+        f = cam.read(1.0)
+        out.append((f, before, clock()))
+    return out
+
+
+def test_timestamps_global_time_are_the_capture_times(rs):
+    """In the global time domain a frame's time is its capture on the session clock, whatever the transport
+    delay (10 to 40 ms, at random), not its arrival."""
+    session = _session_clock()
+    captured, rng = {}, np.random.default_rng(0)
+
+    def stamp(n):
+        delay = rng.uniform(0.010, 0.040)
+        captured[n] = session() - delay  # when the device took the frame, on the session clock
+        return (time.time() - delay) * 1000.0  # what the SDK stamps it with: the host's system clock, ms
+
+    rs.stamp = stamp
+    cam = RealsenseCamera(RealsenseConfig(width_px=64, height_px=48), rs)
+    pipe = _open(cam, rs, clock=session)
+    try:
+        f0 = cam.read(1.0)
+        assert abs(f0.timestamp_s - captured[0]) < 0.002
+        frames = _frames(cam, pipe, 15, session)
+        for f, _before, after in frames:
+            assert abs(f.timestamp_s - captured[f.index]) < 0.002, (f.index, f.timestamp_s - captured[f.index])
+            assert after - f.timestamp_s > 0.009  # earlier than the read by at least the delay
+        times = [f0.timestamp_s] + [f.timestamp_s for f, _, _ in frames]
+        assert times == sorted(times)
+        assert (cam.timestamp_domain, cam.timestamps_from, cam.timestamp_fallbacks) == ("global_time", "device", 0)
+    finally:
+        cam.close()
+
+
+@pytest.mark.parametrize("domain", ["hardware_clock", "system_time"])
+def test_timestamps_other_domains_are_the_arrival(rs, domain):
+    """The device's own clock (or the driver's host time) is not the session's: a frame's time is its arrival."""
+    session = _session_clock()
+    rs.domain, rs.stamp = domain, lambda n: 12345.0 + 33.3 * n
+    cam = RealsenseCamera(RealsenseConfig(width_px=64, height_px=48), rs)
+    pipe = _open(cam, rs, clock=session)
+    try:
+        cam.read(1.0)
+        for f, before, after in _frames(cam, pipe, 5, session):
+            assert before <= f.timestamp_s <= after
+        assert (cam.timestamp_domain, cam.timestamps_from) == (domain, "arrival")
+    finally:
+        cam.close()
+
+
+def test_timestamps_not_believable_fall_back_to_the_arrival(rs):
+    """A global time an hour off this host's clock (another host's, a stepped clock): arrival times, counted."""
+    session = _session_clock()
+    rs.stamp = lambda n: (time.time() + 3600.0) * 1000.0
+    cam = RealsenseCamera(RealsenseConfig(width_px=64, height_px=48), rs)
+    pipe = _open(cam, rs, clock=session)
+    try:
+        cam.read(1.0)
+        for f, before, after in _frames(cam, pipe, 4, session):
+            assert before <= f.timestamp_s <= after
+        assert cam.timestamp_fallbacks == 5
+    finally:
+        cam.close()
+
+
+def test_timestamps_arrival_when_asked(rs):
+    session = _session_clock()
+    cam = CAMERA.create("realsense", width_px=64, height_px=48, timestamps="arrival")
+    pipe = _open(cam, rs, clock=session)
+    try:
+        cam.read(1.0)
+        for f, before, after in _frames(cam, pipe, 3, session):
+            assert before <= f.timestamp_s <= after
+        assert cam.timestamps_from == "arrival" and cam.timestamp_domain == "global_time"
+    finally:
+        cam.close()
+
+
+def test_system_time_map_ignores_preempted_reads_and_never_goes_back():
+    """The offset from pairs of session-clock reads around the system clock (session = system - 1000 s): a pair
+    5 ms apart (the thread was preempted between the reads, the system read 4 ms off) is not used; the median of
+    the others is exact; times never go back."""
+    triples = [(10.0, 1010.0, 10.0), (10.01, 1010.014, 10.015), (10.02, 1010.02, 10.02)]  # (before, system, after)
+    session_reads = iter(v for b, _, a in triples for v in (b, a))
+    system_reads = iter(sy for _, sy, _ in triples)
+    m = SystemTimeMap(lambda: next(session_reads), system_clock=lambda: next(system_reads), n_estimate=2)
+    assert m.map(1009.98, arrival_s=10.0) == pytest.approx(9.98)
+    m.map(1009.99, arrival_s=10.016)  # the preempted pair: not used
+    assert m.offset_s == pytest.approx(-1000.0, abs=1e-9) and len(m._samples) == 1
+    assert m.map(1010.0, arrival_s=10.03) == pytest.approx(10.0)  # the third pair: two kept, the estimate is done
+    assert m.map(1009.95, arrival_s=10.04) == pytest.approx(10.0)  # an earlier capture than the last: held
+    assert m.offset_s == pytest.approx(-1000.0, abs=1e-9) and m.fallbacks == 0

@@ -8,8 +8,14 @@ distortion the SDK reports is not applied; the D400 colour cameras are rectified
 ``z16`` counts times the depth sensor's depth scale, as float32 metres (0 = no value).
 
 A capture thread calls ``try_wait_for_frames`` and keeps the newest frameset only (the others are
-counted in :attr:`~RealsenseCamera.dropped`). Each frame's ``timestamp_s`` is the session clock when
-the frameset arrived in the thread (the device's own timestamp is not used). No frameset within
+counted in :attr:`~RealsenseCamera.dropped`). Each frame's ``timestamp_s`` is its capture time on the session
+clock: the colour frame's ``get_timestamp()`` (milliseconds) when ``get_frame_timestamp_domain()`` is
+``global_time`` (the device's clock converted by the SDK to the host's system clock), mapped onto the session
+clock by an offset estimated at the first frames (:class:`~byogg.hw.cameras._device_time.SystemTimeMap`:
+robust to a preempted read; a capture time not between ``max_age_s`` before its arrival and its arrival falls
+back to the arrival). In the other domains (``hardware_clock``: the device's own clock; ``system_time``: the
+host's time at the driver) and with ``timestamps = "arrival"`` it is the session clock when the frameset
+arrived in the thread. :attr:`RealsenseCamera.timestamp_domain` and ``timestamps_from`` say which. No frameset within
 the read timeout is None (the live loop's watchdog decides what a stall is); an SDK error is
 :class:`~byogg.errors.DeviceNotConnectedError` on the next read.
 """
@@ -18,6 +24,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -26,10 +33,11 @@ import numpy as np
 
 from byogg.errors import CalibrationError, DeviceNotConnectedError, require_package
 from byogg.geometry.camera import Intrinsics
+from byogg.hw.cameras._device_time import SystemTimeMap
 from byogg.hw.cameras._latest import Captured, Step, ThreadedCamera
 from byogg.hw.sources import CAMERA
 from byogg.types import RgbFrame
-from byogg.validate import check_bool, check_int, check_range, fail
+from byogg.validate import check_bool, check_int, check_one_of, check_range, fail
 
 __all__ = ["RealsenseCamera", "RealsenseConfig"]
 
@@ -51,6 +59,9 @@ class RealsenseConfig:
         depth_width_px: depth stream width (before alignment to colour).
         depth_height_px: depth stream height.
         open_timeout_s: how long ``open`` waits for the first frameset.
+        timestamps: ``"device"``: a frame's time is the device's capture time when the device gives it on the
+            host's clock (the ``global_time`` domain), else its arrival; ``"arrival"``: always its arrival in
+            the capture thread.
     """
 
     serial: str = ""
@@ -61,6 +72,7 @@ class RealsenseConfig:
     depth_width_px: int = 640
     depth_height_px: int = 480
     open_timeout_s: float = 5.0
+    timestamps: str = "device"
 
     def __post_init__(self) -> None:
         if not isinstance(self.serial, str) or any(c.isspace() for c in self.serial):
@@ -70,19 +82,33 @@ class RealsenseConfig:
         check_int("RealsenseConfig.fps", self.fps, min_value=1, max_value=300)
         check_bool("RealsenseConfig.depth", self.depth)
         check_range("RealsenseConfig.open_timeout_s", self.open_timeout_s, 0.0, 120.0, lo_open=True, unit="s")
+        check_one_of("RealsenseConfig.timestamps", self.timestamps, ("device", "arrival"))
 
 
 class _FramesetReader:
     """The capture thread's step: wait for a frameset, align it, copy colour (and depth in metres)."""
 
-    def __init__(self, rs: Any, pipe: Any, align: Any, depth_scale_m: float, clock: Callable[[], float], name: str):
+    def __init__(self, rs: Any, pipe: Any, align: Any, depth_scale_m: float, clock: Callable[[], float], name: str,
+                 time_map: SystemTimeMap | None):
         self.rs = rs
         self.pipe = pipe
         self.align = align
         self.depth_scale_m = depth_scale_m
         self.clock = clock
         self.name = name
+        self.time_map = time_map
         self.index = 0
+        self.domain = ""  # the timestamp domain of the latest colour frame
+        self.timestamps_from = ""  # "device" or "arrival": where the latest frame's time came from
+
+    def _capture_time(self, color: Any, arrival_s: float) -> float:
+        domain = color.get_frame_timestamp_domain()
+        self.domain = getattr(domain, "name", str(domain))
+        if self.time_map is not None and domain == self.rs.timestamp_domain.global_time:
+            self.timestamps_from = "device"
+            return self.time_map.map(float(color.get_timestamp()) / 1000.0, arrival_s)
+        self.timestamps_from = "arrival"
+        return arrival_s
 
     def __call__(self) -> Captured | None:
         try:
@@ -97,6 +123,7 @@ class _FramesetReader:
         color = frames.get_color_frame()
         if not color:
             return None
+        t_s = self._capture_time(color, t_s)
         image = np.array(np.asanyarray(color.get_data()), dtype=np.uint8, copy=True)  # the SDK reuses its buffer
         depth_m = None
         if self.align is not None:
@@ -122,15 +149,18 @@ class RealsenseCamera(ThreadedCamera):
     Args:
         config: the device and streams.
         rs: the ``pyrealsense2`` module.
+        system_clock: the host's OS system clock that the SDK's global time is on (``time.time``).
     """
 
-    def __init__(self, config: RealsenseConfig, rs: Any) -> None:
+    def __init__(self, config: RealsenseConfig, rs: Any, system_clock: Callable[[], float] = time.time) -> None:
         super().__init__(f"realsense camera {config.serial or '(first found)'}", config.fps, config.open_timeout_s)
         self.config = config
         self._rs = rs
         self._device_intrinsics: Intrinsics | None = None
         self.depth_scale_m: float | None = None
         """Metres per depth count of the device (known once open with depth)."""
+        self._system_clock = system_clock
+        self._reader: _FramesetReader | None = None
 
     def _start(self, clock: Callable[[], float], stop: threading.Event) -> tuple[Step, Callable[[], Any]]:
         rs, cfg = self._rs, self.config
@@ -160,8 +190,25 @@ class RealsenseCamera(ThreadedCamera):
             raise DeviceNotConnectedError(f"{self._name}: the depth sensor gives a depth scale of {scale}")
         self.depth_scale_m = scale if cfg.depth else None
         align = rs.align(rs.stream.color) if cfg.depth else None
-        reader = _FramesetReader(rs, pipe, align, scale, clock, self._name)
+        time_map = SystemTimeMap(clock, system_clock=self._system_clock) if cfg.timestamps == "device" else None
+        self._reader = reader = _FramesetReader(rs, pipe, align, scale, clock, self._name, time_map)
         return reader, reader.release
+
+    @property
+    def timestamp_domain(self) -> str:
+        """The SDK's timestamp domain of the latest frame (``global_time``, ``hardware_clock``, ``system_time``)."""
+        return self._reader.domain if self._reader is not None else ""
+
+    @property
+    def timestamps_from(self) -> str:
+        """Where the latest frame's time came from: ``"device"`` (its capture time) or ``"arrival"``."""
+        return self._reader.timestamps_from if self._reader is not None else ""
+
+    @property
+    def timestamp_fallbacks(self) -> int:
+        """Frames in the global time domain whose capture time was not believable (they got their arrival)."""
+        r = self._reader
+        return r.time_map.fallbacks if r is not None and r.time_map is not None else 0
 
     def _intrinsics_for(self, first: Captured) -> Intrinsics:
         K = self._device_intrinsics
