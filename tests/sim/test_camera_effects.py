@@ -217,6 +217,16 @@ def test_white_balance_drifts_and_follows_the_scene_colour():
         out = cam.frame(k, lambda T: warm)
     lin = decode_render(out)[0, 0]
     assert lin[0] == pytest.approx(lin[1], rel=0.02) and lin[2] == pytest.approx(lin[1], rel=0.02)  # grey world
+    # a purple surface filling the view: the correction stays within what illuminants need (not made grey)
+    purple = np.zeros((120, 160, 3), np.uint8)
+    purple[:] = (120, 40, 140)
+    cam = CameraSimulator(p, K, _lateral(0.0, 30), FPS, 0)
+    for k in range(30):
+        out = cam.frame(k, lambda T: purple)
+    lin = decode_render(out)[0, 0]
+    assert lin[1] < 0.3 * min(lin[0], lin[2])
+    lr, lb = np.log(np.array(cam.records[-1]["wb_gains"])[[0, 2]])
+    assert abs(lr + lb) / 2 == pytest.approx(0.15, abs=1e-6)  # at the tint limit
     drift = replace(p, wb_drift=0.05)
     cam = CameraSimulator(drift, K, _lateral(0.0, 60), FPS, 0)
     for k in range(60):

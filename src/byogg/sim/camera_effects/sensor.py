@@ -158,13 +158,21 @@ class AutoExposure:
         return float(np.clip(g, *self.gain_range))
 
 
+#: the white balance's reach: log gains along the warm-cool axis ((red - blue) / 2) and the green-magenta
+#: tint axis ((red + blue) / 2) are clipped to these, the corrections a camera makes for real illuminants
+WB_LOCUS_LOG_RANGE = 0.7
+WB_TINT_LOG_RANGE = 0.15
+
+
 @dataclass
 class AutoWhiteBalance:
     """A grey-world white balance with lag and drift: red and blue gains relative to green.
 
-    Each frame the estimate ``mean(G) / mean(C)`` (centre-weighted, of the frame before white balance) pulls
-    ``log gain_C`` by a fraction ``rate`` of its error; a slow wander (Ornstein-Uhlenbeck, standard deviation
-    ``drift``) is added to each gain. Frame 0 starts at the grey-world estimate times ``exp(init_log_error)``.
+    Each frame the estimate ``mean(G) / mean(C)`` (centre-weighted, of the frame before white balance), limited to
+    illuminant-like corrections (:data:`WB_LOCUS_LOG_RANGE`, :data:`WB_TINT_LOG_RANGE`: a purple surface filling
+    the view is not turned grey), pulls ``log gain_C`` by a fraction ``rate`` of its error; a slow wander
+    (Ornstein-Uhlenbeck, standard deviation ``drift``) is added to each gain. Frame 0 starts at the estimate
+    times ``exp(init_log_error)``.
     """
 
     rate: float
@@ -178,7 +186,10 @@ class AutoWhiteBalance:
     def estimate(raw_means_rgb: NDArray[np.float64]) -> NDArray[np.float64]:
         """(3,) channel means -> log (red, blue) grey-world gains."""
         m = np.maximum(np.asarray(raw_means_rgb, np.float64), 1e-6)
-        return np.log(np.array([m[1] / m[0], m[1] / m[2]]))
+        lr, lb = np.log(m[1] / m[0]), np.log(m[1] / m[2])
+        u = np.clip(0.5 * (lr - lb), -WB_LOCUS_LOG_RANGE, WB_LOCUS_LOG_RANGE)
+        v = np.clip(0.5 * (lr + lb), -WB_TINT_LOG_RANGE, WB_TINT_LOG_RANGE)
+        return np.array([v + u, v - u])
 
     def start(self, raw_means_rgb: NDArray[np.float64], init_log_error: tuple[float, float]) -> None:
         self._log_est = self.estimate(raw_means_rgb) + np.asarray(init_log_error, np.float64)
