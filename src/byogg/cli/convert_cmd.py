@@ -12,6 +12,9 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
+from byogg.errors import ConfigError
+from byogg.grasp.contact_graspnet import ContactGraspNetConfig
+from byogg.grasp.contact_graspnet.weights import checkpoint_settings, convert_checkpoint
 from byogg.io.datasets import TUM_CAMERAS, convert_7scenes, convert_tum_pairs, convert_tum_rgbd
 from byogg.io.outputs import check_out_dir
 
@@ -76,3 +79,23 @@ def tum_pairs_cmd(src: Path, out: Path, camera: str) -> None:
     check_out_dir(out)
     written = convert_tum_pairs(src, out, camera=camera)
     click.echo(f"written: {', '.join(str(p) for p in written)}")
+
+
+@convert_group.command("contact-graspnet")
+@click.argument("ckpt_dir", type=click.Path(path_type=Path))
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="The .safetensors file to write.")
+def contact_graspnet_cmd(ckpt_dir: Path, out: Path) -> None:
+    """NVIDIA's Contact-GraspNet TF checkpoint (a folder with checkpoint, model.ckpt-*.index/.data-*, config.yaml,
+    or a checkpoint prefix) -> a safetensors file for grasps.contact_graspnet (needs the convert extra)."""
+    if out.suffix != ".safetensors":
+        raise ConfigError(f"--out: expected a .safetensors file name, got {out}")
+    if not out.parent.is_dir():
+        raise ConfigError(f"--out: folder {out.parent} does not exist")
+    n, skipped, meta = convert_checkpoint(ckpt_dir, out)
+    click.echo(f"{out}: {n} tensors of {meta['source']} ({skipped} optimiser/step variables skipped)")
+    stated = checkpoint_settings(meta.get("config_yaml", ""))
+    default = ContactGraspNetConfig()
+    differ = {k: v for k, v in stated.items() if v != getattr(default, k)}
+    if differ:
+        lines = ", ".join(f"{k} = {v!r}" for k, v in differ.items())
+        click.echo(f"the checkpoint's config.yaml differs from byogg's defaults: {lines} (set them under [grasps.params] to use them)")
