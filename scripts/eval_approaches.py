@@ -7,10 +7,16 @@ RUNS/<name>``; the run contract of docs/design.md), with the sequence's ``poses.
 * **ATE**: RMSE of the run's camera positions (``trajectory.txt``) against ``poses.txt`` re-based on the
   trigger frame F0, no alignment (both in F0's camera frame), metres (:func:`byogg.eval.pipeline.evaluate_run`);
 * **trigger**: the distance trigger fired (the run's ``grasp_frame`` is not null);
-* **contact**: distance from the selected grasp's contact point (``result.json`` ``selected.contact_m``, F0's
-  camera frame) to the target's intended contact point (``truth/objects.json`` ``grasp.contact_point_m``, moved
-  from the sequence's world, frame 0's camera, into F0's), metres; within ``--tol`` (1.5 cm) counts as on target.
-  A run without a selected grasp counts as off target (distance NaN in the table).
+* **on target**: distance from the selected grasp's contact point (``result.json`` ``selected.contact_m``, F0's
+  camera frame) to the nearest visible surface point of the target in F0 (``truth/seg`` and the depth,
+  :func:`~byogg.eval.pipeline.evaluate_run`'s ``contact_to_target_m``); within ``--tol`` (1.5 cm) counts;
+* **intended contact**: distance from that contact point to the target's intended contact point, where the
+  simulated user's approach axis meets the target (``truth/objects.json`` ``grasp.contact_point_m``, moved from
+  the sequence's world, frame 0's camera, into F0's); within ``--tol`` counts. The grasp's contact point is a
+  fingertip's (the grasp convention of :class:`byogg.types.GraspSet`), so on an object wider than the
+  tolerance it lies beside the approach axis even when the grasp is the intended one.
+
+A run without a selected grasp counts as off target (distances NaN in the table).
 
 Prints a per-sequence table and the summary (median ATE over the runs that have one, the fractions that
 triggered and that selected a contact within the tolerance, over all runs); ``--json`` writes both.
@@ -44,8 +50,10 @@ class Approach:
     tracked_fraction: float
     ate_m: float
     triggered: bool
-    contact_error_m: float
+    contact_to_target_m: float
     on_target: bool
+    contact_error_m: float
+    on_intended: bool
 
 
 def intended_contact_in_f0(seq: Path, f0: int) -> np.ndarray:
@@ -69,7 +77,9 @@ def evaluate(seq: Path, run: Path, tol_m: float) -> Approach:
     return Approach(sequence=seq.name, target=str(meta.get("target", "")), status=res["status"], trigger_frame=f0,
                     grasp_frame=res["grasp_frame"], n_frames=int(res["n_frames"]),
                     tracked_fraction=(n_proc - lost) / n_proc if n_proc else float("nan"), ate_m=q.ate_m,
-                    triggered=q.triggered, contact_error_m=err, on_target=bool(np.isfinite(err) and err < tol_m))
+                    triggered=q.triggered, contact_to_target_m=q.contact_to_target_m,
+                    on_target=bool(np.isfinite(q.contact_to_target_m) and q.contact_to_target_m < tol_m),
+                    contact_error_m=err, on_intended=bool(np.isfinite(err) and err < tol_m))
 
 
 def summarise(rows: list[Approach], tol_m: float) -> dict:
@@ -81,11 +91,17 @@ def summarise(rows: list[Approach], tol_m: float) -> dict:
         "ate_max_m": float(ates.max()) if ates.size else None,
         "n_with_ate": int(ates.size),
         "trigger_fraction": float(np.mean([r.triggered for r in rows])) if n else None,
-        "contact_within_tol_fraction": float(np.mean([r.on_target for r in rows])) if n else None,
+        "on_target_fraction": float(np.mean([r.on_target for r in rows])) if n else None,
+        "on_intended_contact_fraction": float(np.mean([r.on_intended for r in rows])) if n else None,
         "contact_tol_m": tol_m,
-        "contact_error_median_m": float(np.nanmedian([r.contact_error_m for r in rows]))
-        if any(np.isfinite(r.contact_error_m) for r in rows) else None,
+        "contact_to_target_median_m": _nanmedian([r.contact_to_target_m for r in rows]),
+        "contact_error_median_m": _nanmedian([r.contact_error_m for r in rows]),
     }
+
+
+def _nanmedian(x: list[float]) -> float | None:
+    a = np.asarray(x, dtype=np.float64)
+    return float(np.median(a[np.isfinite(a)])) if np.isfinite(a).any() else None
 
 
 def _cm(x: float) -> str:
@@ -111,16 +127,19 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     rows = [evaluate(s, r, args.tol) for s, r in pairs]
     print(f"{'sequence':<14} {'target':<16} {'status':<14} {'F0':>3} {'end':>4} {'track':>6} {'ATE cm':>7} "
-          f"{'trig':>4} {'d cm':>7} {'on':>3}")
+          f"{'trig':>4} {'surf cm':>7} {'intended cm':>11}")
     for r in rows:
-        print(f"{r.sequence:<14} {r.target[:16]:<16} {r.status[:14]:<14} {r.trigger_frame if r.trigger_frame is not None else '-':>3} "
-              f"{r.grasp_frame if r.grasp_frame is not None else '-':>4} {r.tracked_fraction:6.2f} {_cm(r.ate_m)} "
-              f"{'yes' if r.triggered else 'no':>4} {_cm(r.contact_error_m)} {'yes' if r.on_target else 'no':>3}")
+        f0 = r.trigger_frame if r.trigger_frame is not None else "-"
+        end = r.grasp_frame if r.grasp_frame is not None else "-"
+        print(f"{r.sequence:<14} {r.target[:16]:<16} {r.status[:14]:<14} {f0:>3} {end:>4} {r.tracked_fraction:6.2f} "
+              f"{_cm(r.ate_m)} {'yes' if r.triggered else 'no':>4} {_cm(r.contact_to_target_m)} "
+              f"{_cm(r.contact_error_m):>11}")
     s = summarise(rows, args.tol)
     med = f"{100 * s['ate_median_m']:.2f} cm" if s["ate_median_m"] is not None else "-"
     print(f"\n{s['n_runs']} runs: median ATE {med} ({s['n_with_ate']} with a trajectory); distance trigger fired in "
           f"{sum(r.triggered for r in rows)}/{s['n_runs']}; selected contact within {100 * args.tol:.1f} cm of the "
-          f"intended contact in {sum(r.on_target for r in rows)}/{s['n_runs']}")
+          f"target's surface in {sum(r.on_target for r in rows)}/{s['n_runs']}, of the intended contact in "
+          f"{sum(r.on_intended for r in rows)}/{s['n_runs']}")
     if missing:
         print(f"({len(missing)} sequences without a run: {', '.join(missing)})")
     if args.json is not None:

@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import json
 
+import cv2
 import numpy as np
 import pytest
 
+from byogg.geometry.camera import HANNES_640x480
 from byogg.geometry.se3 import make_T, rot_z
+from byogg.io.calibration import write_intrinsics
+from byogg.io.images import write_depth_png
 from byogg.io.trajectory import write_tum
 
 
@@ -57,14 +61,37 @@ def test_figures_by_hand(script, tmp_path, capsys):
     data = json.loads(out.read_text())
     runs = {r["sequence"]: r for r in data["runs"]}
     assert runs["seq_a"]["ate_m"] == pytest.approx(0.003, abs=1e-9)
-    assert runs["seq_a"]["contact_error_m"] == pytest.approx(0.01, abs=1e-9) and runs["seq_a"]["on_target"]
-    assert runs["seq_b"]["contact_error_m"] == pytest.approx(0.02, abs=1e-9) and not runs["seq_b"]["on_target"]
+    assert runs["seq_a"]["contact_error_m"] == pytest.approx(0.01, abs=1e-9) and runs["seq_a"]["on_intended"]
+    assert runs["seq_b"]["contact_error_m"] == pytest.approx(0.02, abs=1e-9) and not runs["seq_b"]["on_intended"]
     assert runs["seq_a"]["triggered"] and not runs["seq_b"]["triggered"]
-    assert np.isnan(runs["seq_c"]["contact_error_m"]) and not runs["seq_c"]["on_target"]
+    assert np.isnan(runs["seq_c"]["contact_error_m"]) and not runs["seq_c"]["on_intended"]
     s = data["summary"]
     assert s["ate_median_m"] == pytest.approx(0.003, abs=1e-9)  # median of 3, 10 and 2 mm
-    assert s["trigger_fraction"] == pytest.approx(1 / 3) and s["contact_within_tol_fraction"] == pytest.approx(1 / 3)
+    assert s["trigger_fraction"] == pytest.approx(1 / 3) and s["on_intended_contact_fraction"] == pytest.approx(1 / 3)
     assert "distance trigger fired in 1/3" in capsys.readouterr().out
+
+
+def test_on_target_is_the_distance_to_the_targets_visible_surface(script, tmp_path):
+    """A target plane at z = 0.5 m filling the left half of F0: a contact 1 cm in front of it is on target, one
+    2 cm in front is not (evaluate_run's contact_to_target_m)."""
+    K = HANNES_640x480.scaled(64, 48)
+    for name, dz in (("near", 0.01), ("far", 0.02)):
+        seq, gt = _seq(tmp_path, name, [0.0, 0.0, 0.5])
+        write_intrinsics(seq / "intrinsics.txt", K)
+        (seq / "depth").mkdir()
+        (seq / "truth" / "seg").mkdir()
+        seg = np.zeros((48, 64), np.uint16)
+        seg[:, :32] = 1
+        for i in range(len(gt)):
+            write_depth_png(seq / "depth" / f"{i:06d}.png", np.full((48, 64), 0.5))
+            cv2.imwrite(str(seq / "truth" / "seg" / f"{i:06d}.png"), seg)
+        on_plane = K.unproject(np.array([[10.0, 20.0]]), np.array([0.5]))[0]
+        _run(tmp_path, name, gt, 0, np.zeros(3), on_plane - [0.0, 0.0, dz], grasp_frame=3)
+    out = tmp_path / "s.json"
+    assert script.main([str(tmp_path / "seqs"), str(tmp_path / "runs"), "--json", str(out)]) == 0
+    runs = {r["sequence"]: r for r in json.loads(out.read_text())["runs"]}
+    assert runs["near"]["contact_to_target_m"] == pytest.approx(0.01, abs=1e-3) and runs["near"]["on_target"]
+    assert runs["far"]["contact_to_target_m"] == pytest.approx(0.02, abs=1e-3) and not runs["far"]["on_target"]
 
 
 def test_bad_folders(script, tmp_path, capsys):
