@@ -1,16 +1,18 @@
 """The live path without hardware (``byogg live --camera sim --emg sim --hand sim``): latency, drops, GSR, replay.
 
 It runs ``byogg live --camera sim --emg sim --hand sim --trials N --record R --view rerun:R/view.rrd``
-in a fresh process (sensor depth, the defaults otherwise), in real time at 30 fps, then reads
-``R/session.json`` (``loop_ms`` and ``capture_to_command_ms`` as p50/p99, frames received / processed /
-dropped) and ``R/trials.csv`` (GSR), and replays every recorded attempt with
-``byogg run R --config R/attempts/NNN/config.toml`` to check that it makes the same decisions (status,
-trigger, reference and grasp frames, selected grasp). The machine's load average before and after is
-recorded with the figures. Results go to ``benchmarks/results/bench_live.json``.
+in a fresh process (the study's pipeline, trigger and controller, which ``--trials`` takes: sensor depth), in
+real time at 30 fps, then reads ``R/session.json`` (``loop_ms`` and ``capture_to_command_ms`` as p50/p99, frames
+received / processed / dropped) and ``R/trials.csv`` (GSR); runs ``byogg sim trials`` on the same trials (the
+default study's first N: its first subjects, the palm camera at the live session's 320x240) and compares the
+GSR and each trial's outcome; and replays every recorded attempt with ``byogg run R --config
+R/attempts/NNN/config.toml`` to check that it makes the same decisions (status, trigger, reference and grasp
+frames, selected grasp). The machine's load average before and after each run is recorded with the figures.
+Results go to ``benchmarks/results/bench_live.json``.
 
 Usage::
 
-    python benchmarks/bench_live.py [--trials 10] [--keep DIR]
+    python benchmarks/bench_live.py [--trials 10] [--keep DIR] [--study-csv STUDY/trials.csv]
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import write_result  # noqa: E402
 
 from byogg.eval.trials import read_trials, summary_table  # noqa: E402
+from byogg.io.trials_csv import read_csv_table  # noqa: E402
+from byogg.live.sim import SimWorldConfig, live_study  # noqa: E402
 
 _DECISIONS = ("status", "trigger_frame", "reference_frame", "grasp_frame")
 
@@ -55,10 +59,41 @@ def _replays(rec: Path, env: dict[str, str], work: Path) -> dict[str, int]:
     return {"attempts": n, "same_decisions": same}
 
 
+def _study(n_trials: int, env: dict[str, str], work: Path) -> Path:
+    """``byogg sim trials`` on the trials of ``byogg live --trials n_trials`` (the default study's first ones: its
+    first subjects, every trial of theirs) with the palm camera the live world renders; its trials.csv."""
+    study = live_study(SimWorldConfig())  # the live world's study: the camera scaled to the rendered size
+    per_subject = study.study.trials_per_object * len(study.study.objects)
+    cam = study.trial.camera
+    sets = [f"trial.camera.{k}={getattr(cam, k)!r}" for k in ("fx", "fy", "cx", "cy", "width_px", "height_px")]
+    out = work / "study"
+    done = _byogg("sim", "trials", "--method", "byogg", "--subjects", str(-(-n_trials // per_subject)),
+                  "--trials-per-object", str(study.study.trials_per_object), "--out", str(out), "--no-progress",
+                  *[a for kv in sets for a in ("--set", kv)], env=env)
+    if done.returncode != 0:
+        raise SystemExit(f"byogg sim trials failed (exit {done.returncode}): {done.stderr.strip()[-500:]}")
+    return out / "trials.csv"
+
+
+def _rows(path: Path, n_trials: int) -> dict[int, dict[str, str]]:
+    header, data = read_csv_table(path)
+    rows = {int(r["trial"]): r for r in (dict(zip(header, d, strict=True)) for d in data)}
+    return {k: rows[k] for k in sorted(rows) if k <= n_trials}
+
+
+def _gsr(path: Path, n_trials: int) -> dict:
+    (row,) = summary_table([t for t in read_trials(path) if int(t.trial) <= n_trials])
+    return row
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=10)
-    ap.add_argument("--keep", type=Path, default=None, help="Keep the recording in this (new) folder.")
+    ap.add_argument("--keep", type=Path, default=None,
+                    help="Keep the recording, the replays and the study in this (new) folder.")
+    ap.add_argument("--study-csv", type=Path, default=None,
+                    help="The trials.csv of a `byogg sim trials` run of the same trials (as _study runs it), "
+                    "instead of running it here.")
     args = ap.parse_args()
     src = Path(__file__).resolve().parents[1] / "src"
     env = dict(os.environ, PYTHONPATH=f"{src}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
@@ -75,24 +110,45 @@ def main() -> None:
         if done.returncode != 0:
             raise SystemExit(f"byogg live failed (exit {done.returncode}): {done.stderr.strip()[-500:]}")
         session = json.loads((rec / "session.json").read_text())
-        (row,) = summary_table(read_trials(rec / "trials.csv"))
+        live_row = _gsr(rec / "trials.csv", args.trials)
         replay = _replays(rec, env, work)
+        study_load_before = os.getloadavg()
+        t1 = time.perf_counter()
+        study_csv = args.study_csv or _study(args.trials, env, work)
+        study_wall_s = time.perf_counter() - t1
+        study_load_after = os.getloadavg()
+        study_row = _gsr(study_csv, args.trials)
+        live_rows, study_rows = _rows(rec / "trials.csv", args.trials), _rows(study_csv, args.trials)
+        differ = [{"trial": k, "object": live_rows[k]["object"],
+                   "live": [live_rows[k]["outcome"], live_rows[k]["failure_reason"]],
+                   "study": [study_rows[k]["outcome"], study_rows[k]["failure_reason"]]}
+                  for k in live_rows if live_rows[k]["outcome"] != study_rows.get(k, {}).get("outcome")]
         result = {
-            "config": {"trials": args.trials, "depth": "sensor", "fps": 30, "size_wh": [320, 240]},
+            "config": {"trials": args.trials, "depth": "sensor", "fps": 30, "size_wh": [320, 240],
+                       "command": "byogg live --camera sim --emg sim --hand sim --trials N --record R "
+                                  "--view rerun:R/view.rrd --no-status"},
             "load_average_1min": {"before": load_before[0], "after": load_after[0]},
             "wall_s": wall_s,
             "loop_ms": session["loop_ms"],
             "capture_to_command_ms": session["capture_to_command_ms"],
             "frames": session["frames"],
-            "gsr": row["gsr_overall"],  # successes / trials
-            "trials": row,
+            "frames_skipped": session.get("frames_skipped"),
+            "safe_states": [s["reason"] for s in session["safe_states"]],
+            "gsr": live_row["gsr_overall"],  # successes / trials
+            "trials": live_row,
+            "study": {"gsr": study_row["gsr_overall"], "trials": study_row, "wall_s": study_wall_s,
+                      "load_average_1min": {"before": study_load_before[0], "after": study_load_after[0]}},
+            "gsr_difference": live_row["gsr_overall"] - study_row["gsr_overall"],
+            "outcomes_that_differ": differ,
+            "live_failures": {k: r["failure_reason"] for k, r in live_rows.items() if r["outcome"] != "success"},
             "replay": replay,
             "view_rrd_mb": (rec / "view.rrd").stat().st_size / 2**20,
         }
         if args.keep is not None:
-            shutil.copytree(rec, args.keep)
+            shutil.copytree(work, args.keep)
     path = write_result("bench_live", result)
-    print(json.dumps({k: result[k] for k in ("loop_ms", "capture_to_command_ms", "frames", "gsr", "replay")}))
+    print(json.dumps({k: result[k] for k in ("loop_ms", "capture_to_command_ms", "frames", "gsr", "study",
+                                             "outcomes_that_differ", "replay")}))
     print(f"-> {path}")
 
 
