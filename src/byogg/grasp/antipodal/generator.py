@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from contextlib import AbstractContextManager
+from typing import Any
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from byogg.grasp.antipodal.candidates import Candidates, candidates
 from byogg.grasp.antipodal.collisions import coarse_collision_free, exact_checks
@@ -17,6 +20,23 @@ from byogg.types import GraspConvention, GraspSet, PointCloud
 __all__ = ["AntipodalGraspGenerator"]
 
 log = logging.getLogger("byogg.grasp.antipodal")
+
+_blas: ThreadpoolController | None = None
+
+
+def one_blas_thread() -> AbstractContextManager[Any]:
+    """A context in which BLAS (numpy's OpenBLAS) runs on one thread.
+
+    The generator's matrix products are small (3-long inner dimensions, a few thousand rows): a second
+    BLAS thread costs more to wake than it saves, and its spinning takes CPU from the other work of a
+    small computer (a quarter of the generator's CPU time on 2 cores). The values do not change (the
+    threads split the rows and columns of a product, not its sums). The controller is made at the first
+    call, when the modules that load a BLAS are imported.
+    """
+    global _blas
+    if _blas is None:
+        _blas = ThreadpoolController()
+    return _blas.limit(limits=1, user_api="blas")
 
 
 class AntipodalGraspGenerator:
@@ -49,6 +69,11 @@ class AntipodalGraspGenerator:
             Up to ``max_grasps`` grasps, farthest-point picks first (an empty set when nothing
             graspable is found, e.g. for an empty or tiny cloud).
         """
+        with one_blas_thread():
+            return self._generate(cloud, rng)
+
+    def _generate(self, cloud: PointCloud, rng: np.random.Generator) -> GraspSet:
+        """:meth:`generate` (its steps, in order)."""
         cfg = self.cfg
         pts = np.asarray(cloud.points_cam_m, dtype=np.float64)
         if pts.shape[0] < cfg.min_cloud_points:
