@@ -19,6 +19,7 @@ The conversion needs ``tensorflow`` (the ``convert`` extra) and ``safetensors``;
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -38,6 +39,7 @@ __all__ = [
     "check_layout",
     "convert_checkpoint",
     "load_weights_file",
+    "checkpoint_settings",
 ]
 
 FORMAT = "byogg-contact-graspnet-tf1"
@@ -154,6 +156,7 @@ def find_checkpoint(path: str | Path) -> str:
 
 def read_tf_checkpoint(prefix: str) -> dict[str, np.ndarray]:
     """Every variable of a TF (1 or 2) checkpoint as numpy arrays (needs tensorflow: the ``convert`` extra)."""
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")  # TF's start-up log lines
     tf = require_package("tensorflow", "convert")
     try:
         reader = tf.train.load_checkpoint(prefix)
@@ -229,3 +232,32 @@ def load_weights_file(path: str | Path, arch: CGNArchitecture | None = None) -> 
         {k.replace(".", "/"): tuple(v.shape) for k, v in sd.items()}, expected_variables(arch), path=p, what="Contact-GraspNet"
     )
     return {k: v.float() for k, v in sd.items()}
+
+
+_SETTINGS = {  # config.yaml key -> ContactGraspNetConfig field
+    "gripper_width": "gripper_width_m",
+    "extra_opening": "extra_opening_m",
+    "first_thres": "first_threshold",
+    "second_thres": "second_threshold",
+    "max_farthest_points": "max_farthest_points",
+    "num_samples": "num_grasps",
+    "bin_vals": "bin_vals",
+}
+
+
+def checkpoint_settings(config_yaml: str) -> dict[str, float | int | str]:
+    """The inference settings a checkpoint's ``config.yaml`` states, under ``ContactGraspNetConfig`` field names.
+
+    Read line by line (``key: value``, the first occurrence of each key; no YAML parser needed).
+    """
+    out: dict[str, float | int | str] = {}
+    for line in config_yaml.splitlines():
+        m = re.match(r"^\s*([a-z_]+):\s*([^\s#]+)\s*$", line)
+        if m and m.group(1) in _SETTINGS and _SETTINGS[m.group(1)] not in out:
+            raw = m.group(2)
+            try:
+                val: float | int | str = int(raw) if re.fullmatch(r"-?\d+", raw) else float(raw)
+            except ValueError:
+                val = raw.strip("'\"")
+            out[_SETTINGS[m.group(1)]] = val
+    return out
