@@ -10,7 +10,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
+import byogg.cli.synth as synth_cli
+from byogg.cli.synth import synth
 from byogg.sim.approach import ApproachConfig
 from byogg.sim.camera_effects import CAMERA_EFFECT_PRESETS, CameraParams
 from byogg.sim.hand_in_view import HAND_LABEL, HandInView, HandInViewConfig
@@ -157,3 +160,19 @@ def test_hand_geometry_reaches_as_drawn(small_seq_cfg):
         o = r.render(T)
     cols = np.nonzero((o.labels == HAND_LABEL).any(0))[0]
     assert cols.min() == 0 and cols.max() == pytest.approx(0.1 * K.width_px, abs=2)
+
+
+def test_cli_options(tmp_path, monkeypatch):
+    """The options reach the sequence config (generation itself is tested above)."""
+    seen = []
+    monkeypatch.setattr(synth_cli, "generate_sequences", lambda n, seed, out, cfg, **kw: seen.append(cfg) or [])
+    args = ["sequences", "--n", "1", "--out", str(tmp_path / "s"), "--workers", "1", "--no-progress"]
+    r = CliRunner().invoke(synth, [*args, "--camera-effects", "strong", "--surfaces", "repetitive", "--hand-in-view"])
+    assert r.exit_code == 0, r.output + repr(r.exception)
+    cfg = seen[-1]
+    assert cfg.camera_effects == CAMERA_EFFECT_PRESETS["strong"] and cfg.surfaces == SURFACE_PRESETS["repetitive"]
+    assert cfg.hand == HandInViewConfig()
+    assert CliRunner().invoke(synth, args).exit_code == 0
+    assert seen[-1].camera_effects is None and seen[-1].surfaces is None and seen[-1].hand is None
+    bad = CliRunner().invoke(synth, [*args, "--camera-effects", "extreme"])
+    assert bad.exit_code == 2 and "extreme" in bad.output
