@@ -249,7 +249,8 @@ def local_neighbourhoods(
     point = pairs["j"][order]
     lens = np.bincount(owner, minlength=n)
     first = np.concatenate([[0], np.cumsum(lens)[:-1]])
-    padded = np.vstack([points_m, np.full((1, 3), 1e6)])
+    # one row per axis: the gather and the shift run along the points, not over rows of 3
+    padded_t = np.ascontiguousarray(np.vstack([points_m, np.full((1, 3), 1e6)]).T)  # (3, M + 1)
     by_size = np.argsort(lens, kind="stable")  # chunks of similar sizes pad little
     for c0 in range(0, n, chunk):
         ids = by_size[c0 : c0 + chunk]
@@ -261,7 +262,8 @@ def local_neighbourhoods(
         idx = np.where(
             real, point[np.minimum(first[ids][:, None] + col, max(point.size - 1, 0))], points_m.shape[0]
         )
-        local = np.matmul(padded[idx] - origins_m[ids, None, :], rotations[ids])
+        rel = np.take(padded_t, idx, axis=1) - origins_m[ids].T[:, :, None]  # (3, k, m)
+        local = np.matmul(rel.transpose(1, 2, 0), rotations[ids])  # the same products as on (k, m, 3) rows
         if with_index:
             yield ids, local, real, idx
         else:

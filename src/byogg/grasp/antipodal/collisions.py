@@ -123,13 +123,11 @@ def boxes_clear_of_plane(
         c = gripper.base_to_contact_m
         env = np.broadcast_to(np.array([[-hx, -hy, c + z0], [hx, hy, c + z1]]), (boxes.shape[0], 1, 2, 3))
         boxes = np.concatenate([boxes, env], axis=1)
-    sel = np.array([[i, j, k] for i in range(2) for j in range(2) for k in range(2)])
-    corners = np.stack(
-        [boxes[:, :, sel[:, 0], 0], boxes[:, :, sel[:, 1], 1], boxes[:, :, sel[:, 2], 2]], axis=-1
-    )
-    corners = corners.reshape(poses.shape[0], -1, 3)  # gripper frame
-    cam = np.einsum("nij,nkj->nki", poses[:, :3, :3], corners) + poses[:, None, :3, 3]
-    return (cam @ plane.normal + plane.offset_m).min(axis=1) >= clearance_m
+    # the height of a gripper-frame point c is w . c + n . t + d with w = R^T n: over a box's corners it is
+    # lowest where each coordinate takes the end of its range that w weighs less
+    w = np.einsum("nji,j->ni", poses[:, :3, :3], plane.normal)  # (N, 3)
+    lowest = (boxes * w[:, None, None, :]).min(axis=2).sum(axis=2).min(axis=1)  # (N,)
+    return lowest + (poses[:, :3, 3] @ plane.normal + plane.offset_m) >= clearance_m
 
 
 def refine_jaws(

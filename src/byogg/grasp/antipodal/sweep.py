@@ -128,8 +128,21 @@ class _Neighbours:
 
 
 def _padded_points(sweep: NDArray[np.float64]) -> NDArray[np.float32]:
-    """(P + 1, 3) float32 points with the padding point (far away) last."""
-    return np.vstack([sweep, np.full((1, 3), 1e6)]).astype(np.float32)
+    """(3, P + 1) float32 coordinates of the points, the padding point (far away) last: one row per axis, so
+    that a gather and a shift run along the points (a (P, 3) layout loops over rows of 3)."""
+    return np.ascontiguousarray(np.vstack([sweep, np.full((1, 3), 1e6)]).T, dtype=np.float32)
+
+
+def _rotated(
+    pts_t: NDArray[np.float32], idx: NDArray[np.int64], origins: NDArray[np.float32], rot: NDArray[np.float32]
+) -> NDArray[np.float32]:
+    """(k, r, m) ``rot[i] @ (p - origins[i])`` for the points ``p = idx[i, :]`` of ``pts_t`` (3, P + 1).
+
+    ``idx`` (k, m), ``origins`` (k, 3), ``rot`` (k, r, 3). The same BLAS products, value for value, as on
+    the points gathered as (k, m, 3) rows.
+    """
+    rel = np.take(pts_t, idx, axis=1) - origins.T[:, :, None]  # (3, k, m)
+    return np.matmul(rot, rel.transpose(1, 0, 2))
 
 
 @dataclass(frozen=True, slots=True)
@@ -199,7 +212,7 @@ def slab_entries(
     n_seeds, n_o = o_ok.shape
     table = _SlabTable.build(A_o, B_o, Y_o, o_ok, n_baselines)
     nbr = _Neighbours.of(sp, sweep, geo.radius, labels, seed_labels)
-    pts32 = _padded_points(sweep)
+    pts_t = _padded_points(sweep)
     sp32 = sp.astype(np.float32)
     by_size = np.argsort(nbr.lens, kind="stable")  # chunks of similar sizes pad little
     out: list[list[NDArray]] = [[], [], [], [], []]
@@ -208,7 +221,7 @@ def slab_entries(
         idx = nbr.padded(ids)
         if idx is None:
             continue
-        for o, part in zip(out, _slab_chunk(ids, idx, pts32, sp32, table, geo, n_o), strict=True):
+        for o, part in zip(out, _slab_chunk(ids, idx, pts_t, sp32, table, geo, n_o), strict=True):
             o.append(part)
     if not out[0]:
         z0 = np.zeros(0, dtype=np.float32)
@@ -221,7 +234,7 @@ def slab_entries(
 def _slab_chunk(
     ids: NDArray[np.int64],
     idx: NDArray[np.int64],
-    pts32: NDArray[np.float32],
+    pts_t: NDArray[np.float32],
     sp32: NDArray[np.float32],
     table: _SlabTable,
     geo: SweepGeometry,
@@ -230,8 +243,7 @@ def _slab_chunk(
     """:func:`slab_entries` of the seeds ``ids`` with neighbours ``idx`` (k, m): ``(so, point, x, y, z)``."""
     n_a, nbl = table.n_a, table.nbl
     m = idx.shape[1]
-    rel = (pts32[idx] - sp32[ids][:, None, :]).transpose(0, 2, 1)  # (k, 3, m)
-    uvz = np.matmul(table.MT[ids], rel)  # (k, 3 nA, m): u..., v..., z... of every point per approach
+    uvz = _rotated(pts_t, idx, sp32[ids], table.MT[ids])  # (k, 3 nA, m): u..., v..., z... of every point per approach
     qu = uvz[:, :n_a, :, None]  # (k, nA, m, 1)
     qv = uvz[:, n_a : 2 * n_a, :, None]
     z = uvz[:, 2 * n_a :, :, None]
@@ -287,7 +299,7 @@ def frame_entries(
         line, in ``[-palm_front, z_ext]``.
     """
     nbr = _Neighbours.of(sp, sweep, geo.radius, labels, seed_labels)
-    pts32 = _padded_points(sweep)
+    pts_t = _padded_points(sweep)
     # rows b, a x b, a; origin at the contact line through the seed
     R = np.stack([B_f, Y_f, A_f], axis=1).astype(np.float32)  # (F, 3, 3)
     org = (sp[seed_f] + depth_f[:, None] * A_f).astype(np.float32)
@@ -300,7 +312,7 @@ def frame_entries(
         idx = nbr.padded(seed_f[fi])
         if idx is None:
             continue
-        loc = np.matmul(R[fi], (pts32[idx] - org[fi][:, None, :]).transpose(0, 2, 1))  # (F, 3, m)
+        loc = _rotated(pts_t, idx, org[fi], R[fi])  # (F, 3, m)
         x, y, z = loc[:, 0], loc[:, 1], loc[:, 2]
         keep = (np.abs(y) <= half_f) & (np.abs(x) <= x_win) & (z >= z_lo) & (z <= z_hi)
         c, q = np.nonzero(keep)
