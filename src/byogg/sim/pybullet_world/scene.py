@@ -174,15 +174,14 @@ class BulletScene:
 
     # ---- rendering ----------------------------------------------------------------------------------------
 
-    def render(self, T_world_cam: F64, *, K: Intrinsics | None = None) -> RenderOutput:
+    def render(self, T_world_cam: F64) -> RenderOutput:
         """RGB (H, W, 3) uint8, z-depth (H, W) float32 metres (0: none or beyond ``max_depth_m``), labels (H, W) int32.
 
         Args:
             T_world_cam: (4, 4) OpenCV camera pose, camera-to-world.
-            K: intrinsics of this view (None: the scene's camera); a smaller one renders checks cheaply.
         """
         pb = self.pb
-        K = K or self.K
+        K = self.K
         W, H = K.width_px, K.height_px
         P = projection_matrix(K, self.near_m, self.far_m)
         V = view_matrix(T_world_cam)

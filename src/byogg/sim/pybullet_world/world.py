@@ -42,7 +42,7 @@ from byogg.sim.pybullet_world.config import WorldConfig
 from byogg.sim.pybullet_world.scene import BulletScene, BulletSceneObject, LightParams
 from byogg.sim.pybullet_world.textures import TEXTURE_KINDS, make_texture, random_rgb
 
-__all__ = ["load_pybullet", "build_world", "choose_objects", "place_objects", "settle"]
+__all__ = ["load_pybullet", "build_world", "choose_objects", "place_objects", "settle", "mesh_arrays"]
 
 log = logging.getLogger(__name__)
 
