@@ -39,6 +39,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "eval": ("byogg.cli.eval_cmd:eval_group", "Evaluate the pipeline or a depth model against ground truth."),
     "list": ("byogg.cli.list_cmd:list_cmd", "Registered components, the extras they need, their defaults."),
     "live": ("byogg.cli.live_cmd:live_cmd", "Drive a hand live from a camera and EMG (safe state on every fault)."),
+    "node": ("byogg.cli.node_cmd:node_group", "byogg's nodes on zenoh: perception, control, view (docs/nodes.md)."),
     "run": ("byogg.cli.run_cmd:run_cmd", "Replay a sequence (folder or video) and write the run outputs."),
     "sim": ("byogg.cli.sim_cmd:sim_group", "Closed-loop simulations with the Hannes hand in MuJoCo."),
     "synth": ("byogg.cli.synth:synth", "Synthetic data: approach sequences, RGB + metric depth pairs."),

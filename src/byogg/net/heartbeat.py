@@ -19,6 +19,7 @@ from typing import Any
 
 from byogg.net.keys import ALIVE, HEARTBEAT, key
 from byogg.net.messages import Heartbeat
+from byogg.net.session import callback
 from byogg.net.wire import DropCounter, Limits, MessageError
 
 __all__ = ["HeartbeatPublisher", "PeerWatch", "instance_name"]
@@ -100,8 +101,8 @@ class PeerWatch:
         self.last_rx_s: float | None = None  # when it came (this side's clock)
         self.gone_s: float | None = None  # when the sender of the newest heartbeat withdrew its token
         self.received = 0
-        self._sub = session.declare_subscriber(key(hand, HEARTBEAT, node), self._on_heartbeat)
-        self._live = session.liveliness().declare_subscriber(key(hand, ALIVE, node, "*"), self._on_token)
+        self._sub = session.declare_subscriber(key(hand, HEARTBEAT, node), callback(self._on_heartbeat))
+        self._live = session.liveliness().declare_subscriber(key(hand, ALIVE, node, "*"), callback(self._on_token))
 
     def _on_heartbeat(self, sample: Any) -> None:
         try:

@@ -29,7 +29,7 @@ from typing import Any, TypeVar
 from byogg.errors import ByoggError, require_package
 from byogg.net.heartbeat import HeartbeatPublisher, PeerWatch, instance_name
 from byogg.net.keys import key
-from byogg.net.session import NetConfig, open_session
+from byogg.net.session import NetConfig, callback, open_session
 from byogg.net.wire import DropCounter, Limits, MessageError
 
 __all__ = ["PerceptionLink", "PerceptionLostError", "RemoteError", "close_shared_links", "shared_link"]
@@ -142,7 +142,7 @@ class PerceptionLink:
         start = time.monotonic()
         pending = _Pending(request_id, start + budget_s)
         self._count("requests")
-        self.session.get(key(self.net.hand, service), lambda reply: self._on_reply(pending, reply, decode),
+        self.session.get(key(self.net.hand, service), callback(lambda reply: self._on_reply(pending, reply, decode)),
                          payload=payload, timeout=budget_s + _LATE_GRACE_S,
                          consolidation=self._zenoh.ConsolidationMode.NONE)  # every reply seen (and checked)
         while not pending.event.wait(_POLL_S):

@@ -16,6 +16,7 @@ import ipaddress
 import json
 import logging
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ from byogg.errors import ConfigError, require_package
 from byogg.net.wire import Limits
 from byogg.validate import fail
 
-__all__ = ["DEFAULT_PORT", "NetConfig", "check_endpoint", "open_session", "zenoh_config", "zenoh_error"]
+__all__ = ["DEFAULT_PORT", "NetConfig", "callback", "check_endpoint", "open_session", "zenoh_config", "zenoh_error"]
 
 logger = logging.getLogger(__name__)
 
@@ -133,6 +134,18 @@ def zenoh_config(net: NetConfig, limits: Limits | None = None) -> Any:
     if net.connect or _unset(cfg, default, "connect/endpoints"):
         cfg.insert_json5("connect/endpoints", json.dumps(list(net.connect)))
     return cfg
+
+
+def callback(fn: Callable[[Any], Any]) -> Any:
+    """A zenoh handler calling ``fn`` on zenoh's own thread.
+
+    zenoh-python runs a plain Python callback on a Python thread of its own (one per subscriber, queryable or
+    query), which is not a daemon: an interpreter with one left cannot exit. byogg's callbacks only check a
+    message and hand it over, so they run where zenoh receives (``indirect=False``), and a process that ends
+    without closing its session still exits.
+    """
+    zenoh = require_package("zenoh", "net")
+    return zenoh.handlers.Callback(fn, indirect=False)
 
 
 def open_session(net: NetConfig, limits: Limits | None = None) -> Any:

@@ -30,7 +30,7 @@ from byogg.errors import ByoggError, ConfigError
 from byogg.net.heartbeat import HeartbeatPublisher, PeerWatch, instance_name
 from byogg.net.keys import PERCEPTION_DEPTH, PERCEPTION_GRASPS, key
 from byogg.net.messages import DepthReply, DepthRequest, GraspReply, GraspRequest, rng_from_state, rng_state
-from byogg.net.session import NetConfig, open_session
+from byogg.net.session import NetConfig, callback, open_session
 from byogg.net.wire import DropCounter, Limits, MessageError
 from byogg.pipeline import StageSpec
 from byogg.types import DepthMap, GraspSet
@@ -111,10 +111,10 @@ class PerceptionServer:
         self._queryables = []
         if depth is not None:
             self._queryables.append(session.declare_queryable(
-                key(hand, PERCEPTION_DEPTH), lambda q: self._enqueue("depth", q)))
+                key(hand, PERCEPTION_DEPTH), callback(lambda q: self._enqueue("depth", q))))
         if grasps is not None:
             self._queryables.append(session.declare_queryable(
-                key(hand, PERCEPTION_GRASPS), lambda q: self._enqueue("grasps", q)))
+                key(hand, PERCEPTION_GRASPS), callback(lambda q: self._enqueue("grasps", q))))
         self._thread = threading.Thread(target=self._run, name="byogg-perception-node", daemon=True)
         self._thread.start()
         self.controls = PeerWatch(session, hand, "control", limits=s.limits, drops=self.drops)
