@@ -450,9 +450,9 @@ def _occupancy_bits(
     xb = np.clip(np.floor((ex - geo.x_lo) / geo.bw).astype(np.int64), 0, nb - 1)
     if nz > 32:  # pragma: no cover - the gripper and depth steps keep nz well below 32
         raise ValueError(f"coarse pass: {nz} depth cells do not fit 32 bits")
-    bits = np.zeros(n_so * nb * 32, dtype=bool)
-    bits[((so * nb + xb) * 32 + zc)[inside]] = True
-    return np.packbits(bits.reshape(-1, 32), axis=1).view(">u4").reshape(n_so, nb).astype(np.uint32)
+    M = np.zeros(n_so * nb, dtype=np.uint32)
+    np.bitwise_or.at(M, (so * nb + xb)[inside], np.left_shift(np.uint32(1), (31 - zc[inside]).astype(np.uint32)))
+    return M.reshape(n_so, nb)
 
 
 def _lowest_box_point(
