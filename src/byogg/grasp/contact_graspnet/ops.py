@@ -76,13 +76,16 @@ def farthest_point_sample(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
     # point the kernel's reduction keeps on ties
     perm = torch.argsort((k % FPS_BLOCK_SIZE) * n + k)
     for i in range(b):
-        pts = xyz[i, perm]
+        px, py, pz = (xyz[i, perm, c].contiguous() for c in range(3))
         temp = torch.full((n,), 1e38, dtype=xyz.dtype, device=xyz.device)
+        d, t = torch.empty_like(temp), torch.empty_like(temp)
         old = torch.zeros((), dtype=torch.long, device=xyz.device)
         for j in range(1, npoint):
-            d = pts - xyz[i, old]
-            d = d * d
-            temp = torch.minimum(temp, (d[:, 0] + d[:, 1]) + d[:, 2])
+            q = xyz[i, old]
+            torch.sub(px, q[0], out=d).mul_(d)
+            d.add_(torch.sub(py, q[1], out=t).mul_(t))  # separate multiply and add: (dx^2 + dy^2) + dz^2, no FMA
+            d.add_(torch.sub(pz, q[2], out=t).mul_(t))
+            torch.minimum(temp, d, out=temp)
             old = perm[torch.argmax(temp)]
             out[i, j] = old
     return out
@@ -121,27 +124,35 @@ def ball_query(
     if m == 0 or n == 0:
         return outs
     r32 = [torch.tensor(r, dtype=torch.float32, device=xyz.device) for r in radii]
+    # candidates by squared distance, with a margin above the largest radius (sqrt is monotonic and
+    # correctly rounded), then the kernel's own test max(sqrt(d^2), 1e-20) < r on them
+    pre = float(max(radii)) ** 2 * (1 + 1e-5) + 1e-30
     step = max(1, chunk_elems // max(n, 1))
-    ar = torch.arange(n, device=xyz.device)
     for i in range(b):
+        px, py, pz = (xyz[i, :, c].contiguous() for c in range(3))
         for s0 in range(0, m, step):
             c = centres[i, s0 : s0 + step]
-            dist = torch.sqrt(_sq_dist(c, xyz[i])).clamp_min_(1e-20)
+            d2 = torch.sub(c[:, 0:1], px[None]).square_()
+            d2.add_(torch.sub(c[:, 1:2], py[None]).square_())
+            d2.add_(torch.sub(c[:, 2:3], pz[None]).square_())
+            rows, cols = torch.nonzero(d2 < pre, as_tuple=True)  # row-major: each row's hits in index order
+            dist = torch.sqrt(d2[rows, cols]).clamp_min_(1e-20)
             for out, r, ns in zip(outs, r32, nsamples, strict=True):
-                out[i, s0 : s0 + step] = _first_hits(dist < r, ns, ar)
+                sel = dist < r
+                out[i, s0 : s0 + step] = _first_hits(rows[sel], cols[sel], c.shape[0], ns)
     return outs
 
 
-def _first_hits(mask: torch.Tensor, nsample: int, ar: torch.Tensor) -> torch.Tensor:
-    """(C, N) bool -> (C, nsample): the first ``nsample`` True columns of each row, padded with the first."""
-    cnt = torch.cumsum(mask, dim=1)
-    keep = mask & (cnt <= nsample)
-    col = torch.where(keep, cnt - 1, torch.full_like(cnt, nsample))
-    buf = torch.zeros(mask.shape[0], nsample + 1, dtype=torch.long, device=mask.device)
-    buf.scatter_(1, col, ar.expand(mask.shape[0], -1))  # column nsample collects the rest, dropped
-    found = cnt[:, -1].clamp(max=nsample)
-    slot = torch.arange(nsample, device=mask.device)
-    return torch.where(slot[None, :] < found[:, None], buf[:, :nsample], buf[:, :1])
+def _first_hits(rows: torch.Tensor, cols: torch.Tensor, n_rows: int, nsample: int) -> torch.Tensor:
+    """Hits (row, column) in row-major order -> (n_rows, nsample): each row's first ``nsample`` columns,
+    padded with its first (0 for a row without hits)."""
+    counts = torch.bincount(rows, minlength=n_rows)
+    rank = torch.arange(rows.numel(), device=rows.device) - (torch.cumsum(counts, 0) - counts)[rows]
+    keep = rank < nsample
+    buf = torch.zeros(n_rows, nsample, dtype=torch.long, device=rows.device)
+    buf[rows[keep], rank[keep]] = cols[keep]
+    slot = torch.arange(nsample, device=rows.device)
+    return torch.where(slot[None, :] < counts.clamp(max=nsample)[:, None], buf, buf[:, :1])
 
 
 def group_points(points: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
