@@ -17,6 +17,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from byogg.errors import require_package
 from byogg.net.keys import ALIVE, HEARTBEAT, key
 from byogg.net.messages import Heartbeat
 from byogg.net.session import callback
@@ -50,7 +51,11 @@ class HeartbeatPublisher:
         self.node, self.period_s = node, float(period_s)
         self.name = name or instance_name()
         self._info = info or dict
-        self._pub = session.declare_publisher(key(hand, HEARTBEAT, node))
+        zenoh = require_package("zenoh", "net")
+        # the highest priority, sent at once, dropped rather than queued: a heartbeat overtakes a large frame or
+        # depth map on the same link (zenoh keeps a queue per priority), and a late one is worth nothing
+        self._pub = session.declare_publisher(key(hand, HEARTBEAT, node), priority=zenoh.Priority.REAL_TIME,
+                                              express=True, congestion_control=zenoh.CongestionControl.DROP)
         self._token = session.liveliness().declare_token(key(hand, ALIVE, node, self.name))
         self._stop = threading.Event()
         self.seq = 0
