@@ -163,6 +163,11 @@ def test_message_field_refusals():
     bad = nan.replace(np.full((1, 3), np.nan).tobytes(), np.zeros((1, 3)).tobytes()).replace(
         np.array([[0, 0, 1.0]]).tobytes(), np.array([[0, 0, 2.0]]).tobytes())
     assert _reason(lambda: GraspReply.from_bytes(bad, L)) == "invalid"
+    g_far = GraspSet(contacts_m=g.contacts_m + [150.0, 0.0, 0.0], approaches=g.approaches, baselines=g.baselines,
+                     widths_m=g.widths_m, scores=g.scores)
+    far = GraspReply(1, "ok", g_far, rng_state(np.random.default_rng(0))).to_bytes()
+    with pytest.raises(MessageError, match="farther than 100.0 m"):
+        GraspReply.from_bytes(far, L)
     too_many = GraspReply(1, "ok", _grasps(20), rng_state(np.random.default_rng(0))).to_bytes()
     assert _reason(lambda: GraspReply.from_bytes(too_many, Limits(max_grasps=10))) == "oversized"
     wrong_type = wire.encode(2, {"request_id": "one"})
