@@ -116,7 +116,7 @@ def test_the_complete_table_has_every_field_and_loads_back_to_the_same():
     assert table["pipeline"]["depth"]["params"]["guide_radius_px"] == 4
     assert table["pipeline"]["depth"]["params"]["max_depth_m"] == TinyDepthConfig().max_depth_m  # a default
     assert table["pipeline"]["grasps"]["params"]["gripper"]["max_width_m"] == 0.08  # a nested config
-    assert set(table["pipeline"]) == {"seed", "grasp_attempts", "search_every_frames", "depth", "grasps",
+    assert set(table["pipeline"]) == {"seed", "grasp_attempts", "search_every_frames", "frame_budget_ms", "depth", "grasps",
                                       "odometry", "hand", "cloud", "selection"}
     assert table["trigger"]["params"]["hold_s"] == 0.4 and table["trigger"]["source"] == "emg"
     again = run_config_from_dict(tomllib.loads(toml_text(table)))

@@ -90,6 +90,8 @@ class AttemptLog:
         self.executable_preferred: bool | None = None
         self.command: HandCommand | None = None
         self.searches = 0
+        # the pipeline's per-frame budget (byogg.pipeline): frames over it, deferred tries, skipped catch-up frames
+        self.budget = {"frames_over_budget": 0, "search_frames_deferred": 0, "catchup_frames_skipped": 0}
 
     @property
     def awaiting_grasps(self) -> bool:
@@ -124,6 +126,9 @@ class AttemptLog:
         st, frame = step.track, step.frame
         self.track_ms.append(st.elapsed_ms)
         self.searches = step.searches
+        self.budget["frames_over_budget"] += int(st.over_budget)
+        self.budget["search_frames_deferred"] += int(st.search_deferred)
+        self.budget["catchup_frames_skipped"] += st.catchup_skipped
         if st.new_reference:  # a later frame gave the grasps (search_every_frames)
             assert step.reference is not None
             self.reference = step.reference
@@ -171,6 +176,7 @@ class AttemptLog:
             "odometry_median": _percentile(self.track_ms, 50),
             "odometry_p95": _percentile(self.track_ms, 95),
             "mapping": self.mapping_ms,
+            **self.budget,  # counts, not times
         }
         return RunResult(
             status=status,

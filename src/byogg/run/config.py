@@ -5,6 +5,7 @@
 seed = 0                 # point-cloud and grasp sampling
 grasp_attempts = 3       # clouds sampled from D0 until the generator finds a grasp (the authors: 1)
 search_every_frames = 10 # no grasp at the trigger: every 10th tracked approach frame is tried (0: off, the authors)
+frame_budget_ms = 0.0    # per approach frame (byogg.pipeline); 0: none, a replay decides the same on any machine
 [pipeline.depth]         # any stage (depth, grasps, odometry, hand): name + params of its config dataclass
 name = "sensor"
 params = { max_depth_m = 2.0 }
@@ -65,7 +66,7 @@ __all__ = [
 ]
 
 PIPELINE_STAGES = ("depth", "grasps", "odometry", "hand")
-_PIPELINE_SCALARS = ("seed", "grasp_attempts", "search_every_frames")
+_PIPELINE_SCALARS = ("seed", "grasp_attempts", "search_every_frames", "frame_budget_ms")
 _PIPELINE_KEYS = (*PIPELINE_STAGES, "cloud", "selection", *_PIPELINE_SCALARS)
 _TRIGGER_SOURCES = ("frame", "emg")
 
@@ -185,7 +186,7 @@ def _pipeline_config(data: Any) -> PipelineConfig:
         kw["selection"] = dataclass_from_table(SelectionConfig, data["selection"], "pipeline.selection")
     if "seed" in data:
         check_int("pipeline.seed", data["seed"])
-    for key in _PIPELINE_SCALARS:  # PipelineConfig checks grasp_attempts and search_every_frames
+    for key in _PIPELINE_SCALARS:  # PipelineConfig checks grasp_attempts, search_every_frames, frame_budget_ms
         if key in data:
             kw[key] = data[key]
     return PipelineConfig(**kw)
