@@ -44,6 +44,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("byogg.cli.sim_cmd:sim_group", "Closed-loop simulations with the Hannes hand in MuJoCo."),
     "synth": ("byogg.cli.synth:synth", "Synthetic data: approach sequences, RGB + metric depth pairs."),
     "train": ("byogg.cli.train_cmd:train_group", "Train, export and import depth networks."),
+    "up": ("byogg.cli.up_cmd:up_cmd", "Start the nodes of a launch file on this machine (docs/nodes.md)."),
 }
 
 
