@@ -12,9 +12,14 @@ imported from each side's ``src/`` (``PYTHONPATH``); the base side is a ``git wo
 (made under ``--worktrees``, kept for the next run). A benchmark whose script does not run against
 the base's API is reported as failed for that side, with its last error line.
 
+The ``pipeline_sequences`` benchmark runs ``bench_pipeline.py`` on MuJoCo approaches (``--sequences-dir``;
+by default ``--n-sequences`` of them made once with the working tree's ``byogg synth sequences --seed
+--sequences-seed`` under ``--worktrees`` and reused), the same folders for both sides.
+
 Usage::
 
     python benchmarks/compare.py --base REV [--bench pipeline --bench depth_tiny] [--rounds 5]
+    python benchmarks/compare.py --base REV --bench pipeline_sequences [--sequences-dir DIR]
 
 Writes ``benchmarks/results/compare.json`` (both commits, the machine, the load before and after,
 every round's values and the ratios).
@@ -26,6 +31,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -52,10 +58,15 @@ class Bench:
     metrics: tuple[str, ...]  # dotted paths into the script's result JSON (lower is better)
 
 
+_PIPELINE_METRICS = ("approach_loop_odometry_plus_selection.median_ms", "approach_loop_odometry_plus_selection.p95_ms",
+                     "approach_loop_cpu.median_ms", "approach_loop_cpu.p95_ms", "pointcloud.median_ms",
+                     "grasps.median_ms", "trigger_to_grasps.median_ms", "trigger_to_grasps_cpu.median_ms")
+SEQUENCES = "{sequences}"  # in a Bench's args: the folder of sequences (compare's --sequences-dir)
+
 BENCHES: dict[str, Bench] = {
-    "pipeline": Bench("bench_pipeline.py", ("--sequences", "3", "--frames", "40"),
-                      ("approach_loop_odometry_plus_selection.median_ms", "approach_loop_odometry_plus_selection.p95_ms",
-                       "pointcloud.median_ms", "grasps.median_ms", "trigger_to_grasps.median_ms")),
+    "pipeline": Bench("bench_pipeline.py", ("--sequences", "3", "--frames", "40"), _PIPELINE_METRICS),
+    "pipeline_sequences": Bench("bench_pipeline.py", ("--sequences-dir", SEQUENCES, "--sequences", "4",
+                                                      "--frames", "40"), _PIPELINE_METRICS),
     "depth_tiny": Bench("bench_depth_tiny.py", ("--repeat", "30", "--warmup", "3"),
                         ("predict.median_ms", "network_only.median_ms")),
     "executable_mask": Bench("bench_executable_mask.py", ("--repeat", "100",),
@@ -90,11 +101,30 @@ def dig(data: dict[str, Any], dotted: str) -> float:
     return float(x)
 
 
-def run_once(bench: Bench, src: Path, tmp: Path) -> dict[str, float] | str:
+def mujoco_sequences(root: Path, n: int, seed: int) -> Path:
+    """``n`` MuJoCo approaches of ``byogg synth sequences --seed seed`` (the working tree's), made once under ``root``."""
+    out = root / f"sequences-mujoco-{seed}-{n}"
+    if not out.is_dir():
+        part = out.with_name(out.name + ".partial")
+        shutil.rmtree(part, ignore_errors=True)
+        root.mkdir(parents=True, exist_ok=True)
+        env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+        proc = subprocess.run([sys.executable, "-m", "byogg.cli.main", "synth", "sequences", "--n", str(n),
+                               "--seed", str(seed), "--out", str(part), "--no-progress"],
+                              env=env, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            lines = (proc.stderr or proc.stdout).strip().splitlines()
+            raise SystemExit(f"compare: byogg synth sequences: {lines[-1] if lines else proc.returncode}")
+        part.rename(out)
+    return out
+
+
+def run_once(bench: Bench, src: Path, tmp: Path, sequences: Path | None = None) -> dict[str, float] | str:
     """Run one benchmark with ``byogg`` from ``src``; its metrics, or the error's last line."""
     out = tmp / f"{bench.script}.{time.monotonic_ns()}.json"
     env = dict(os.environ, PYTHONPATH=str(src), BYOGG_BENCH_RESULT=str(out))
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / bench.script), *bench.args],
+    args = [str(sequences) if a == SEQUENCES else a for a in bench.args]
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / bench.script), *args],
                           cwd=tmp, env=env, capture_output=True, text=True, check=False)
     if proc.returncode != 0 or not out.is_file():
         lines = (proc.stderr or proc.stdout).strip().splitlines()
@@ -116,7 +146,7 @@ def ratio_ci(new: list[float], base: list[float]) -> dict[str, float]:
     return {"ratio": math.exp(mean), "ci95": [math.exp(mean - half), math.exp(mean + half)], "rounds": int(logs.size)}
 
 
-def compare(names: list[str], base_src: Path, rounds: int) -> dict[str, Any]:
+def compare(names: list[str], base_src: Path, rounds: int, sequences: Path | None = None) -> dict[str, Any]:
     """Interleaved rounds for each benchmark; per metric the two sides' values and the ratio."""
     sides = {"new": ROOT / "src", "base": base_src}
     report: dict[str, Any] = {}
@@ -129,7 +159,7 @@ def compare(names: list[str], base_src: Path, rounds: int) -> dict[str, Any]:
             for r in range(rounds):
                 order = ("new", "base") if r % 2 == 0 else ("base", "new")
                 for side in order:
-                    got = run_once(bench, sides[side], tmp)
+                    got = run_once(bench, sides[side], tmp, sequences)
                     if isinstance(got, str):
                         errors[side] = got
                     else:
@@ -158,16 +188,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=5, help="rounds per side (>= 2 for an interval)")
     ap.add_argument("--worktrees", type=Path, default=Path(tempfile.gettempdir()) / "byogg-worktrees")
     ap.add_argument("--out", type=Path, default=RESULTS / "compare.json")
+    ap.add_argument("--sequences-dir", type=Path, default=None,
+                    help="sequence folders for pipeline_sequences (default: MuJoCo approaches made once)")
+    ap.add_argument("--n-sequences", type=int, default=4, help="MuJoCo approaches to make (no --sequences-dir)")
+    ap.add_argument("--sequences-seed", type=int, default=9301, help="their synth seed")
     args = ap.parse_args(argv)
     if args.rounds < 1:
         ap.error(f"--rounds: expected >= 1, got {args.rounds}")
+    if args.sequences_dir is not None and not args.sequences_dir.is_dir():
+        ap.error(f"--sequences-dir: {args.sequences_dir} is not a folder")
     names = args.bench or sorted(BENCHES)
+    sequences = args.sequences_dir
+    if sequences is None and any(SEQUENCES in BENCHES[n].args for n in names):
+        sequences = mujoco_sequences(args.worktrees, args.n_sequences, args.sequences_seed)
     base_path, base_sha = base_worktree(args.base, args.worktrees)
     head = _git("rev-parse", "HEAD")
     dirty = bool(_git("status", "--porcelain", "--untracked-files=no"))
     load_before = _load()
-    report = compare(names, base_path / "src", args.rounds)
+    report = compare(names, base_path / "src", args.rounds, sequences)
     result = {**metadata(), "new": {"commit": head, "dirty": dirty}, "base": {"rev": args.base, "commit": base_sha},
+              "sequences": None if sequences is None else str(sequences),
               "load_before": load_before, "load_after": _load(), "rounds": args.rounds, "benchmarks": report}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")

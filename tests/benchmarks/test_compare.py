@@ -62,3 +62,21 @@ def test_write_result_follows_the_override(compare, tmp_path, monkeypatch):
     monkeypatch.setenv("BYOGG_BENCH_RESULT", str(target))
     assert common.write_result("bench_x", {"v": 1}) == target
     assert '"v": 1' in target.read_text()
+
+
+def test_run_once_gives_the_sequences_folder_to_the_script(compare, tmp_path):
+    script = tmp_path / "bench_echo.py"
+    script.write_text(
+        "import json, os, sys\n"
+        "json.dump({'arg': {'n': float(len(sys.argv[2]))}}, open(os.environ['BYOGG_BENCH_RESULT'], 'w'))\n"
+    )
+    bench = compare.Bench(str(script), ("--sequences-dir", compare.SEQUENCES), ("arg.n",))
+    seqs = tmp_path / "seqs-12345"
+    assert compare.run_once(bench, tmp_path, tmp_path, seqs) == {"arg.n": float(len(str(seqs)))}
+    assert compare.SEQUENCES in compare.BENCHES["pipeline_sequences"].args
+
+
+def test_a_missing_sequences_dir_is_a_usage_error(compare, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        compare.main(["--base", "HEAD", "--bench", "pipeline_sequences", "--sequences-dir", str(tmp_path / "none")])
+    assert e.value.code == 2 and "--sequences-dir" in capsys.readouterr().err
