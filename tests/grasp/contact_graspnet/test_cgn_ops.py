@@ -82,9 +82,10 @@ def test_ball_query_independent_of_chunking() -> None:
     rng = np.random.default_rng(3)
     xyz = _cloud(rng, 2000)
     centres = _cloud(rng, 300)
-    a = ops.ball_query(_t(xyz), _t(centres), (0.05,), (32,), chunk_elems=1 << 22)[0]
-    b = ops.ball_query(_t(xyz), _t(centres), (0.05,), (32,), chunk_elems=2001)[0]
+    a = ops.ball_query(_t(xyz), _t(centres), (0.05,), (32,), chunk_elems=1 << 22)[0]  # groups of 64 centres
+    b = ops.ball_query(_t(xyz), _t(centres), (0.05,), (32,), chunk_elems=2001)[0]  # one centre at a time
     assert torch.equal(a, b)
+    np.testing.assert_array_equal(a[0, :80].numpy(), ref.ball_query(xyz, centres[:80], 0.05, 32))
 
 
 def test_group_points_is_a_gather() -> None:

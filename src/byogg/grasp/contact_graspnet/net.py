@@ -99,8 +99,8 @@ class SetAbstractionMSG(nn.Module):
         npoint: centres.
         radii, nsamples, mlps: per scale.
         in_channels: input feature channels (0: xyz only).
-        chunk_elems: ball-query distances held at once; the centres are also processed in chunks of
-            about ``chunk_elems / (sum(nsamples) * 64)`` through the MLPs.
+        chunk_elems: memory bound: ball-query distances held at once, and the centres go through the
+            MLPs in chunks of about ``chunk_elems / (sum(nsamples) * 64)``.
     """
 
     def __init__(
@@ -125,13 +125,13 @@ class SetAbstractionMSG(nn.Module):
     def forward(self, xyz: torch.Tensor, feats: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
         """(B, N, 3), (B, N, C) or None -> centres (B, npoint, 3), features (B, npoint, out_channels)."""
         centres = ops.gather_points(xyz, ops.farthest_point_sample(xyz, self.npoint))
+        all_idx = ops.ball_query(xyz, centres, self.radii, self.nsamples, chunk_elems=self.chunk_elems)
         step = max(1, self.chunk_elems // (64 * sum(self.nsamples)))
         out = []
         for s0 in range(0, self.npoint, step):
             c = centres[:, s0 : s0 + step]
-            idxs = ops.ball_query(xyz, c, self.radii, self.nsamples, chunk_elems=self.chunk_elems)
             per_scale = []
-            for idx, names in zip(idxs, self.scales, strict=True):
+            for idx, names in zip((a[:, s0 : s0 + step] for a in all_idx), self.scales, strict=True):
                 g = ops.group_points(xyz, idx) - c[:, :, None, :]
                 if feats is not None:
                     g = torch.cat([ops.group_points(feats, idx), g], dim=-1)

@@ -125,22 +125,39 @@ def ball_query(
         return outs
     r32 = [torch.tensor(r, dtype=torch.float32, device=xyz.device) for r in radii]
     # candidates by squared distance, with a margin above the largest radius (sqrt is monotonic and
-    # correctly rounded), then the kernel's own test max(sqrt(d^2), 1e-20) < r on them
-    pre = float(max(radii)) ** 2 * (1 + 1e-5) + 1e-30
-    step = max(1, chunk_elems // max(n, 1))
+    # correctly rounded), then the kernel's own test max(sqrt(d^2), 1e-20) < r on them; centres go in
+    # spatially compact groups, each against the points of its bounding box grown by the radius (an
+    # ascending subset, so the hits keep their index order)
+    rmax = float(max(radii))
+    pre = rmax**2 * (1 + 1e-5) + 1e-30
+    group = max(1, min(64, chunk_elems // max(n, 1)))
     for i in range(b):
-        px, py, pz = (xyz[i, :, c].contiguous() for c in range(3))
-        for s0 in range(0, m, step):
-            c = centres[i, s0 : s0 + step]
-            d2 = torch.sub(c[:, 0:1], px[None]).square_()
-            d2.add_(torch.sub(c[:, 1:2], py[None]).square_())
-            d2.add_(torch.sub(c[:, 2:3], pz[None]).square_())
+        pts, cen = xyz[i], centres[i]
+        for ids in _spatial_groups(cen, group):
+            c = cen[ids]
+            lo, hi = c.amin(0) - (rmax * 1.0001 + 1e-7), c.amax(0) + (rmax * 1.0001 + 1e-7)
+            sub = torch.nonzero(((pts >= lo) & (pts <= hi)).all(dim=1)).squeeze(1)
+            p = pts[sub]
+            d2 = torch.sub(c[:, 0:1], p[None, :, 0]).square_()
+            d2.add_(torch.sub(c[:, 1:2], p[None, :, 1]).square_())
+            d2.add_(torch.sub(c[:, 2:3], p[None, :, 2]).square_())
             rows, cols = torch.nonzero(d2 < pre, as_tuple=True)  # row-major: each row's hits in index order
             dist = torch.sqrt(d2[rows, cols]).clamp_min_(1e-20)
+            cols = sub[cols]
             for out, r, ns in zip(outs, r32, nsamples, strict=True):
                 sel = dist < r
-                out[i, s0 : s0 + step] = _first_hits(rows[sel], cols[sel], c.shape[0], ns)
+                out[i, ids] = _first_hits(rows[sel], cols[sel], ids.numel(), ns)
     return outs
+
+
+def _spatial_groups(centres: torch.Tensor, size: int) -> list[torch.Tensor]:
+    """(M, 3) -> index tensors of about ``size`` centres each, close together (sorted by a coarse grid cell)."""
+    m = centres.shape[0]
+    cells = max(1, round((m / size) ** (1 / 3)))
+    lo, hi = centres.amin(0), centres.amax(0)
+    g = ((centres - lo) / torch.clamp_min(hi - lo, 1e-9) * cells).long().clamp_(0, cells - 1)
+    order = torch.argsort((g[:, 0] * cells + g[:, 1]) * cells + g[:, 2], stable=True)
+    return list(torch.split(order, size))
 
 
 def _first_hits(rows: torch.Tensor, cols: torch.Tensor, n_rows: int, nsample: int) -> torch.Tensor:
