@@ -38,7 +38,9 @@ def test_a_launch_file_gives_each_node_its_command_line(tmp_path):
     assert launch.perception.restart and launch.perception.max_restarts == 3
     assert launch.control.argv[3:6] == ("node", "control", "--connect")
     assert launch.control.argv[-6:] == ("--camera", "sim", "--emg", "sim", "--trials", "2")
-    assert launch.view.argv[3:5] == ("node", "view") and launch.net.hand == "left"
+    assert launch.control.argv[6:9] == ("tcp/127.0.0.1:17601", "--listen", "tcp/127.0.0.1:7448")  # for the view
+    assert launch.view.argv[3:6] == ("node", "view", "--connect") and launch.view.argv[6] == "tcp/127.0.0.1:7448"
+    assert launch.net.hand == "left"
 
 
 @pytest.mark.parametrize("text, message", [

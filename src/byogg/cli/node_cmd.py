@@ -25,11 +25,13 @@ from byogg.io.toml import apply_overrides, read_toml, toml_text
 from byogg.live.config import LiveConfig, build_live_config, live_config_table
 from byogg.live.safety import EXIT_CODES
 from byogg.live.session import run_session
+from byogg.live.view_target import parse_view
 from byogg.net.link import PerceptionLink, close_shared_links, shared_link
 from byogg.net.remote import RemoteConfig
 from byogg.net.session import DEFAULT_PORT, NetConfig
 from byogg.nodes.control import StreamPublisher, remote_overrides
 from byogg.nodes.perception import PerceptionSettings, run_perception_node
+from byogg.nodes.view import run_view
 from byogg.run.config import override_components, stage_specs
 
 logger = logging.getLogger(__name__)
@@ -229,3 +231,26 @@ def _control(**kw: Any) -> None:
 control_cmd = click.Command("control", callback=_control, params=_control_params(), help=_control.__doc__,
                             short_help="The live loop with perception from a perception node.")
 node_group.add_command(control_cmd)
+
+
+# -- view --------------------------------------------------------------------------------------------------
+@node_group.command("view")
+@_net_options
+@click.option("--view", "view_spec", default="rerun", show_default=True,
+              help="'rerun' (a viewer here: needs a display), 'rerun:FILE.rrd', or 'rerun+http://HOST:PORT/proxy'.")
+@click.option("--duration", "duration_s", default=None, type=float, help="End after this many seconds.")
+def view_cmd(listen: tuple[str, ...], connect: tuple[str, ...], zenoh_config: Path | None, hand_name: str,
+             view_spec: str, duration_s: float | None) -> None:
+    """Show a control node's streams in rerun: the camera, its pose, the grasps, the state, the commands.
+
+    Connects to tcp/127.0.0.1:7447 unless --listen or --connect is given (the control node's --listen)."""
+    target = parse_view(view_spec, "--view")
+    if not listen and not connect:
+        connect = (_LOCAL,)
+    stop = threading.Event()
+    with _stop_on_signals(stop) as code:
+        final = run_view(_net(listen, connect, zenoh_config, hand_name), target, stop=stop, duration_s=duration_s,
+                         ready=lambda v: (click.echo(f"view node ready: byogg/{hand_name}/*"), sys.stdout.flush()))
+    click.echo(f"view node: {final}")
+    if code.get("exit"):
+        click.get_current_context().exit(code["exit"])

@@ -5,6 +5,7 @@ A launch file (TOML; paths relative to it)::
     [net]
     hand = "hannes"                     # the key prefix byogg/<hand>/
     endpoint = "tcp/127.0.0.1:7447"     # the perception node listens here, the control node connects to it
+    view_endpoint = "tcp/127.0.0.1:7448"  # with a [view]: the control node listens here, the view connects
     zenoh_config = ""                   # a zenoh configuration file for both (TLS, access control)
 
     [perception]                        # byogg node perception
@@ -113,8 +114,9 @@ def load_launch(path: str | Path) -> Launch:
         raise ConfigError(f"{path}: unknown table(s) {unknown}; valid: [net], [perception], [control], [view]")
     base = path.parent
     try:
-        net_t = _table(doc, "net", ("hand", "endpoint", "zenoh_config")) or {}
+        net_t = _table(doc, "net", ("hand", "endpoint", "view_endpoint", "zenoh_config")) or {}
         endpoint = check_endpoint("net.endpoint", net_t.get("endpoint", f"tcp/127.0.0.1:{DEFAULT_PORT}"))
+        view_ep = check_endpoint("net.view_endpoint", net_t.get("view_endpoint", f"tcp/127.0.0.1:{DEFAULT_PORT + 1}"))
         zc = net_t.get("zenoh_config", "")
         net = NetConfig(hand=net_t.get("hand", "hannes"), listen=(endpoint,),
                         zenoh_config=str(base / zc) if isinstance(zc, str) and zc else zc)
@@ -122,7 +124,9 @@ def load_launch(path: str | Path) -> Launch:
         control_t = _table(doc, "control", ("config", "args"))
         if control_t is None:
             raise ConfigError(f"{path}: [control]: missing (the session the nodes serve)")
-        control = NodeSpec(_byogg("node", "control", "--connect", endpoint, *shared,
+        vt = _table(doc, "view", ("args",))
+        listen = ("--listen", view_ep) if vt is not None else ()
+        control = NodeSpec(_byogg("node", "control", "--connect", endpoint, *listen, *shared,
                                   *_common(control_t, "control", base)))
         perception = None
         pt = _table(doc, "perception", ("config", "args", "restart", "max_restarts", "ready_timeout_s"))
@@ -134,8 +138,7 @@ def load_launch(path: str | Path) -> Launch:
                                          *_common(pt, "perception", base)),
                                   restart=pt.get("restart", True), max_restarts=pt.get("max_restarts", 10),
                                   ready_timeout_s=float(pt.get("ready_timeout_s", 120.0)))
-        vt = _table(doc, "view", ("args",))
-        view = None if vt is None else NodeSpec(_byogg("node", "view", "--connect", endpoint, *shared,
+        view = None if vt is None else NodeSpec(_byogg("node", "view", "--connect", view_ep, *shared,
                                                        *_common(vt, "view", base)))
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
