@@ -247,7 +247,8 @@ def test_weak_consensus_gate_reports_lost(seq_qvga):
     """A pose explaining too small a share of the followed tracks is rejected, keeping the last good pose."""
     rng = np.random.default_rng(4)
     for fraction, expect_ok in ((0.7, False), (AnchoredConfig().min_inlier_fraction, True)):
-        vo = AnchoredOdometry(AnchoredConfig(min_inlier_fraction=fraction))
+        # (without the keyframe map, which holds the points as anchored and would relocalise)
+        vo = AnchoredOdometry(AnchoredConfig(min_inlier_fraction=fraction, relocalise=False))
         vo.start(seq_qvga.frames[0], seq_qvga.depth0)
         # Half of the anchored points get a wrong 3D position: at best half of the tracks agree with any pose.
         bad = rng.choice(len(vo._X_world), len(vo._X_world) // 2, replace=False)

@@ -57,3 +57,37 @@ def test_tracks_to_the_end_of_a_mujoco_close_range_approach(tmp_path_factory, se
     # In the last frames the pose rests on points added at keyframes (F0's points have left the view).
     assert stats[-1].n_from_f0 < stats[-1].n_inliers
     assert stats[-1].n_inliers >= vo.config.min_inliers
+
+
+@pytest.mark.parametrize("timestamps", ["capture", "renumbered"])
+def test_a_dropped_frame_does_not_lose_tracking(tmp_path_factory, timestamps):
+    """Sequence 1 of seed 7 from frame 10, frame 14 dropped (a live camera drops frames): the camera turns
+    about 9 degrees per frame there, and two frames' motion is more than KLT follows from the last position.
+    With the frames' capture times the motion prior predicts the two frames; with renumbered times (the gap
+    unseen) the map re-acquires the pose."""
+    from dataclasses import replace
+
+    from byogg.odometry import AnchoredConfig
+
+    path = generate_sequence(SequenceConfig(), (7, 1), tmp_path_factory.mktemp("drop") / "seq")
+    seq = open_sequence(path)
+    keep = [i for i in range(10, len(seq)) if i != 14]
+    frames = [seq.frame(i) for i in keep]
+    if timestamps == "renumbered":
+        frames = [replace(f, timestamp_s=k / 30.0, index=k) for k, f in enumerate(frames)]
+    T0_inv = np.linalg.inv(seq.poses_gt[keep[0]])
+    gt = [T0_inv @ seq.poses_gt[i] for i in keep]
+    depth0 = DepthMap.from_raw(frames[0].depth_sensor_m, seq.intrinsics, min_m=0.01, max_m=3.0)
+
+    def run(cfg):
+        vo = AnchoredOdometry(cfg)
+        out = [vo.start(frames[0], depth0)] + [vo.update(f) for f in frames[1:]]
+        err = np.array([np.linalg.norm(r.position_m - T[:3, 3]) for r, T in zip(out, gt, strict=True)])
+        return out, err
+
+    res, err = run(AnchoredConfig())
+    assert all(r.tracking_ok for r in res), [r.index for r in res if not r.tracking_ok]
+    assert float(np.sqrt(np.mean(err**2))) < 0.005
+    # Without the prior and the map, tracking is lost at the dropped frame for good.
+    res_old, _ = run(AnchoredConfig(retry_with_motion=False, relocalise=False))
+    assert not res_old[4].tracking_ok and not any(r.tracking_ok for r in res_old[4:])

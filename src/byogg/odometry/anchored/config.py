@@ -76,7 +76,34 @@ class AnchoredConfig:
         surface_check_px: a new feature is kept only when the rays this many pixels left, right,
             above and below it meet the same smooth D0 surface (0 = no test).
         surface_depth_span: those rays are searched up to this relative depth behind the centre's.
-        predict_motion: start KLT from a constant-velocity prediction of the points.
+        frame_depth: anchor new points on each frame's own depth when the frame has one (an RGB-D
+            camera, a recording with ``depth/``) instead of ray casting them onto D0; off in the
+            paper's monocular setting, where only D0 exists.
+        max_candidates: most corners without depth tracked until they can be triangulated
+            (:mod:`~byogg.odometry.anchored.candidates`; 0 = only points on D0).
+        min_parallax_deg: a candidate is triangulated once its first and current rays are this far apart.
+        candidate_max_px: a candidate must reproject within this in its first and current views, pixels.
+        predict_motion: start KLT from a constant-velocity prediction of the points (first try).
+        retry_with_motion: when the first try fails, track again from the constant-velocity
+            prediction (from the last position when ``predict_motion``).
+        motion_max_gap_s: the velocity is kept only between accepted poses at most this far apart in
+            time, and extrapolated at most this far, seconds.
+        relocalise: when tracking fails, find the pose by ORB matches against the keyframe map.
+        map_keyframes: most keyframes in the map (F0 included).
+        map_min_baseline: a map keyframe is added when the camera moved by more than this times
+            the median depth of every map keyframe's points...
+        map_min_rotation_deg: ...or rotated by more than this, degrees.
+        map_search_px: a new corner at a keyframe takes the id and world point of a map point
+            whose projection is within this distance and whose descriptor matches (0 = never).
+        reobserve_levels: at a keyframe, F0's points that the pose puts in view are tracked again from
+            F0's image, with this many pyramid levels (-1 = never).
+        reloc_features: corners detected (per level) in a frame to relocalise.
+        reloc_levels: image levels searched for them (1 = full resolution, 2 = also half, ...).
+        reloc_ratio: Lowe's ratio of the best to the second-best Hamming distance.
+        reloc_reproj_px: PnP-RANSAC inlier threshold of the relocalisation, pixels.
+        reloc_iterations: its RANSAC iterations.
+        reloc_min_inliers: fewest RANSAC inliers for a relocalised pose.
+        reloc_min_inlier_ratio: ...and at least this fraction of the ratio-test matches.
         guided_retrack: track lost or disagreeing points again from where the first pose puts them.
         guided_pyramid_levels: pyramid levels of that second KLT pass.
     """
@@ -116,15 +143,41 @@ class AnchoredConfig:
     raymarch_max_gap_px: float = 8.0
     surface_check_px: int = 7
     surface_depth_span: float = 0.25
+    frame_depth: bool = False
+    max_candidates: int = 150
+    min_parallax_deg: float = 3.0
+    candidate_max_px: float = 2.0
     predict_motion: bool = False
+    retry_with_motion: bool = True
+    motion_max_gap_s: float = 0.5
+    relocalise: bool = True
+    map_keyframes: int = 10
+    map_min_baseline: float = 0.15
+    map_min_rotation_deg: float = 15.0
+    map_search_px: float = 40.0
+    reobserve_levels: int = 2
+    reloc_features: int = 600
+    reloc_levels: int = 2
+    reloc_ratio: float = 0.8
+    reloc_reproj_px: float = 3.0
+    reloc_iterations: int = 200
+    reloc_min_inliers: int = 25
+    reloc_min_inlier_ratio: float = 0.25
     guided_retrack: bool = True
     guided_pyramid_levels: int = 1
 
     def __post_init__(self) -> None:
         check_int(_P + "max_features", self.max_features, min_value=8)
-        for name in ("feature_block_px", "klt_iterations", "ransac_iterations", "raymarch_max_samples"):
+        for name in (
+            "feature_block_px", "klt_iterations", "ransac_iterations", "raymarch_max_samples", "reloc_iterations"
+        ):
             check_int(_P + name, getattr(self, name), min_value=1)
-        for name in ("min_inliers", "keyframe_min_tracks"):  # PnP needs at least 6 points
+        check_int(_P + "map_keyframes", self.map_keyframes, min_value=1)
+        check_int(_P + "reloc_features", self.reloc_features, min_value=8)
+        check_int(_P + "max_candidates", self.max_candidates, min_value=0)
+        check_int(_P + "reloc_levels", self.reloc_levels, min_value=1, max_value=4)
+        check_int(_P + "reobserve_levels", self.reobserve_levels, min_value=-1, max_value=6)
+        for name in ("min_inliers", "keyframe_min_tracks", "reloc_min_inliers"):  # PnP needs at least 6 points
             check_int(_P + name, getattr(self, name), min_value=6)
         if self.min_inliers > self.max_features:
             fail(_P + "min_inliers", f"<= max_features ({self.max_features})", self.min_inliers)
@@ -148,15 +201,22 @@ class AnchoredConfig:
             "raymarch_max_gap_px",
             "klt_min_eig",
             "surface_depth_span",
+            "motion_max_gap_s",
+            "map_min_baseline",
+            "reloc_reproj_px",
+            "min_parallax_deg",
+            "candidate_max_px",
         ):
             check_positive(_P + name, getattr(self, name))
-        for name in ("feature_min_eig", "point_sigma_m"):
+        for name in ("feature_min_eig", "point_sigma_m", "map_min_rotation_deg", "map_search_px"):
             check_positive(_P + name, getattr(self, name), allow_zero=True)
         check_range(_P + "min_isotropy", self.min_isotropy, 0.0, 1.0, hi_open=True)
         check_range(_P + "feature_quality", self.feature_quality, 0.0, 1.0, lo_open=True, hi_open=True)
         check_range(_P + "ransac_confidence", self.ransac_confidence, 0.0, 1.0, lo_open=True, hi_open=True)
         check_range(_P + "keyframe_min_fraction", self.keyframe_min_fraction, 0.0, 1.0, hi_open=True)
         check_range(_P + "min_inlier_fraction", self.min_inlier_fraction, 0.0, 1.0, hi_open=True)
+        check_range(_P + "reloc_ratio", self.reloc_ratio, 0.0, 1.0, lo_open=True)
+        check_range(_P + "reloc_min_inlier_ratio", self.reloc_min_inlier_ratio, 0.0, 1.0)
         if not self.max_depth_m > self.min_depth_m:
             fail(_P + "max_depth_m", f"> min_depth_m ({self.min_depth_m})", self.max_depth_m)
         check_range(_P + "search_depth_factor", self.search_depth_factor, 1.0, lo_open=True)

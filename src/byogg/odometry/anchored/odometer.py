@@ -3,7 +3,8 @@
 Per frame:
 
 1. grey conversion (once);
-2. pyramidal Lucas-Kanade of the tracked points from the last well-tracked frame, then
+2. pyramidal Lucas-Kanade of the tracked points (and of the candidates, corners waiting for a 3D
+   point, :mod:`~byogg.odometry.anchored.candidates`) from the last well-tracked frame, then
    backward, keeping points whose forward-backward error is below ``fb_max_px``
    (:func:`~byogg.odometry.anchored.tracking.track_klt`);
 3. pose by PnP-RANSAC (last good pose as the initial guess) on the points' 3D world positions,
@@ -11,15 +12,21 @@ Per frame:
 4. guided re-tracking: the points that KLT lost or that disagree with that pose are tracked
    again from where the pose puts them (few pyramid levels), then LM again on all inliers;
 5. acceptance: enough inliers, a clear share of the followed tracks agreeing with the pose, inlier
-   reprojection RMSE small, no implausible jump; else the frame is reported with
-   ``tracking_ok=False`` and the last good pose, and the next frame is tracked again from the
-   last good frame (this is how the odometer recovers after a blank, noisy or blurred frame);
-6. keyframes: new corners anchored on D0 when the tracks thin out
-   (:mod:`~byogg.odometry.anchored.keyframes`).
+   reprojection RMSE small, no implausible jump;
+6. if that fails, the same from the constant-velocity prediction at the frame's capture time
+   (:mod:`~byogg.odometry.anchored.motion`: a dropped frame or a fast turn), then re-acquisition
+   against the keyframe map (:mod:`~byogg.odometry.anchored.relocalise`); if all fail, the frame
+   is reported with ``tracking_ok=False`` and the last good pose, and the next frame is tried again
+   the same way (from the last good frame, the prediction, the map);
+7. upkeep: candidates with enough parallax are triangulated into points; a map keyframe is stored
+   when the viewpoint is new; when the tracks thin out, F0's points (and the nearest map
+   keyframe's) are tracked again from their keyframe images, then new corners are anchored: on
+   D0 by ray casting (:mod:`~byogg.odometry.anchored.keyframes`), on the frame's own depth with
+   ``frame_depth``, or kept as candidates.
 
-There is no motion prediction by default: at 30 fps the frame-to-frame motion at the end of an
-approach is dominated by tremor, and a constant-velocity prediction is further from the truth
-than the last position (``predict_motion`` remains available). Guided re-tracking recovers
+There is no motion prediction on the first try by default: at 30 fps the frame-to-frame motion at
+the end of an approach is dominated by tremor, and a constant-velocity prediction is further from
+the truth than the last position (``predict_motion`` puts it first). Guided re-tracking recovers
 points whose KLT slipped by a period of a repetitive texture or could not follow a soft one at
 the coarse pyramid levels; it runs only after a pose has been found, and is checked against it.
 """
@@ -36,9 +43,12 @@ from numpy.typing import NDArray
 
 from byogg.errors import InputError, ShapeError
 from byogg.geometry.camera import Intrinsics
+from byogg.odometry.anchored.candidates import Candidates
 from byogg.odometry.anchored.config import AnchoredConfig
-from byogg.odometry.anchored.keyframes import needs_keyframe, new_anchored_features
+from byogg.odometry.anchored.keyframes import anchor_new, anchor_on_depth, needs_keyframe, new_corners
+from byogg.odometry.anchored.motion import ConstantVelocity
 from byogg.odometry.anchored.pose import in_view, project, ransac_pose, refine_pose, residual_px, tolerance_px
+from byogg.odometry.anchored.relocalise import KeyframeMap, Relocalisation
 from byogg.odometry.anchored.surface import D0Surface
 from byogg.odometry.anchored.tracking import detect_corners, mask_border, track_klt
 from byogg.types import DepthMap, OdometryResult, RgbFrame
@@ -57,7 +67,8 @@ class AnchoredStats:
     Attributes:
         index: frame index.
         tracking_ok: whether the pose was accepted.
-        reason: ``"ok"``, ``"start"``, ``"too_few_tracks"``, ``"pnp_failed"``, ``"too_few_inliers"``,
+        reason: ``"ok"``, ``"ok_motion"`` (tracked from the constant-velocity prediction),
+            ``"relocalised"`` (found by ORB matches to the keyframe map), ``"start"``, ``"too_few_tracks"``, ``"pnp_failed"``, ``"too_few_inliers"``,
             ``"weak_consensus"``, ``"reprojection"`` or ``"jump"``.
         n_tracked: points that survived the first KLT pass and the forward-backward check.
         n_inliers: PnP inliers (the points kept for the next frame when ``tracking_ok``).
@@ -70,6 +81,9 @@ class AnchoredStats:
         n_support: first-pass tracks that agree with the RANSAC pose.
         n_followed: tracks followed by KLT (either pass) that the pose puts inside the image
             (the denominator of the ``min_inlier_fraction`` test).
+        n_map_keyframes: keyframes in the relocalisation map.
+        n_promoted: candidates triangulated at this frame (they are among the inliers of the next).
+        n_candidates: corners without depth being tracked until they can be triangulated.
     """
 
     index: int
@@ -84,6 +98,9 @@ class AnchoredStats:
     n_retracked: int = 0
     n_support: int = 0
     n_followed: int = 0
+    n_map_keyframes: int = 0
+    n_promoted: int = 0
+    n_candidates: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,6 +113,35 @@ class _Matches:
     n_support: int
     n_retracked: int
     n_followed: int
+
+
+@dataclass(frozen=True, slots=True)
+class _Failure:
+    """Why a try gave no pose, with the counts it got to."""
+
+    reason: str
+    n_tracked: int
+    n_inl: int = 0
+    rmse: float = math.nan
+    n_support: int = 0
+    n_followed: int = 0
+
+
+@dataclass(frozen=True, slots=True, kw_only=False)
+class _Tracked:
+    """An accepted pose and the tracks that carry on: pixels (K, 2), world points (K, 3), point ids (K,)."""
+
+    T: F64
+    pts: NDArray[np.float32]
+    X: F64
+    ids: NDArray[np.int64]
+    n_tracked: int
+    rmse: float
+    n_retracked: int
+    n_support: int
+    n_followed: int
+    cand_uv: NDArray[np.float32]  # (C, 2) the candidates' pixels in this frame
+    cand_ok: NDArray[np.bool_]  # (C,) followed by KLT
 
 
 class AnchoredOdometry:
@@ -119,9 +165,13 @@ class AnchoredOdometry:
         self._gray_prev: NDArray[np.uint8] | None = None
         self._pts_prev = np.zeros((0, 2), np.float32)
         self._X_world = np.zeros((0, 3))
-        self._from_f0 = np.zeros(0, bool)
+        self._ids = np.zeros(0, np.int64)  # point ids: 0 .. n_f0 - 1 anchored at F0, then one per new point
+        self._n_f0 = 0
+        self._next_id = 0
         self._T_world_cam = np.eye(4)
-        self._T_world_cam_before: F64 | None = None  # pose of the good frame before the last good one
+        self._motion = ConstantVelocity(self.config.motion_max_gap_s)
+        self._cand = Candidates.empty()
+        self._map = KeyframeMap(self.config)
         self._frames_since_good = 0
         self._n_after_keyframe = 0
         self._n_keyframes = 0
@@ -167,8 +217,12 @@ class AnchoredOdometry:
         self._gray_prev = gray
         self._pts_prev = np.ascontiguousarray(pts, dtype=np.float32)
         self._X_world = X
-        self._from_f0 = np.ones(len(X), bool)
+        self._ids = np.arange(len(X), dtype=np.int64)
+        self._n_f0 = self._next_id = len(X)
         self._n_after_keyframe = len(X)
+        self._motion.reset(np.eye(4), frame0.timestamp_s)
+        if cfg.relocalise:
+            self._map.add(frame0.index, gray, self._pts_prev, X, self._ids, np.eye(4))
         self._started = True
         log.debug("anchored: F0 with %d anchored corners", len(X))
         n = len(X)
@@ -182,6 +236,7 @@ class AnchoredOdometry:
             n_from_f0=n,
             n_added=n,
             n_keyframes=0,
+            n_map_keyframes=len(self._map.keyframes),
         )
         return OdometryResult(
             T_world_cam=np.eye(4),
@@ -209,72 +264,20 @@ class AnchoredOdometry:
         cfg = self.config
         gray = cv2.cvtColor(frame.image_rgb_u8, cv2.COLOR_RGB2GRAY)
         self._frames_since_good += 1
-        if len(self._pts_prev) < cfg.min_inliers:
-            return self._fail(frame, "too_few_tracks", 0)
-
-        # 1. KLT forward (from the last good position or a constant-velocity prediction) and backward.
-        T_guess, init = self._motion_guess(K)
-        assert self._gray_prev is not None
-        p1, good = track_klt(self._gray_prev, gray, self._pts_prev, init, cfg.pyramid_levels, K, cfg)
-        n_tracked = int(good.sum())
-        if n_tracked < cfg.min_inliers:
-            return self._fail(frame, "too_few_tracks", n_tracked)
-
-        # 2. Pose: PnP-RANSAC from the guess, LM on the inliers.
-        sel = np.flatnonzero(good)
-        T_new, reason = ransac_pose(self._X_world[sel], p1[sel], T_guess, K, cfg)
-        if T_new is None:
-            return self._fail(frame, reason, n_tracked)
-
-        # 3.-4. Guided re-tracking, then LM again on all inliers.
-        m = self._match(gray, T_new, p1, good)
-        counts = {"n_support": m.n_support, "n_followed": m.n_followed}
-        n_inl = int(m.inlier.sum())
-        if n_inl < cfg.min_inliers:
-            return self._fail(frame, "too_few_inliers", n_tracked, n_inl, **counts)
-        T_new = refine_pose(self._X_world[m.inlier], m.p1[m.inlier], T_new, K)
-        err = residual_px(T_new, self._X_world, m.p1, K)
-        tol = tolerance_px(T_new, self._X_world, K, cfg)
-        inlier = m.good & (err < tol)
-        n_inl = int(inlier.sum())
-        if n_inl < cfg.min_inliers:
-            return self._fail(frame, "too_few_inliers", n_tracked, n_inl, **counts)
-        if n_inl < cfg.min_inlier_fraction * m.n_followed:
-            # The pose explains only a small share of the points it puts in view, even after guided
-            # re-tracking: a wrong consensus (a repetitive texture's wrong period, a mismatched cluster).
-            return self._fail(frame, "weak_consensus", n_tracked, n_inl, **counts)
-        # RMSE in units of the base tolerance (each residual scaled by ransac_reproj_px / its tolerance).
-        rmse = float(np.sqrt(np.mean((err[inlier] * (cfg.ransac_reproj_px / tol[inlier])) ** 2)))
-        if rmse > cfg.max_rmse_px:
-            return self._fail(frame, "reprojection", n_tracked, n_inl, rmse, **counts)
-        step = float(np.linalg.norm(T_new[:3, 3] - self._T_world_cam[:3, 3]))
-        if step > cfg.max_step_m * self._frames_since_good:
-            return self._fail(frame, "jump", n_tracked, n_inl, rmse, **counts)
-
-        # 5. Accept: keep the inliers as the tracks of the next frame; 6. top up at a keyframe.
-        self._accept(gray, T_new, m.p1, inlier)
-        n_now = len(self._pts_prev)
-        n_added = self._keyframe(gray) if needs_keyframe(n_now, self._n_after_keyframe, cfg) else 0
-        self.last_stats = AnchoredStats(
-            index=frame.index,
-            tracking_ok=True,
-            reason="ok",
-            n_tracked=n_tracked,
-            n_inliers=n_inl,
-            reproj_rmse_px=rmse,
-            n_from_f0=int(self._from_f0[:n_now].sum()),
-            n_added=n_added,
-            n_keyframes=self._n_keyframes,
-            n_retracked=m.n_retracked,
-            **counts,
-        )
-        return OdometryResult(
-            T_world_cam=T_new.copy(),
-            tracking_ok=True,
-            timestamp_s=frame.timestamp_s,
-            index=frame.index,
-            n_tracked=n_inl,
-        )
+        failure = _Failure("too_few_tracks", 0)
+        for n_try, (T_guess, init) in enumerate(self._guesses(frame.timestamp_s, K)):
+            out = self._track(gray, T_guess, init, K)
+            if isinstance(out, _Tracked):
+                return self._accept(frame, gray, out, "ok" if n_try == 0 else "ok_motion")
+            if n_try == 0:
+                failure = out
+        if cfg.relocalise:
+            found = self._map.relocalise(gray, K)
+            if found is not None:
+                out = self._checked_relocalisation(found, failure.n_tracked)
+                if isinstance(out, _Tracked):
+                    return self._accept(frame, gray, out, "relocalised")
+        return self._fail(frame, failure)
 
     # -- internals ---------------------------------------------------------------------------
 
@@ -291,20 +294,96 @@ class AnchoredOdometry:
             )
         return K
 
-    def _motion_guess(self, K: Intrinsics) -> tuple[F64, F64 | None]:
-        """The pose to start from and the tracks' predicted pixels (N, 2) (None: their last position).
+    def _guesses(self, t_s: float, K: Intrinsics) -> list[tuple[F64, F64 | None]]:
+        """The tries of this frame: (pose to start from, the tracks' predicted pixels (N, 2) or None).
 
-        With ``predict_motion``, the constant-velocity prediction from the last two good frames when
-        they are consecutive; otherwise the last good pose.
+        The last good pose with the tracks where they were, and the constant-velocity prediction
+        at the frame's time with the tracks where it puts them; ``predict_motion`` puts the
+        prediction first, ``retry_with_motion`` adds the other one as a second try.
         """
-        if (
-            self.config.predict_motion
-            and self._frames_since_good == 1
-            and self._T_world_cam_before is not None
-        ):
-            T_guess = self._T_world_cam @ (np.linalg.inv(self._T_world_cam_before) @ self._T_world_cam)
-            return T_guess, project(T_guess, self._X_world, K)
-        return self._T_world_cam, None
+        cfg = self.config
+        if len(self._pts_prev) < cfg.min_inliers:
+            return []
+        still: tuple[F64, F64 | None] = (self._T_world_cam, None)
+        T_pred = self._motion.predict(t_s) if (cfg.predict_motion or cfg.retry_with_motion) else None
+        if T_pred is None:
+            return [still]
+        moving = (T_pred, project(T_pred, self._X_world, K))
+        tries = [moving, still] if cfg.predict_motion else [still, moving]
+        return tries if cfg.retry_with_motion else tries[:1]
+
+    def _track(self, gray: NDArray[np.uint8], T_guess: F64, init: F64 | None, K: Intrinsics) -> _Tracked | _Failure:
+        """One try: KLT from the last good frame, PnP-RANSAC, guided re-tracking, LM and the gates."""
+        cfg = self.config
+        assert self._gray_prev is not None
+        n = len(self._pts_prev)
+        p0 = np.concatenate([self._pts_prev, self._cand.uv]) if len(self._cand) else self._pts_prev
+        if init is not None and len(self._cand):
+            init = np.concatenate([init, np.full((len(self._cand), 2), np.nan)])
+        p1, good = track_klt(self._gray_prev, gray, p0, init, cfg.pyramid_levels, K, cfg)
+        cand_uv, cand_ok = p1[n:], good[n:]
+        p1, good = p1[:n], good[:n]
+        n_tracked = int(good.sum())
+        if n_tracked < cfg.min_inliers:
+            return _Failure("too_few_tracks", n_tracked)
+        sel = np.flatnonzero(good)
+        T_new, reason = ransac_pose(self._X_world[sel], p1[sel], T_guess, K, cfg)
+        if T_new is None:
+            return _Failure(reason, n_tracked)
+        m = self._match(gray, T_new, p1, good)
+        counts = {"n_support": m.n_support, "n_followed": m.n_followed}
+        n_inl = int(m.inlier.sum())
+        if n_inl < cfg.min_inliers:
+            return _Failure("too_few_inliers", n_tracked, n_inl, **counts)
+        T_new = refine_pose(self._X_world[m.inlier], m.p1[m.inlier], T_new, K)
+        err = residual_px(T_new, self._X_world, m.p1, K)
+        tol = tolerance_px(T_new, self._X_world, K, cfg)
+        inlier = m.good & (err < tol)
+        n_inl = int(inlier.sum())
+        if n_inl < cfg.min_inliers:
+            return _Failure("too_few_inliers", n_tracked, n_inl, **counts)
+        if n_inl < cfg.min_inlier_fraction * m.n_followed:
+            # The pose explains only a small share of the points it puts in view, even after guided
+            # re-tracking: a wrong consensus (a repetitive texture's wrong period, a mismatched cluster).
+            return _Failure("weak_consensus", n_tracked, n_inl, **counts)
+        # RMSE in units of the base tolerance (each residual scaled by ransac_reproj_px / its tolerance).
+        rmse = float(np.sqrt(np.mean((err[inlier] * (cfg.ransac_reproj_px / tol[inlier])) ** 2)))
+        if rmse > cfg.max_rmse_px:
+            return _Failure("reprojection", n_tracked, n_inl, rmse, **counts)
+        if self._jumped(T_new):
+            return _Failure("jump", n_tracked, n_inl, rmse, **counts)
+        return _Tracked(
+            T_new, m.p1[inlier], self._X_world[inlier], self._ids[inlier], n_tracked, rmse, m.n_retracked,
+            **counts, cand_uv=cand_uv, cand_ok=cand_ok,
+        )
+
+    def _jumped(self, T_new: F64) -> bool:
+        """Whether ``T_new`` is further from the last good pose than ``max_step_m`` per frame since."""
+        step = float(np.linalg.norm(T_new[:3, 3] - self._T_world_cam[:3, 3]))
+        return step > self.config.max_step_m * self._frames_since_good
+
+    def _checked_relocalisation(self, found: Relocalisation, n_tracked: int) -> _Tracked | _Failure:
+        """The relocalised pose as a tracked result: LM on the matches within the tracking tolerance, then
+        the tracking's own gates (``reloc_min_inliers`` of them, reprojection RMSE, jump)."""
+        cfg = self.config
+        K = self._intrinsics
+        assert K is not None
+        T = found.T_world_cam
+        inl = residual_px(T, found.X_world, found.uv, K) < tolerance_px(T, found.X_world, K, cfg)
+        n = int(inl.sum())
+        if n < cfg.reloc_min_inliers:
+            return _Failure("too_few_inliers", n_tracked, n)
+        uv, X, ids = found.uv[inl], found.X_world[inl], found.ids[inl]
+        T = refine_pose(X, uv, T, K)
+        err = residual_px(T, X, uv, K)
+        tol = tolerance_px(T, X, K, cfg)
+        rmse = float(np.sqrt(np.mean((err * (cfg.ransac_reproj_px / tol)) ** 2)))  # as in _track
+        if rmse > cfg.max_rmse_px:
+            return _Failure("reprojection", n_tracked, n, rmse)
+        if self._jumped(T):
+            return _Failure("jump", n_tracked, n, rmse)
+        c = len(self._cand)  # the candidates are not followed across a loss
+        return _Tracked(T, uv, X, ids, n, rmse, 0, n, n, np.zeros((c, 2), np.float32), np.zeros(c, bool))
 
     def _match(
         self, gray: NDArray[np.uint8], T_new: F64, p1: NDArray[np.float32], good: NDArray[np.bool_]
@@ -339,57 +418,134 @@ class AnchoredOdometry:
         n_followed = int((good & visible).sum())
         return _Matches(p1, good, inlier, n_support, n_retracked, n_followed)
 
-    def _accept(
-        self, gray: NDArray[np.uint8], T_new: F64, p1: NDArray[np.float32], inlier: NDArray[np.bool_]
-    ) -> None:
-        """Make ``T_new`` the last good pose and the inliers the tracks of the next frame."""
-        # The velocity is known only between two consecutive good frames.
-        self._T_world_cam_before = self._T_world_cam if self._frames_since_good == 1 else None
-        self._T_world_cam = T_new
+    def _accept(self, frame: RgbFrame, gray: NDArray[np.uint8], tr: _Tracked, reason: str) -> OdometryResult:
+        """Make ``tr`` the last good pose, its inliers the next frame's tracks; map and keyframe upkeep."""
+        cfg = self.config
+        if reason == "relocalised":
+            self._motion.reset(tr.T, frame.timestamp_s)  # the velocity before the loss is stale
+        else:
+            self._motion.accept(tr.T, frame.timestamp_s)
+        self._T_world_cam = tr.T
         self._frames_since_good = 0
         self._gray_prev = gray
-        self._pts_prev = np.ascontiguousarray(p1[inlier], dtype=np.float32)
-        self._X_world = self._X_world[inlier]
-        self._from_f0 = self._from_f0[inlier]
-
-    def _keyframe(self, gray: NDArray[np.uint8]) -> int:
-        """Top up the tracks with new corners anchored to D0; returns how many were added."""
-        assert self._surface is not None
-        pts, X, n_detected = new_anchored_features(
-            gray, self._pts_prev, self._X_world, self._T_world_cam, self._surface
+        self._pts_prev = np.ascontiguousarray(tr.pts, dtype=np.float32)
+        self._X_world = tr.X
+        self._ids = tr.ids
+        n_promoted = self._promote(tr)
+        n_now = len(self._pts_prev)
+        if cfg.relocalise and self._map.wants(tr.T):
+            self._map.add(frame.index, gray, self._pts_prev, self._X_world, self._ids, tr.T)
+        n_added = (
+            self._keyframe(gray, self._frame_depth(frame)) if needs_keyframe(n_now, self._n_after_keyframe, cfg) else 0
         )
-        if len(pts):
-            self._pts_prev = np.concatenate([self._pts_prev, pts]).astype(np.float32)
+        self.last_stats = AnchoredStats(
+            index=frame.index,
+            tracking_ok=True,
+            reason=reason,
+            n_tracked=tr.n_tracked,
+            n_inliers=n_now,
+            reproj_rmse_px=tr.rmse,
+            n_from_f0=int((self._ids[:n_now] < self._n_f0).sum()),
+            n_added=n_added,
+            n_keyframes=self._n_keyframes,
+            n_retracked=tr.n_retracked,
+            n_support=tr.n_support,
+            n_followed=tr.n_followed,
+            n_map_keyframes=len(self._map.keyframes),
+            n_promoted=n_promoted,
+            n_candidates=len(self._cand),
+        )
+        return OdometryResult(
+            T_world_cam=tr.T.copy(),
+            tracking_ok=True,
+            timestamp_s=frame.timestamp_s,
+            index=frame.index,
+            n_tracked=n_now,
+        )
+
+    def _promote(self, tr: _Tracked) -> int:
+        """Advance the candidates to the accepted frame; the triangulated ones join the tracks."""
+        K = self._intrinsics
+        assert K is not None
+        uv, X = self._cand.update(tr.cand_uv, tr.cand_ok, tr.T, K, self.config)
+        if len(uv):
+            self._pts_prev = np.concatenate([self._pts_prev, uv]).astype(np.float32)
             self._X_world = np.concatenate([self._X_world, X])
-            self._from_f0 = np.concatenate([self._from_f0, np.zeros(len(pts), bool)])
-            log.debug("anchored: keyframe, %d/%d new corners anchored", len(pts), n_detected)
+            self._ids = np.concatenate([self._ids, self._next_id + np.arange(len(uv), dtype=np.int64)])
+            self._next_id += len(uv)
+        return len(uv)
+
+    def _frame_depth(self, frame: RgbFrame) -> NDArray[np.float32] | None:
+        """The frame's own depth when ``frame_depth`` is on and the frame has one, else None."""
+        if not self.config.frame_depth or frame.depth_sensor_m is None:
+            return None
+        return frame.depth_sensor_m
+
+    def _keyframe(self, gray: NDArray[np.uint8], depth_m: NDArray[np.float32] | None = None) -> int:
+        """Top up the tracks with new corners: map points seen again, else anchored on D0 (or on the
+        frame's own depth ``depth_m`` (H, W) when given); returns how many."""
+        cfg = self.config
+        K = self._intrinsics
+        assert self._surface is not None and K is not None
+        n_seen = 0
+        if cfg.relocalise and cfg.reobserve_levels >= 0:
+            for kf in sorted({0, self._map.nearest(self._T_world_cam)}):
+                uv, pid = self._map.reobserve(gray, self._T_world_cam, K, self._ids, kf)
+                if len(pid):
+                    self._pts_prev = np.concatenate([self._pts_prev, uv]).astype(np.float32)
+                    self._X_world = np.concatenate([self._X_world, self._map.points(pid)])
+                    self._ids = np.concatenate([self._ids, pid])
+                    n_seen += len(pid)
+        taken = np.concatenate([self._pts_prev, self._cand.uv]) if len(self._cand) else self._pts_prev
+        new = new_corners(gray, taken, cfg, cfg.max_features - len(self._pts_prev))
+        n_detected = len(new)
+        ids = np.full(n_detected, -1, np.int64)
+        X = np.full((n_detected, 3), np.nan)
+        if n_detected and cfg.relocalise and cfg.map_search_px > 0:
+            q, pid = self._map.match_projected(gray, new, self._T_world_cam, K, self._ids)
+            ids[q] = pid
+            X[q] = self._map.points(pid)
+        fresh = np.flatnonzero(ids < 0)
+        if fresh.size:
+            if depth_m is not None:
+                ok, Xf = anchor_on_depth(new[fresh], depth_m, self._T_world_cam, K, cfg)
+            else:
+                ok, Xf = anchor_new(new[fresh], self._X_world, self._T_world_cam, self._surface)
+            if cfg.max_candidates > 0 and depth_m is None:
+                self._cand.add(new[fresh[~ok]], self._T_world_cam, K, cfg.max_candidates)
+            fresh = fresh[ok]
+            X[fresh] = Xf[ok]
+            ids[fresh] = self._next_id + np.arange(fresh.size)
+            self._next_id += int(fresh.size)
+        keep = ids >= 0
+        n_new = int(keep.sum()) + n_seen
+        if keep.any():
+            self._pts_prev = np.concatenate([self._pts_prev, new[keep]]).astype(np.float32)
+            self._X_world = np.concatenate([self._X_world, X[keep]])
+            self._ids = np.concatenate([self._ids, ids[keep]])
+            log.debug(
+                "anchored: keyframe, %d/%d new corners (%d map points seen again)",
+                int(keep.sum()), n_detected, int(keep.sum()) - int(fresh.size),
+            )
         self._n_after_keyframe = len(self._pts_prev)
         self._n_keyframes += 1
-        return len(pts)
+        return n_new
 
-    def _fail(
-        self,
-        frame: RgbFrame,
-        reason: str,
-        n_tracked: int,
-        n_inl: int = 0,
-        rmse: float = math.nan,
-        n_support: int = 0,
-        n_followed: int = 0,
-    ) -> OdometryResult:
-        log.debug("anchored: frame %d not tracked (%s)", frame.index, reason)
+    def _fail(self, frame: RgbFrame, f: _Failure) -> OdometryResult:
+        log.debug("anchored: frame %d not tracked (%s)", frame.index, f.reason)
         self.last_stats = AnchoredStats(
             index=frame.index,
             tracking_ok=False,
-            reason=reason,
-            n_tracked=n_tracked,
-            n_inliers=n_inl,
-            reproj_rmse_px=rmse,
+            reason=f.reason,
+            n_tracked=f.n_tracked,
+            n_inliers=f.n_inl,
+            reproj_rmse_px=f.rmse,
             n_from_f0=0,
             n_added=0,
             n_keyframes=self._n_keyframes,
-            n_support=n_support,
-            n_followed=n_followed,
+            n_support=f.n_support,
+            n_followed=f.n_followed,
+            n_map_keyframes=len(self._map.keyframes),
         )
         return OdometryResult(
             T_world_cam=self._T_world_cam.copy(),

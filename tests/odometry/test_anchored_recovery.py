@@ -1,0 +1,141 @@
+"""``anchored`` after a loss: the motion prior in capture time, re-acquisition against the keyframe map,
+candidates triangulated where D0 has no depth, and each frame's own depth (``frame_depth``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from byogg.geometry.se3 import make_T, rot_y, rot_z, se3_exp
+from byogg.odometry import AnchoredConfig, AnchoredOdometry
+from byogg.odometry.anchored.candidates import triangulate_midpoint
+from byogg.odometry.anchored.motion import ConstantVelocity
+from byogg.odometry.anchored.relocalise import _best_unique
+from byogg.types import DepthMap, RgbFrame
+
+
+def _run(vo, frames, depth0):
+    out = [vo.start(frames[0], depth0)]
+    stats = [vo.last_stats]
+    for f in frames[1:]:
+        out.append(vo.update(f))
+        stats.append(vo.last_stats)
+    return out, stats
+
+
+def _err(results, poses):
+    return np.array([np.linalg.norm(r.position_m - T[:3, 3]) for r, T in zip(results, poses, strict=True)])
+
+
+def test_constant_velocity_extrapolates_in_time():
+    cv = ConstantVelocity(max_gap_s=0.5)
+    assert cv.predict(0.1) is None
+    cv.reset(np.eye(4), 0.0)
+    step = se3_exp([0.01, 0.0, 0.02, 0.0, 0.03, 0.0])
+    cv.accept(step, 1 / 30)
+    np.testing.assert_allclose(cv.predict(3 / 30), step @ step @ step, atol=1e-12)  # a dropped frame: two steps
+    assert cv.predict(1 / 30 + 0.6) is None  # too far to extrapolate
+    cv.accept(step, 1.0)  # long after the last pose: the velocity is forgotten
+    assert cv.twist_per_s is None and cv.predict(1.03) is None
+
+
+def test_triangulate_midpoint():
+    X = np.array([[0.1, -0.05, 0.8], [0.0, 0.0, 2.0]])
+    c_a, c_b = np.zeros((2, 3)), np.tile([0.05, 0.0, 0.0], (2, 1))
+    d_a = X / np.linalg.norm(X, axis=1, keepdims=True)
+    d_b = (X - c_b) / np.linalg.norm(X - c_b, axis=1, keepdims=True)
+    Xt, s, t = triangulate_midpoint(c_a, d_a, c_b, d_b)
+    np.testing.assert_allclose(Xt, X, atol=1e-12)
+    assert (s > 0).all() and (t > 0).all()
+    _, s, _ = triangulate_midpoint(c_a[:1], d_a[:1], c_a[:1], d_a[:1])
+    assert np.isnan(s).all()  # parallel rays
+
+
+def test_best_unique_ratio_test_across_points():
+    # query 0: point 7 (10) well ahead of point 8 (40): kept; query 1: points 7 (12) and 9 (13): ambiguous;
+    # query 2: point 8 through two keyframes' descriptors (20, 22): one point, not ambiguous; query 3: too far.
+    q = np.array([0, 0, 1, 1, 2, 2, 3])
+    pid = np.array([7, 8, 7, 9, 8, 8, 5])
+    dist = np.array([10, 40, 12, 13, 20, 22, 90])
+    bq, bp = _best_unique(q, pid, dist, 0.8)
+    assert dict(zip(bq.tolist(), bp.tolist(), strict=True)) == {0: 7, 2: 8}  # 1 ambiguous, 3 too far
+
+
+def _rolled(seq_factory, roll_deg: float):
+    """Blank frames 6-9 while the camera turns ``roll_deg`` about its optical axis, then the turned view."""
+    from byogg.sim.analytic import make_demo_scene, render_sequence
+
+    K = seq_factory(320, seed=5, n_frames=2).intrinsics
+    demo = make_demo_scene(np.random.default_rng(5))
+    poses = [
+        make_T(R=rot_z(np.deg2rad(roll_deg * min(max(0, k - 5) / 5, 1.0))), t=[0.001 * k, 0.0, 0.002 * k])
+        for k in range(20)
+    ]
+    out = render_sequence(demo.scene, K, poses)
+    frames = [
+        RgbFrame(image_rgb_u8=np.full_like(rgb, 128) if 5 < k < 10 else rgb, intrinsics=K, timestamp_s=k / 30, index=k)
+        for k, (rgb, _, _) in enumerate(out)
+    ]
+    return frames, poses, DepthMap.from_raw(out[0][1], K)
+
+
+@pytest.mark.parametrize("roll_deg", [20.0, 45.0])
+def test_reacquires_against_the_map_after_a_turn_in_a_gap(sequence_factory, roll_deg):
+    """KLT cannot follow a turn about the optical axis made during blank frames; the keyframe map can."""
+    frames, poses, depth0 = _rolled(sequence_factory, roll_deg)
+    cfg = AnchoredConfig(reloc_min_inliers=15)  # 320x240: fewer points than the 640x480 defaults expect
+    res, stats = _run(AnchoredOdometry(cfg), frames, depth0)
+    assert all(not res[k].tracking_ok for k in range(6, 10))
+    assert res[10].tracking_ok and stats[10].reason == "relocalised"
+    assert all(r.tracking_ok for r in res[10:])
+    err = _err(res, poses)
+    assert err[10:].max() < 0.01
+    # Without the map the odometer never gets back; it keeps the last good pose.
+    off, off_stats = _run(AnchoredOdometry(AnchoredConfig(relocalise=False)), frames, depth0)
+    assert not any(r.tracking_ok for r in off[6:])
+    np.testing.assert_array_equal(off[-1].T_world_cam, off[5].T_world_cam)
+    # Deterministic, relocalisation included.
+    again, _ = _run(AnchoredOdometry(cfg), frames, depth0)
+    for a, b in zip(res, again, strict=True):
+        np.testing.assert_array_equal(a.T_world_cam, b.T_world_cam)
+
+
+def _sideways(seq_factory):
+    """The demo scene seen while the camera slides right and turns; D0 has depth only on the left third."""
+    from byogg.sim.analytic import make_demo_scene, render_sequence
+
+    seq = seq_factory(320, seed=11, n_frames=2)
+    demo = make_demo_scene(np.random.default_rng(11))
+    T0 = np.eye(4)
+    poses = [T0 @ make_T(R=rot_y(np.deg2rad(-0.4 * k)), t=[0.01 * k, 0.0, 0.0]) for k in range(40)]
+    out = render_sequence(demo.scene, seq.intrinsics, poses)
+    K = seq.intrinsics
+    frames = [RgbFrame(image_rgb_u8=rgb, intrinsics=K, timestamp_s=k / 30, index=k, depth_sensor_m=d)
+              for k, (rgb, d, _) in enumerate(out)]
+    d0 = out[0][1].copy()
+    d0[:, K.width_px // 3 :] = 0.0
+    return frames, poses, DepthMap.from_raw(d0, K)
+
+
+def test_candidates_triangulate_where_d0_has_no_depth(sequence_factory):
+    """The camera slides past the part of the wall D0 covers: triangulated candidates carry the pose on."""
+    frames, poses, depth0 = _sideways(sequence_factory)
+    res, stats = _run(AnchoredOdometry(), frames, depth0)
+    assert all(r.tracking_ok for r in res)
+    assert sum(s.n_promoted for s in stats) >= 100 and stats[-1].n_inliers >= 100
+    err = _err(res, poses)
+    assert float(np.sqrt(np.mean(err**2))) < 0.003 and err[-1] < 0.005
+    # Only points on D0: tracking ends once D0's part of the wall has left the view.
+    d0_only, _ = _run(AnchoredOdometry(AnchoredConfig(max_candidates=0)), frames, depth0)
+    assert not d0_only[-1].tracking_ok
+
+
+def test_frame_depth_anchors_on_each_frames_depth(sequence_factory):
+    frames, poses, depth0 = _sideways(sequence_factory)
+    res, stats = _run(AnchoredOdometry(AnchoredConfig(frame_depth=True)), frames, depth0)
+    assert all(r.tracking_ok for r in res)
+    assert stats[-1].n_candidates == 0  # every new corner had a depth
+    assert float(np.sqrt(np.mean(_err(res, poses) ** 2))) < 0.002
+    # Off by default: the same frames (which carry depth) tracked monocularly give other poses.
+    mono, _ = _run(AnchoredOdometry(), frames, depth0)
+    assert not np.allclose(mono[-1].T_world_cam, res[-1].T_world_cam)
