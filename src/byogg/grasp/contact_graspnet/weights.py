@@ -120,7 +120,12 @@ def check_layout(
 
 
 def _refuse_torch(p: Path) -> None:
-    if p.is_file() and (p.name.endswith(_PT_SUFFIXES) or p.read_bytes()[:2] in (b"PK", b"\x80\x02")):
+    """Raise for a PyTorch checkpoint (by name, or a zip / pickle header)."""
+    if not p.is_file():
+        return
+    with open(p, "rb") as fh:
+        head = fh.read(2)
+    if p.name.endswith(_PT_SUFFIXES) or head in (b"PK", b"\x80\x02"):
         raise WeightsError(f"{p} {_PT_REFUSAL}")
 
 
