@@ -45,12 +45,12 @@ def _link(endpoint: str) -> PerceptionLink:
     return link
 
 
-@pytest.mark.parametrize("encoding", ["raw", "png"])
+@pytest.mark.parametrize("encoding", ["raw", "mm", "png"])
 def test_remote_depth_is_the_nodes_depth(endpoint, perception_node, encoding):
     with perception_node(endpoint, grasps=None) as server:
         link = _link(endpoint)
-        remote = RemoteDepthEstimator(RemoteDepthConfig(connect=(endpoint,), image_encoding=encoding,
-                                                        depth_encoding=encoding), link=link)
+        remote = RemoteDepthEstimator(RemoteDepthConfig(connect=(endpoint,), image_encoding="png" if encoding == "png"
+                                                        else "raw", depth_encoding=encoding), link=link)
         d = remote.predict(_frame())
         local = SensorDepth().predict(_frame())
         np.testing.assert_array_equal(d.depth_m, local.depth_m)

@@ -46,7 +46,7 @@ def _grasps(n: int = 5) -> GraspSet:
                     widths_m=rng.uniform(0, 0.08, n), scores=rng.uniform(0, 1, n))
 
 
-@pytest.mark.parametrize("ienc, denc", [("raw", "raw"), ("png", "png"), ("jpeg", "raw")])
+@pytest.mark.parametrize("ienc, denc", [("raw", "raw"), ("raw", "mm"), ("png", "png"), ("jpeg", "raw")])
 def test_depth_request_round_trip(ienc, denc):
     f = _frame()
     back = DepthRequest.from_bytes(DepthRequest(3, f, ienc, denc).to_bytes(), L)
@@ -65,7 +65,7 @@ def test_depth_request_without_sensor_depth():
     assert back.frame.depth_sensor_m is None
 
 
-@pytest.mark.parametrize("enc", ["raw", "png"])
+@pytest.mark.parametrize("enc", ["raw", "mm", "png"])
 def test_depth_reply_round_trip(enc):
     d = DepthMap.from_raw(_frame().depth_sensor_m, K, max_m=1.0)
     back = DepthReply.from_bytes(DepthReply(9, "ok", d, component="sensor", timings_ms={"compute": 2.5},
@@ -86,6 +86,7 @@ def test_grasp_messages_round_trip_and_the_generator_state():
     req = GraspRequest.from_bytes(GraspRequest(4, cloud, rng_state(rng)).to_bytes(), L)
     np.testing.assert_array_equal(req.cloud.points_cam_m, pts)
     np.testing.assert_array_equal(req.cloud.pixels_uv, cloud.pixels_uv)
+    assert req.cloud.pixels_uv.dtype == np.int32
     assert rng_from_state(req.rng).random(4).tolist() == rng.random(4).tolist()  # the same stream goes on
     g = _grasps()
     back = GraspReply.from_bytes(GraspReply(4, "ok", g, rng_state(rng), component="antipodal").to_bytes(), L)

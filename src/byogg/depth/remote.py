@@ -1,7 +1,8 @@
 """The ``remote`` depth estimator: D0 from a perception node's depth estimator (``byogg node perception``).
 
 The frame travels with its intrinsics and its sensor depth (if any): raw, or compressed (``image_encoding``
-``png`` (lossless) or ``jpeg``; ``depth_encoding`` ``png``: millimetre steps, as a depth sensor gives them).
+``png`` (lossless) or ``jpeg``; ``depth_encoding`` ``mm`` or ``png``: millimetre steps, as a depth sensor gives
+them).
 No reply within ``timeout_s`` is no depth (a depth map without a valid pixel, so no grasps either;
 :attr:`RemoteDepthEstimator.status` says so); the rest is :mod:`byogg.net.remote`.
 """
@@ -32,7 +33,8 @@ class RemoteDepthConfig(RemoteConfig):
 
     Attributes:
         image_encoding: ``raw``, ``png`` (lossless) or ``jpeg`` (lossy: a learned depth sees the change).
-        depth_encoding: the sensor depth and D0: ``raw`` (float32) or ``png`` (uint16 millimetres).
+        depth_encoding: the sensor depth and D0: ``raw`` (float32), ``mm`` (uint16 millimetres) or ``png`` (the
+            millimetres compressed); ``mm`` and ``png`` round to the millimetre (exact for a depth sensor's).
         jpeg_quality: 1-100, for ``jpeg``.
     """
 

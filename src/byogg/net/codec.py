@@ -1,5 +1,8 @@
 """Image and depth encodings for messages: raw arrays, PNG (lossless; depth as uint16 millimetres) or JPEG.
 
+Depth: ``raw`` (float32 metres), ``mm`` (uint16 millimetres, uncompressed: half the bytes, as exact as a depth
+sensor's millimetre steps) or ``png`` (the same millimetres, compressed). 0 is "no value" in ``mm`` and ``png``.
+
 A received image is checked before it is decoded: its header's size must be the size the message declares
 (read with Pillow, which parses the header only), so a small file cannot unpack into a huge image.
 """
@@ -18,7 +21,7 @@ from byogg.net.wire import MessageError
 __all__ = ["IMAGE_ENCODINGS", "DEPTH_ENCODINGS", "decode_depth", "decode_image", "encode_depth", "encode_image"]
 
 IMAGE_ENCODINGS = ("raw", "png", "jpeg")
-DEPTH_ENCODINGS = ("raw", "png")  # png: uint16 millimetres, 0 = no value (rounded to the millimetre)
+DEPTH_ENCODINGS = ("raw", "mm", "png")  # mm, png: uint16 millimetres, 0 = no value (rounded to the millimetre)
 _MAX_MM = 65535
 
 
@@ -67,11 +70,13 @@ def decode_image(data: NDArray[np.uint8], encoding: str, size_wh: tuple[int, int
 
 
 def encode_depth(depth_m: NDArray[np.float32], encoding: str) -> NDArray:
-    """(H, W) float32 metres (0 or NaN: no value) as a message's array: itself or a uint16-millimetre PNG."""
+    """(H, W) float32 metres (0 or NaN: no value) as a message's array: itself, uint16 millimetres, or their PNG."""
     if encoding == "raw":
         return np.ascontiguousarray(depth_m, dtype=np.float32)
     d = np.asarray(depth_m, dtype=np.float64)
     mm = np.clip(np.where(np.isfinite(d) & (d > 0), np.round(d * 1000.0), 0.0), 0, _MAX_MM).astype(np.uint16)
+    if encoding == "mm":
+        return mm
     ok, buf = cv2.imencode(".png", mm, [cv2.IMWRITE_PNG_COMPRESSION, 1])
     if not ok:
         raise ValueError("depth: png encoding failed")
@@ -79,7 +84,7 @@ def encode_depth(depth_m: NDArray[np.float32], encoding: str) -> NDArray:
 
 
 def decode_depth(data: NDArray, encoding: str, size_wh: tuple[int, int]) -> NDArray[np.float32]:
-    """The (H, W) float32 depth in metres of a message's array (``png``: millimetres, 0 = no value).
+    """The (H, W) float32 depth in metres of a message's array (``mm``, ``png``: millimetres, 0 = no value).
 
     Raises:
         MessageError: ``invalid``: not a depth of that size in that encoding, or non-finite values.
@@ -89,6 +94,10 @@ def decode_depth(data: NDArray, encoding: str, size_wh: tuple[int, int]) -> NDAr
         if data.dtype != np.float32 or data.shape != (h, w):
             raise MessageError("invalid", f"depth: expected float32 ({h}, {w}), got {data.dtype} {data.shape}")
         return data
+    if encoding == "mm":
+        if data.dtype != np.uint16 or data.shape != (h, w):
+            raise MessageError("invalid", f"depth: expected uint16 ({h}, {w}) millimetres, got {data.dtype} {data.shape}")
+        return data.astype(np.float32) / 1000.0
     if data.dtype != np.uint8 or data.ndim != 1:
         raise MessageError("invalid", f"depth: expected the bytes of a png file, got {data.dtype} {data.shape}")
     _check_header(data, "PNG", size_wh, ("I;16", "I;16B", "I"), "depth")

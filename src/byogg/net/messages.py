@@ -175,12 +175,21 @@ def _read_intrinsics(r: FieldReader, limits: Limits) -> Intrinsics:
         raise _invalid(r.where, exc) from None
 
 
+_DEPTH_ARRAY = {"raw": ("<f4", 2), "mm": ("<u2", 2), "png": ("|u1", 1)}
+
+
+def _depth_array(r: FieldReader, encoding: str) -> Any:
+    dtype, ndim = _DEPTH_ARRAY[encoding]
+    return r.array("depth", dtype, (None,) * ndim)
+
+
 @dataclass(frozen=True)
 class DepthRequest:
     """D0 asked for ``frame`` (its image, intrinsics and sensor depth, if any).
 
-    ``image_encoding`` (``raw``, ``png``, ``jpeg``) and ``depth_encoding`` (``raw``, ``png``: millimetres) say how
-    they travel; ``jpeg`` changes the image (a learned depth sees the change; the ``sensor`` depth does not)."""
+    ``image_encoding`` (``raw``, ``png``, ``jpeg``) and ``depth_encoding`` (``raw``; ``mm``, ``png``: millimetres)
+    say how they travel (:mod:`byogg.net.codec`); ``jpeg`` changes the image (a learned depth sees the change; the
+    ``sensor`` depth does not). The reply's D0 travels in ``depth_encoding`` too."""
 
     request_id: int
     frame: RgbFrame
@@ -207,8 +216,7 @@ class DepthRequest:
         image = decode_image(r.array("image", "|u1", (None,) * (3 if ienc == "raw" else 1)), ienc, K.size_wh)
         depth = None
         if denc != "none":
-            raw = r.array("depth", "<f4" if denc == "raw" else "|u1", (None, None) if denc == "raw" else (None,))
-            depth = decode_depth(raw, denc, K.size_wh)
+            depth = decode_depth(_depth_array(r, denc), denc, K.size_wh)
         try:
             frame = RgbFrame(image_rgb_u8=image, intrinsics=K, timestamp_s=r.float("timestamp_s"),
                              index=r.int("index", lo=-_MAX_ID, hi=_MAX_ID), depth_sensor_m=depth)
@@ -239,8 +247,8 @@ class DepthReply:
             fields["intrinsics"] = _intrinsics_fields(self.depth.intrinsics)
             d = np.where(self.depth.valid_mask, self.depth.depth_m, 0.0).astype(np.float32)
             arrays["depth"] = encode_depth(d, self.encoding)
-            if self.encoding == "raw":
-                arrays["valid"] = self.depth.valid_mask
+            if self.encoding == "raw":  # the mask, a bit a pixel
+                arrays["valid"] = np.packbits(self.depth.valid_mask.reshape(-1))
         return encode(Kind.DEPTH_REPLY, fields, arrays)
 
     @classmethod
@@ -254,9 +262,10 @@ class DepthReply:
             h, w = K.height_px, K.width_px
             if enc == "raw":
                 d = decode_depth(r.array("depth", "<f4", (h, w), finite=True), "raw", K.size_wh)
-                valid = r.array("valid", "|b1", (h, w))
+                bits = r.array("valid", "|u1", ((h * w + 7) // 8,))
+                valid = np.unpackbits(bits, count=h * w).reshape(h, w).astype(bool)
             else:
-                d = decode_depth(r.array("depth", "|u1", (None,)), "png", K.size_wh)
+                d = decode_depth(_depth_array(r, enc), enc, K.size_wh)
                 valid = d > 0
             if (d < 0).any():
                 raise MessageError("invalid", "depth_reply.depth: negative values")
@@ -283,8 +292,9 @@ class GraspRequest:
         arrays: dict[str, Any] = {"points": c.points_cam_m}
         if c.colors_u8 is not None:
             arrays["colors"] = c.colors_u8
-        if c.pixels_uv is not None:
-            arrays["pixels"] = c.pixels_uv
+        if c.pixels_uv is not None:  # image coordinates fit 16 bits: half the bytes
+            small = len(c) and c.pixels_uv.min() >= 0 and c.pixels_uv.max() < 2**16
+            arrays["pixels"] = c.pixels_uv.astype(np.uint16) if small else c.pixels_uv
         return encode(Kind.GRASP_REQUEST, {"request_id": self.request_id, "rng": self.rng}, arrays)
 
     @classmethod
@@ -298,8 +308,10 @@ class GraspRequest:
             raise MessageError("invalid", f"grasp_request.points: a point farther than {_MAX_RANGE_M} m")
         rng_from_state(r.get("rng"), "grasp_request.rng")
         try:
+            px = r.env.arrays.get("pixels")
+            px = r.array("pixels", "<u2" if px is not None and px.dtype == np.uint16 else "<i4", (n, 2), optional=True)
             cloud = PointCloud(points_cam_m=pts, colors_u8=r.array("colors", "|u1", (n, 3), optional=True),
-                               pixels_uv=r.array("pixels", "<i4", (n, 2), optional=True))
+                               pixels_uv=None if px is None else px.astype(np.int32))
         except ByoggError as exc:
             raise _invalid("grasp_request", exc) from None
         return cls(request_id=r.int("request_id", lo=0, hi=_MAX_ID), cloud=cloud, rng=dict(r.get("rng")))
