@@ -79,3 +79,14 @@ def test_bad_files_and_configs(tmp_path) -> None:
         FileGraspGenerator(FileGraspsConfig(path=str(tmp_path / "missing")))
     with pytest.raises(ConfigError, match="format"):
         FileGraspsConfig(format="yaml")
+
+
+def test_the_committed_example_file_reads() -> None:
+    """tests/fixtures/cgn_file_grasps.npz: five grasps in the byogg format (also the registry contract's example)."""
+    from pathlib import Path
+
+    from byogg.grasp.base import GRASP
+
+    f = Path(__file__).resolve().parents[2] / "fixtures" / "cgn_file_grasps.npz"
+    g = GRASP.create("file", path=str(f)).generate(CLOUD, rng=RNG)
+    assert len(g) == 5 and g.scores.tolist() == [0.9, 0.8, 0.7, 0.6, 0.5]
