@@ -2,7 +2,8 @@
 
 It runs ``byogg live --camera sim --emg sim --hand sim --trials N --record R --view rerun:R/view.rrd``
 in a fresh process (the study's pipeline, trigger and controller, which ``--trials`` takes: sensor depth), in
-real time at 30 fps, then reads ``R/session.json`` (``loop_ms`` and ``capture_to_command_ms`` as p50/p99, frames
+real time at 30 fps (after timing the sim camera's read, the world's advance and render, at 320x240 and
+640x480), then reads ``R/session.json`` (``loop_ms`` and ``capture_to_command_ms`` as p50/p99, frames
 received / processed / dropped) and ``R/trials.csv`` (GSR); runs ``byogg sim trials`` on the same trials (the
 default study's first N: its first subjects, the palm camera at the live session's 320x240) and compares the
 GSR and each trial's outcome; and replays every recorded attempt with ``byogg run R --config
@@ -27,13 +28,15 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from common import write_result  # noqa: E402
 
 from byogg.eval.trials import read_trials, summary_table  # noqa: E402
 from byogg.io.trials_csv import read_csv_table  # noqa: E402
-from byogg.live.sim import SimWorldConfig, live_study  # noqa: E402
+from byogg.live.sim import SimRig, SimWorldConfig, live_study, sim_components  # noqa: E402
 
 _DECISIONS = ("status", "trigger_frame", "reference_frame", "grasp_frame")
 
@@ -75,6 +78,32 @@ def _study(n_trials: int, env: dict[str, str], work: Path) -> Path:
     return out / "trials.csv"
 
 
+def _render_cost(size_wh: tuple[int, int], n_reads: int = 150) -> dict[str, float]:
+    """``camera.read`` of the sim camera (the world's advance and the render), on a clock moved 1/30 s per read
+    (no wait for the frame slot), the first trial's first seconds; p50/p90 in ms over the reads after ten."""
+    rig = SimRig(SimWorldConfig(trials=1, size_wh=size_wh))
+    cam, emg, hand = sim_components(rig)
+    t = [1000.0]
+    clock = lambda: t[0]  # noqa: E731
+    cam.open(clock)
+    emg.open(clock)
+    hand.connect()
+    reads = []
+    try:
+        for _ in range(n_reads):
+            t[0] += 1.0 / 30.0
+            t0 = time.perf_counter()
+            cam.read(0.5)
+            reads.append(time.perf_counter() - t0)
+            emg.read()
+    finally:
+        hand.close()
+        emg.close()
+        cam.close()
+    p50, p90 = np.percentile(1e3 * np.asarray(reads[10:]), [50, 90])
+    return {"p50_ms": float(p50), "p90_ms": float(p90)}
+
+
 def _rows(path: Path, n_trials: int) -> dict[int, dict[str, str]]:
     header, data = read_csv_table(path)
     rows = {int(r["trial"]): r for r in (dict(zip(header, d, strict=True)) for d in data)}
@@ -101,6 +130,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         rec = work / "R"
+        render = {"load_average_1min": os.getloadavg()[0],
+                  **{f"{w}x{h}": _render_cost((w, h)) for w, h in ((320, 240), (640, 480))}}
         load_before = os.getloadavg()
         t0 = time.perf_counter()
         done = _byogg("live", "--camera", "sim", "--emg", "sim", "--hand", "sim", "--trials", str(args.trials),
@@ -143,6 +174,7 @@ def main() -> None:
             "live_failures": {k: r["failure_reason"] for k, r in live_rows.items() if r["outcome"] != "success"},
             "replay": replay,
             "view_rrd_mb": (rec / "view.rrd").stat().st_size / 2**20,
+            "sim_camera_read_ms": render,
         }
         if args.keep is not None:
             shutil.copytree(work, args.keep)
