@@ -157,6 +157,7 @@ def open_session(net: NetConfig, limits: Limits | None = None) -> Any:
         ConfigError: a bad configuration file, or a listen endpoint that cannot be opened (in use, not local).
     """
     zenoh = require_package("zenoh", "net")
+    zenoh.try_init_log_from_env()  # RUST_LOG=zenoh=debug shows zenoh's own log (connections, scouting)
     cfg = zenoh_config(net, limits)
     for e in net.open_to_network:
         logger.warning("listening on %s without TLS: anyone who reaches that address can connect (a zenoh "
