@@ -5,6 +5,8 @@ its published sizes (20 000 input points, 2048/512/128 centres), random weights 
 (the speed does not depend on them), CPU with ``--threads`` intra-op threads (default 2), or
 ``--device cuda``. Reports median and IQR of the network's forward pass and of ``generate`` (z filter,
 resampling, forward, selection, GraspSet), and the load average before and after (``os.getloadavg``).
+On a CPU shared with other work, ``OMP_WAIT_POLICY=PASSIVE`` keeps OpenMP threads from spinning while
+they wait for each other (docs/grasps.md, Speed).
 Run: ``python benchmarks/bench_cgn.py [--threads 2] [--repeat 5] [--device cpu|cuda] [--weights F]``.
 """
 
@@ -76,12 +78,14 @@ def main() -> int:
         res[name] = stats_ms(ts)
     n_grasps = len(gen.generate(PointCloud(points_cam_m=pts), rng=np.random.default_rng(0)))
     load1 = os.getloadavg()
-    dev = torch.cuda.get_device_name(0) if gen.device.type == "cuda" else f"cpu, {args.threads} threads"
+    omp = os.environ.get("OMP_WAIT_POLICY", "")
+    dev = torch.cuda.get_device_name(0) if gen.device.type == "cuda" else f"cpu, {args.threads} threads" + (f", OMP_WAIT_POLICY={omp}" if omp else "")
     print(f"contact_graspnet, {args.points} points, {dev}: forward median {res['forward']['median_ms']:.0f} ms "
           f"(IQR {res['forward']['iqr_ms']:.0f}), generate median {res['generate']['median_ms']:.0f} ms "
           f"(IQR {res['generate']['iqr_ms']:.0f}), {n_grasps} grasps; load {load0[0]:.1f} -> {load1[0]:.1f}")
     name = "bench_cgn" if gen.device.type == "cpu" else "bench_cgn_cuda"
-    path = write_result(name, {"points": args.points, "device": dev, "threads": args.threads, "weights": args.weights or "random",
+    path = write_result(name, {"points": args.points, "device": dev, "threads": args.threads, "omp_wait_policy": omp,
+                               "weights": args.weights or "random",
                                "load_before": load0, "load_after": load1, **res})
     print(f"wrote {path}")
     return 0

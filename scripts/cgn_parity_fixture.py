@@ -171,7 +171,7 @@ def _condition_heads(tf, sess, rng: np.random.Generator) -> None:
             v.load(0.1 * sess.run(v), sess)
 
 
-def _randomise(tf, sess, seed: int, feed_train: dict) -> None:
+def _randomise(tf, sess, seed: int, feed_train: dict, bn_iterations: int = 40) -> None:
     """Random biases, gamma and beta; moving statistics near the batch statistics of the fixed input.
 
     The moving mean and variance come from running the batch-norm updates in training mode until they
@@ -187,7 +187,7 @@ def _randomise(tf, sess, seed: int, feed_train: dict) -> None:
             v.load(draw(tuple(v.shape)).astype(np.float32), sess)
     _condition_heads(tf, sess, rng)
     updates = tf.get_collection(tf.GraphKeys.UPDATE_OPS)
-    for _ in range(40):  # momentum 0.5 at step 0: 0.5^40 of the initial values remain
+    for _ in range(bn_iterations):  # momentum 0.5 at step 0: 0.5^k of the initial values remain
         sess.run(updates, feed_train)
     for v in _model_vars(tf, "/moving_mean"):
         var = [w for w in _model_vars(tf, "/moving_variance") if w.name == v.name.replace("moving_mean", "moving_variance")][0]
@@ -242,7 +242,7 @@ def _reference_run(args, work: Path) -> dict:
     pl = est.placeholders
     x, _ = _network_input(pc)
     feed = {pl["pointclouds_pl"]: x[None], pl["is_training_pl"]: False}
-    _randomise(tf, sess, args.seed, {pl["pointclouds_pl"]: x[None], pl["is_training_pl"]: True})
+    _randomise(tf, sess, args.seed, {pl["pointclouds_pl"]: x[None], pl["is_training_pl"]: True}, args.bn_iterations)
     # put the contact scores around the selection thresholds: shift the last bias of the contact head
     logits = sess.run(ops["binary_seg_head"], feed)[0, :, 0]
     bias = [v for v in tf.global_variables() if v.name == "fc2_seg/biases:0"][0]
@@ -306,6 +306,7 @@ def main() -> int:
     ap.add_argument("--num-points", type=int, default=2048)
     ap.add_argument("--npoints", type=lambda s: [int(x) for x in s.split(",")], default=[512, 128, 64])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--bn-iterations", type=int, default=40, help="training-mode passes that set the moving statistics")
     args = ap.parse_args()
     if not (args.reference / "contact_graspnet" / "contact_graspnet.py").is_file():
         print(f"error: {args.reference} is not a checkout of NVlabs/contact_graspnet", file=sys.stderr)
