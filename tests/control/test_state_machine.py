@@ -245,22 +245,23 @@ def test_frame_budget() -> None:
     assert s.state is S.RELEASE and s.status is Outcome.FRAME_BUDGET and a == (StopOdometry(), GoHome())
 
 
+FRAMES10 = ControllerConfig(max_lost_s=None, max_lost_frames=10)
+
+
 def test_tracking_lost_for_more_than_n_frames() -> None:
     s = PHASES["approach_ready"]
-    s, _ = run(s, *[Event.tracking(0.5 + 0.01 * i, False) for i in range(1, CFG.max_lost_frames + 1)])
-    assert s.state is S.APPROACH and s.lost_frames == CFG.max_lost_frames
-    s, a = step(s, Event.tracking(1.0, False))
+    n = FRAMES10.max_lost_frames
+    s, _ = run(s, *[Event.tracking(0.5 + 0.01 * i, False) for i in range(1, n + 1)], cfg=FRAMES10)
+    assert s.state is S.APPROACH and s.lost_frames == n
+    s, a = step(s, Event.tracking(1.0, False), FRAMES10)
     assert s.state is S.RELEASE and s.status is Outcome.TRACKING_LOST and a == (StopOdometry(), GoHome())
 
 
 def test_tracking_ok_resets_the_lost_counter() -> None:
-    lost = [Event.tracking(0.6, False)] * CFG.max_lost_frames
-    s, _ = run(PHASES["approach_ready"], *lost, Event.tracking(0.7, True), *lost)
-    assert (
-        s.state is S.APPROACH
-        and s.lost_frames == CFG.max_lost_frames
-        and s.frames == 2 * CFG.max_lost_frames + 1
-    )
+    n = FRAMES10.max_lost_frames
+    lost = [Event.tracking(0.6, False)] * n
+    s, _ = run(PHASES["approach_ready"], *lost, Event.tracking(0.7, True), *lost, cfg=FRAMES10)
+    assert s.state is S.APPROACH and s.lost_frames == n and s.frames == 2 * n + 1
 
 
 def test_zero_lost_frames_allowed() -> None:
@@ -269,11 +270,62 @@ def test_zero_lost_frames_allowed() -> None:
     assert s.status is Outcome.TRACKING_LOST
 
 
+def _lost_frames(t0: float, t1: float, fps: float = 30.0) -> list[Event]:
+    return [Event.tracking(t0 + i / fps, False) for i in range(1, int(round((t1 - t0) * fps)) + 1)]
+
+
+def test_tracking_lost_ends_the_approach_only_after_max_lost_s() -> None:
+    """By default a loss ends the approach after CFG.max_lost_s of lost frames, however many frames that is."""
+    assert CFG.max_lost_frames is None and CFG.max_lost_s == 1.0
+    s, _ = run(PHASES["approach_ready"], Event.tracking(0.5, True), *_lost_frames(0.5, 1.5))
+    assert s.state is S.APPROACH and s.lost_frames == 30 and s.tracked_s == 0.5  # exactly 1.0 s: not longer
+    s, a = step(s, Event.tracking(1.52, False))
+    assert s.state is S.RELEASE and s.status is Outcome.TRACKING_LOST and a == (StopOdometry(), GoHome())
+
+
+def test_tracking_back_before_max_lost_s_continues_the_approach() -> None:
+    s, _ = run(
+        PHASES["approach_ready"],
+        Event.tracking(0.5, True),
+        *_lost_frames(0.5, 1.3),
+        Event.tracking(1.35, True),
+        *_lost_frames(1.35, 2.3),
+    )
+    assert s.state is S.APPROACH and s.tracked_s == 1.35 and s.lost_frames == 28
+
+
+def test_lost_since_the_trigger_counts_from_the_trigger() -> None:
+    s, _ = run(ControllerSnapshot(), Event.trigger(0.0), Event.grasps_ready(0.2, 5), *_lost_frames(0.0, 1.0))
+    assert s.state is S.APPROACH and s.tracked_s == 0.0
+    s, _ = step(s, Event.tracking(1.01, False))
+    assert s.status is Outcome.TRACKING_LOST
+
+
+def test_a_tick_while_lost_ends_the_approach_when_frames_stop() -> None:
+    """No frame comes after a lost one: the time without tracking still runs out (on the next tick)."""
+    s, _ = run(PHASES["approach_ready"], Event.tracking(0.5, True), Event.tracking(0.6, False))
+    s, a = step(s, Event.tick(1.4))
+    assert s.state is S.APPROACH and a == ()
+    s, a = step(s, Event.tick(1.51))
+    assert s.state is S.RELEASE and s.status is Outcome.TRACKING_LOST and a == (StopOdometry(), GoHome())
+    # While tracking, ticks do nothing of the kind.
+    s, _ = run(PHASES["approach_ready"], Event.tracking(0.5, True), Event.tick(3.0))
+    assert s.state is S.APPROACH
+
+
+def test_no_limit_on_lost_tracking() -> None:
+    cfg = ControllerConfig(max_lost_s=None, max_lost_frames=None, frame_budget=1000)
+    s, _ = run(PHASES["approach_ready"], *_lost_frames(0.5, 5.0), Event.tick(6.0), cfg=cfg)
+    assert s.state is S.APPROACH  # the approach timeout still ends it
+    s, _ = step(s, Event.tick(1000.0), cfg)
+    assert s.state is S.IDLE and s.status is Outcome.TIMEOUT
+
+
 # ---------------------------------------------------------------------------------- misc semantics
 
 
 def test_trigger_while_busy_is_ignored_and_next_run_is_fresh() -> None:
-    s, _ = run(PHASES["approach_ready"], Event.trigger(1.0), Event.tracking(1.1, False))
+    s, _ = run(PHASES["approach_ready"], Event.trigger(0.6), Event.tracking(0.7, False))
     assert s.runs == 1 and s.lost_frames == 1
     s, _ = run(s, Event.no_grasps(1.2), Event.tick(5.0))
     assert s.state is S.IDLE and s.status is Outcome.NO_GRASPS
@@ -316,6 +368,8 @@ def test_invalid_events(make) -> None:
         ("approach_timeout_s", 0.0),
         ("frame_budget", 0),
         ("max_lost_frames", -1),
+        ("max_lost_s", -0.5),
+        ("max_lost_s", math.nan),
         ("release_s", float("nan")),
         ("thumb_preshape", 3),
     ],
@@ -341,7 +395,8 @@ _configs = st.builds(
     release_s=st.floats(0.0, 2.0),
     approach_timeout_s=st.floats(0.1, 20.0),
     frame_budget=st.integers(1, 30),
-    max_lost_frames=st.integers(0, 5),
+    max_lost_frames=st.one_of(st.none(), st.integers(0, 5)),
+    max_lost_s=st.one_of(st.none(), st.floats(0.0, 3.0)),
 )
 
 

@@ -11,9 +11,9 @@ Guarantees (checked exhaustively by the tests):
   ``GoHome`` as the last hand action. The authors' controller could stay in its approach
   state forever when the frame buffer filled up without a candidate; here the frame budget,
   the approach timeout and lost tracking all lead home.
-* Failures (``NO_GRASPS``, ``TRACKING_LOST`` beyond ``max_lost_frames`` consecutive frames,
-  the frame budget, the approach timeout, ``TIMEOUT``) and ``ABORT`` lead via RELEASE (hand
-  home) to IDLE, with a status string (:class:`Outcome`). Perception failures are only
+* Failures (``NO_GRASPS``, tracking lost for longer than ``max_lost_s`` (or, when set, more
+  than ``max_lost_frames`` consecutive frames), the frame budget, the approach timeout,
+  ``TIMEOUT``) and ``ABORT`` lead via RELEASE (hand home) to IDLE, with a status string (:class:`Outcome`). Perception failures are only
   relevant during APPROACH: once the wrist has moved, a late ``TRACKING_LOST`` or
   ``NO_GRASPS`` does not abort the grasp; ``ABORT`` and ``TIMEOUT`` still do.
 * A ``TRIGGER`` while not IDLE is ignored (one run at a time); ``ABORT`` in IDLE re-sends
@@ -71,8 +71,12 @@ class ControllerConfig:
             sequence sleeps 3 x 0.2 s); triggers are ignored meanwhile.
         approach_timeout_s: longest approach (trigger -> distance reached) before giving up.
         frame_budget: most frames processed during an approach; authors: the 120-frame buffer.
-        max_lost_frames: the run fails when tracking is lost for more than this many
-            consecutive frames.
+        max_lost_s: the run fails when tracking has been lost for longer than this, seconds:
+            from the last ``TRACKING_OK`` (or the trigger) to a ``TRACKING_LOST`` or a ``TICK``
+            while lost; None = no limit in time. The odometry may re-acquire its pose after
+            a blur, a blank or dropped frames, so a loss ends the approach only when it lasts.
+        max_lost_frames: also fail after more than this many consecutive frames with tracking lost
+            (None = no limit in frames).
         thumb_preshape: thumb pre-shape applied before closing (authors ``pinch``); None = none.
     """
 
@@ -81,7 +85,8 @@ class ControllerConfig:
     release_s: float = 1.0
     approach_timeout_s: float = 15.0
     frame_budget: int = 120
-    max_lost_frames: int = 10
+    max_lost_s: float | None = 1.0
+    max_lost_frames: int | None = None
     thumb_preshape: str | None = "pinch"
 
     def __post_init__(self) -> None:
@@ -89,7 +94,10 @@ class ControllerConfig:
             check_positive(name, getattr(self, name), allow_zero=True)
         check_positive("approach_timeout_s", self.approach_timeout_s)
         check_int("frame_budget", self.frame_budget, min_value=1)
-        check_int("max_lost_frames", self.max_lost_frames, min_value=0)
+        if self.max_lost_s is not None:
+            check_positive("max_lost_s", self.max_lost_s, allow_zero=True)
+        if self.max_lost_frames is not None:
+            check_int("max_lost_frames", self.max_lost_frames, min_value=0)
         if self.thumb_preshape is not None and not isinstance(self.thumb_preshape, str):
             fail("thumb_preshape", "a string or None", self.thumb_preshape)
 
@@ -111,6 +119,7 @@ class ControllerSnapshot:
         n_grasps: APPROACH: candidates announced (None = not yet).
         frames: APPROACH: frames processed since the trigger.
         lost_frames: APPROACH: consecutive frames with tracking lost.
+        tracked_s: APPROACH: time of the latest ``TRACKING_OK`` (the trigger's before the first).
         fingers_closed: GRASPING: whether ``CloseFingers`` was sent.
         command: GRASPING: the pre-shape being executed.
         status: outcome of the current run once decided (None before that); kept in IDLE as
@@ -126,6 +135,7 @@ class ControllerSnapshot:
     n_grasps: int | None = None
     frames: int = 0
     lost_frames: int = 0
+    tracked_s: float | None = None
     fingers_closed: bool = False
     command: HandCommand | None = None
     status: Outcome | None = None
@@ -174,6 +184,7 @@ def _fire_timer(snap: ControllerSnapshot, cfg: ControllerConfig) -> _Result:
             n_grasps=None,
             frames=0,
             lost_frames=0,
+            tracked_s=None,
             fingers_closed=False,
             command=None,
             status=status,
@@ -192,6 +203,7 @@ def _handle_idle(snap: ControllerSnapshot, ev: Event, t: float, cfg: ControllerC
             t_s=t,
             entered_s=t,
             deadline_s=t + cfg.approach_timeout_s,
+            tracked_s=t,
             trigger_source=ev.source,
             runs=snap.runs + 1,
         )
@@ -200,6 +212,16 @@ def _handle_idle(snap: ControllerSnapshot, ev: Event, t: float, cfg: ControllerC
     if ev.kind is EventKind.ABORT:
         return snap, (GoHome(),)
     return snap, ()
+
+
+def _lost_too_long(snap: ControllerSnapshot, t: float, cfg: ControllerConfig) -> bool:
+    """APPROACH: whether the current loss of tracking (if any) has lasted too long, at time ``t``."""
+    if snap.lost_frames == 0:
+        return False
+    if cfg.max_lost_frames is not None and snap.lost_frames > cfg.max_lost_frames:
+        return True
+    since = snap.tracked_s if snap.tracked_s is not None else snap.entered_s
+    return cfg.max_lost_s is not None and since is not None and t - since > cfg.max_lost_s
 
 
 def _handle_approach(snap: ControllerSnapshot, ev: Event, t: float, cfg: ControllerConfig) -> _Result:
@@ -213,8 +235,8 @@ def _handle_approach(snap: ControllerSnapshot, ev: Event, t: float, cfg: Control
         ok = k is EventKind.TRACKING_OK
         frames = snap.frames + 1
         lost = 0 if ok else snap.lost_frames + 1
-        new = replace(snap, frames=frames, lost_frames=lost)
-        if lost > cfg.max_lost_frames:
+        new = replace(snap, frames=frames, lost_frames=lost, tracked_s=t if ok else snap.tracked_s)
+        if _lost_too_long(new, t, cfg):
             return _enter_release(new, t, Outcome.TRACKING_LOST, cfg)
         if frames > cfg.frame_budget:
             return _enter_release(new, t, Outcome.FRAME_BUDGET, cfg)
@@ -241,6 +263,8 @@ def _handle_approach(snap: ControllerSnapshot, ev: Event, t: float, cfg: Control
         return _enter_release(snap, t, Outcome.FRAME_BUDGET, cfg)
     if k is EventKind.TIMEOUT:
         return _enter_release(snap, t, Outcome.TIMEOUT, cfg)
+    if k is EventKind.TICK and _lost_too_long(snap, t, cfg):
+        return _enter_release(snap, t, Outcome.TRACKING_LOST, cfg)
     return snap, ()  # TRIGGER (ignored while running), TICK
 
 
