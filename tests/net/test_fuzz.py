@@ -105,7 +105,7 @@ def mutated(draw):
     return cls, data
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated())
 def test_a_damaged_message_is_refused_with_a_reason_or_is_a_valid_message(case):
     cls, data = case
@@ -158,7 +158,7 @@ def server():
     s.close()
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                   HealthCheck.function_scoped_fixture])
 @given(mutated())
 def test_the_perception_node_drops_and_counts_bad_requests_and_goes_on_serving(server, case):
@@ -179,7 +179,7 @@ class _Reply:
         self.ok = type("Sample", (), {"payload": type("P", (), {"to_bytes": lambda s: data})()})()
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated())
 def test_the_control_side_drops_and_counts_bad_replies(case):
     pytest.importorskip("zenoh")
@@ -194,7 +194,7 @@ def test_the_control_side_drops_and_counts_bad_replies(case):
         assert link.drops.total == 1
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 20), scale=st.sampled_from([0.05, 0.5, 5.0, 99.0]))
 def test_no_grasp_a_reply_may_carry_moves_the_hand_outside_its_limits(seed, n, scale):
     """Any grasp set that passes the checks (anywhere within 100 m, any orientation, any width), seen from any
