@@ -452,10 +452,10 @@ def test_timestamps_arrival_when_asked(rs):
         cam.close()
 
 
-def test_system_time_map_ignores_preempted_reads_and_never_goes_back():
+def test_system_time_map_ignores_preempted_reads_and_times_increase():
     """The offset from pairs of session-clock reads around the system clock (session = system - 1000 s): a pair
     5 ms apart (the thread was preempted between the reads, the system read 4 ms off) is not used; the median of
-    the others is exact; times never go back."""
+    the others is exact; times strictly increase."""
     triples = [(10.0, 1010.0, 10.0), (10.01, 1010.014, 10.015), (10.02, 1010.02, 10.02)]  # (before, system, after)
     session_reads = iter(v for b, _, a in triples for v in (b, a))
     system_reads = iter(sy for _, sy, _ in triples)
@@ -464,5 +464,5 @@ def test_system_time_map_ignores_preempted_reads_and_never_goes_back():
     m.map(1009.99, arrival_s=10.016)  # the preempted pair: not used
     assert m.offset_s == pytest.approx(-1000.0, abs=1e-9) and len(m._samples) == 1
     assert m.map(1010.0, arrival_s=10.03) == pytest.approx(10.0)  # the third pair: two kept, the estimate is done
-    assert m.map(1009.95, arrival_s=10.04) == pytest.approx(10.0)  # an earlier capture than the last: held
+    assert 10.0 < m.map(1009.95, arrival_s=10.04) < 10.0 + 1e-12  # before the last capture: just after it
     assert m.offset_s == pytest.approx(-1000.0, abs=1e-9) and m.fallbacks == 0

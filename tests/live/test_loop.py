@@ -8,9 +8,19 @@ import threading
 
 import numpy as np
 import pytest
-from fakes import FakeCamera, FakeEmg, Recorder, TestClock, cocontraction_at, drive, fake_pipeline, make_loop
+from fakes import (
+    FakeCamera,
+    FakeEmg,
+    Recorder,
+    TestClock,
+    cocontraction_at,
+    drive,
+    fake_pipeline,
+    make_frame,
+    make_loop,
+)
 
-from byogg.control import CoContractionDetector
+from byogg.control import CoContractionDetector, ControllerConfig
 from byogg.hw.simulated import SimulatedProsthesis
 from byogg.live.config import LiveConfig, LiveSettings
 from byogg.live.events import (
@@ -205,3 +215,50 @@ def test_a_component_that_follows_the_session_gets_the_events():
     assert out.exit_code == 1 and out.summary["end"]["reason"] == "camera_error"
     assert isinstance(follower.events[0], SessionStarted) and isinstance(follower.events[-1], SessionEnded)
     assert camera.closed and emg.closed and not parts.hand.is_connected
+
+
+@pytest.mark.parametrize("emg_after_trigger", [True, False])
+def test_an_approach_given_up_while_frames_wait_reports_them_in_order(emg_after_trigger):
+    """The controller gives up (approach_timeout_s) while approach frames wait for a stuck reference: every frame
+    is still reported once and in the order taken (the waiting ones before the newer ones): a recording of it
+    is a sequence with increasing times, which replays. With EMG samples the controller sees the time-out when
+    they come (before a frame goes to the worker); without, at the tick's timers (before the next frame)."""
+    clock = TestClock()
+    ctl = ControllerConfig(t_grasp_s=0.3, hold_s=0.3, release_s=0.5, approach_timeout_s=0.3)
+    silences = () if emg_after_trigger else ((clock() + 0.75, clock() + 100.0),)
+    loop, rec = make_loop(clock, emg=FakeEmg(clock, cocontraction_at(clock() + 0.5), silences=silences),
+                          controller=ctl, settings=LiveSettings(max_attempts=1, emg_lost_s=0.0))
+    depth = loop.pipeline.depth
+    depth.hang = threading.Event()
+    drive(loop, clock() + 1.2, settle_s=0.01)  # the trigger at 0.5 s; the approach is given up at about 0.8 s
+    assert loop.ctl.state is ControllerState.RELEASE and loop.attempt is not None
+    depth.hang.set()
+    drive(loop, clock() + 3.0)
+    loop.finish()
+    frames = [e.frame for e in rec.of(FrameProcessed)]
+    assert [f.index for f in frames] == sorted(f.index for f in frames) and len({f.index for f in frames}) == len(frames)
+    times = [f.timestamp_s for f in frames]
+    assert all(b > a for a, b in zip(times, times[1:], strict=False))
+    assert rec.of(AttemptEnded)[0].result.status != "grasped"
+
+
+def test_a_frame_not_captured_after_the_previous_one_is_left_out():
+    """Frame 5 comes with frame 4's capture time, frame 6 with frame 3's: both left out (counted as dropped, in
+    the summary), the others taken: the frames reported (and recorded) have strictly increasing times."""
+    clock = TestClock()
+    earlier = {5: 1, 6: 3}  # frame -> how many frame periods before its own time it says it was captured
+
+    def frame_fn(i: int, t_s: float):
+        return make_frame(i, t_s - earlier.get(i, 0) / 30.0)
+
+    loop, rec = make_loop(clock, camera=FakeCamera(clock, frame_fn=frame_fn),
+                          emg=FakeEmg(clock, cocontraction_at(clock() + 10.0)))
+    drive(loop, clock() + 0.5)
+    loop.finish()
+    fp = rec.of(FrameProcessed)
+    indices = [e.frame.index for e in fp]
+    assert 5 not in indices and 6 not in indices and {4, 7} <= set(indices)
+    times = [e.frame.timestamp_s for e in fp]
+    assert all(b > a for a, b in zip(times, times[1:], strict=False))
+    summary = rec.of(SessionEnded)[0].summary
+    assert summary["frames_out_of_order"] == 2 and summary["frames"]["dropped"] == 2 + loop.camera.dropped

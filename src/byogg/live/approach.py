@@ -89,7 +89,8 @@ class ApproachMixin:
         self._worker().submit("reference", frame)
 
     def _to_worker(self, att: Attempt, frame: RgbFrame, received_s: float) -> None:
-        if not att.tracking:  # the approach ended meanwhile
+        if not att.tracking:  # the approach ended meanwhile: after the frames that waited for the worker
+            self._flush_untracked()
             self._report(frame, received_s, att)
             return
         if len(att.fifo) >= self.settings.max_pending_frames:
@@ -178,6 +179,8 @@ class ApproachMixin:
             self.worker.cancel()
 
     def _flush_untracked(self) -> None:
+        """Once the approach is over, the frames still waiting for the worker are reported untracked, in order;
+        a frame taken later is reported after them (every frame once, in the order taken)."""
         att = self.attempt
         if att is None or att.tracking:
             return

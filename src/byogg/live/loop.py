@@ -136,6 +136,7 @@ class LiveLoop(ApproachMixin):
         self._frame_seen = False
         self._tr_seen = 0
         self._skipped = 0
+        self._out_of_order = 0  # frames left out because they were not captured after the previous one
         self._tick_ms: list[float] = []
         self._hand_fault_handled = False
         self._camera_wd = self._emg_wd = Watchdog(0.0, t0_s=0.0)
@@ -211,6 +212,8 @@ class LiveLoop(ApproachMixin):
         self._guarded(self.guard.flush)
         self._await_results()
         frame = self._read_camera()
+        if frame is not None and not frame.timestamp_s > self._latest_capture_s:
+            frame = self._not_after(frame)
         t_work = time.perf_counter()
         now = float(self.clock())
         samples = self._read_emg(now)
@@ -251,6 +254,14 @@ class LiveLoop(ApproachMixin):
             if rest > 0.5 * timeout:
                 self.sleep(rest)
         return frame
+
+    def _not_after(self, frame: RgbFrame) -> None:
+        """A frame captured no later than one taken before (a camera's clock mapping, a repeated render) is left
+        out, counted as dropped: the frames taken (and recorded) have strictly increasing capture times."""
+        self._out_of_order += 1
+        if self._out_of_order == 1 or self._out_of_order % 100 == 0:
+            logger.warning("camera: frame %d captured at %.6f s, not after the previous frame (%.6f s): left out "
+                           "(%d so far)", frame.index, frame.timestamp_s, self._latest_capture_s, self._out_of_order)
 
     def _read_emg(self, now: float) -> list[EmgSample]:
         try:
@@ -346,6 +357,7 @@ class LiveLoop(ApproachMixin):
             elif att is not None and att.tracking:
                 self._to_worker(att, f, received_s)
             else:
+                self._flush_untracked()  # an approach given up outside a result (a timer): its frames first
                 self._report(f, received_s, att)
         att = self.attempt
         if att is not None and att.tracking and not att.want_f0:
@@ -363,7 +375,7 @@ class LiveLoop(ApproachMixin):
                 T_world_cam: Any = None) -> None:
         self._emit(frame_event(frame, received_s=received_s, processed_s=float(self.clock()), state=self.ctl.state,
                                attempt=att.number if att is not None else None, step=step, T_world_cam=T_world_cam,
-                               dropped_total=int(self.camera.dropped) + self._skipped))
+                               dropped_total=int(self.camera.dropped) + self._skipped + self._out_of_order))
 
     # -- the worker's results --------------------------------------------------------------------
     def _check_worker(self) -> None:
@@ -492,6 +504,7 @@ class LiveLoop(ApproachMixin):
             "ended": True,  # the summary SessionEnded carries (session.json): the session's, complete
             "tick_ms": percentiles_ms(self._tick_ms),
             "frames_skipped": self._skipped,
+            "frames_out_of_order": self._out_of_order,
             "attempts_started": self.attempts_started,
             "end": {"reason": reason, "detail": detail, "exit_code": self.exit_code},
         })

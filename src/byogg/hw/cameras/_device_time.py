@@ -12,13 +12,14 @@ reads) is not used, and the offset is the median of the pairs kept (so one late 
 Each mapped time is checked against the frame's arrival: a capture cannot come after its arrival
 (``tolerance_s``) nor more than ``max_age_s`` before it. A frame that fails (the device's clock is not in step
 with this host's, or the system clock was stepped) gets its arrival time instead, is counted in
-:attr:`SystemTimeMap.fallbacks`, and the offset is estimated again from the next frames. Mapped times never go
-back. Written here because it is a few lines on two clocks the SDK does not relate to each other.
+:attr:`SystemTimeMap.fallbacks`, and the offset is estimated again from the next frames. Mapped times strictly
+increase (a time not after the previous frame's becomes the next float after it). Written here because it is a few lines on two clocks the SDK does not relate to each other.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import statistics
 import time
 from collections.abc import Callable
@@ -93,6 +94,8 @@ class SystemTimeMap:
             self._samples.clear()
             self.offset_s = None
             t_s = arrival_s
-        t_s = max(min(t_s, arrival_s), self._last_s)
+        t_s = min(t_s, arrival_s)
+        if t_s <= self._last_s:  # a capture cannot precede the previous one's: just after it
+            t_s = math.nextafter(self._last_s, math.inf)
         self._last_s = t_s
         return t_s
