@@ -45,21 +45,24 @@ def _byogg(*args: str, env: dict[str, str]) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "byogg.cli.main", *args], env=env, capture_output=True, text=True)
 
 
-def _replays(rec: Path, env: dict[str, str], work: Path) -> dict[str, int]:
+def _replays(rec: Path, env: dict[str, str], work: Path) -> dict:
+    """Every recorded attempt replayed with ``byogg run``: how many make the same decisions; the errors."""
     same = n = 0
+    errors = []
     for attempt in sorted((rec / "attempts").iterdir()):
         if not (attempt / "config.toml").is_file():
             continue
         out = work / f"replay_{attempt.name}"
         done = _byogg("run", str(rec), "--config", str(attempt / "config.toml"), "--out", str(out), env=env)
-        if done.returncode != 0:
-            raise RuntimeError(f"replay of {attempt}: {done.stderr.strip().splitlines()[-1:]}")
-        live, again = (json.loads((d / "result.json").read_text()) for d in (attempt, out))
         n += 1
+        if done.returncode != 0:
+            errors.append(f"{attempt.name}: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
+            continue
+        live, again = (json.loads((d / "result.json").read_text()) for d in (attempt, out))
         same += all(live.get(k) == again.get(k) for k in _DECISIONS) and (live["selected"] or {}).get(
             "index"
         ) == (again["selected"] or {}).get("index")
-    return {"attempts": n, "same_decisions": same}
+    return {"attempts": n, "same_decisions": same, "errors": errors}
 
 
 def _study(n_trials: int, env: dict[str, str], work: Path) -> Path:
