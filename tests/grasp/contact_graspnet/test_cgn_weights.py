@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import importlib.util
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -11,7 +14,6 @@ torch = pytest.importorskip("torch")
 
 from safetensors.numpy import save_file  # noqa: E402
 
-from byogg.cli.main import main  # noqa: E402
 from byogg.errors import WeightsError  # noqa: E402
 from byogg.grasp.base import GRASP  # noqa: E402
 from byogg.grasp.contact_graspnet.net import ContactGraspNet, tf_variable_names  # noqa: E402
@@ -95,50 +97,67 @@ def test_checkpoint_settings_read_from_config_yaml() -> None:
     assert checkpoint_settings(text) == {"gripper_width_m": 0.085, "first_threshold": 0.23, "second_threshold": 0.18, "bin_vals": "max"}
 
 
-def _write_tf_checkpoint(folder, variables: dict[str, np.ndarray], step: int = 7) -> None:
-    import tensorflow.compat.v1 as tf
+_WRITER = """
+import sys
+import numpy as np
+import tensorflow.compat.v1 as tf
 
+for folder in sys.argv[1:]:
+    variables = dict(np.load(folder + "/vars.npz"))
     g = tf.Graph()
     with g.as_default():
-        vs = [tf.Variable(v, name=k) for k, v in variables.items()]
+        for k, v in variables.items():
+            tf.Variable(v, name=k.replace("|", "/"))
         for k, v in list(variables.items())[:5]:  # optimiser slots and the step, as NVIDIA's checkpoint has them
-            tf.Variable(np.zeros_like(v), name=f"{k}/Adam")
-        tf.Variable(step, name="Variable")
+            tf.Variable(np.zeros_like(v), name=k.replace("|", "/") + "/Adam")
+        tf.Variable(7, name="Variable")
         tf.Variable(0.9, name="beta1_power")
         saver = tf.train.Saver(save_relative_paths=True)
         with tf.Session(graph=g) as sess:
             sess.run(tf.variables_initializer(tf.global_variables()))
-            saver.save(sess, str(folder / "model.ckpt"), global_step=step)
-    del vs
+            saver.save(sess, folder + "/model.ckpt", global_step=7)
+"""
 
 
+def _tf_checkpoints(*folders_and_vars) -> None:
+    """Write TF1 checkpoints in a subprocess: TensorFlow in the test process breaks MuJoCo's EGL renderer later."""
+    for folder, variables in folders_and_vars:
+        folder.mkdir()
+        np.savez(folder / "vars.npz", **{k.replace("/", "|"): v for k, v in variables.items()})
+    folders = [str(f) for f, _ in folders_and_vars]
+    subprocess.run([sys.executable, "-c", _WRITER, *folders], check=True, capture_output=True, env={**os.environ, "TF_CPP_MIN_LOG_LEVEL": "2"})
+
+
+def _convert(src, out) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "byogg.cli.main", "convert", "contact-graspnet", str(src), "--out", str(out)],
+                          capture_output=True, text=True, env={**os.environ, "TF_CPP_MIN_LOG_LEVEL": "2"})
+
+
+@pytest.mark.slow
 @pytest.mark.skipif(not HAS_TF, reason="needs tensorflow (pip install 'byogg[convert]')")
-def test_convert_command_on_a_tf1_checkpoint(tmp_path, capsys) -> None:
+def test_convert_command_on_a_tf1_checkpoint(tmp_path) -> None:
     rng = np.random.default_rng(1)
     layout = _random_layout(rng)
-    ck = tmp_path / "scene_test_2048_bs3_hor_sigma_001"
-    ck.mkdir()
-    _write_tf_checkpoint(ck, layout)
+    bad = dict(layout)  # a checkpoint of another architecture
+    bad["layer1/conv0_0/weights"] = np.zeros((1, 1, 6, 32), np.float32)
+    del bad["fc3_app/biases"]
+    ck, ck2 = tmp_path / "scene_test_2048_bs3_hor_sigma_001", tmp_path / "other"
+    _tf_checkpoints((ck, layout), (ck2, bad))
     (ck / "config.yaml").write_text("DATA:\n  gripper_width: 0.085\nTEST:\n  second_thres: 0.18\n")
     out = tmp_path / "cgn.safetensors"
-    assert main(["convert", "contact-graspnet", str(ck), "--out", str(out)]) == 0
-    text = capsys.readouterr().out
-    assert "254 tensors of model.ckpt-7 (7 optimiser/step variables skipped)" in text
-    assert "gripper_width_m = 0.085" in text and "second_threshold = 0.18" in text
+    r = _convert(ck, out)
+    assert r.returncode == 0, r.stderr
+    assert "254 tensors of model.ckpt-7 (7 optimiser/step variables skipped)" in r.stdout
+    assert "gripper_width_m = 0.085" in r.stdout and "second_threshold = 0.18" in r.stdout
     sd = load_weights_file(out)
     for k, v in layout.items():
         np.testing.assert_array_equal(sd[k.replace("/", ".")].numpy(), v)
     gen = GRASP.create("contact_graspnet", weights=str(out), device="cpu")
     assert torch.equal(gen.net.fc2_off.weights, torch.from_numpy(layout["fc2_off/weights"]))
-    # a checkpoint of another architecture: nothing written, one line naming the keys
-    bad = dict(layout)
-    bad["layer1/conv0_0/weights"] = np.zeros((1, 1, 6, 32), np.float32)
-    del bad["fc3_app/biases"]
-    ck2 = tmp_path / "other"
-    ck2.mkdir()
-    _write_tf_checkpoint(ck2, bad)
+    # the other architecture: nothing written, one line naming the keys, exit code 2
     out2 = tmp_path / "other.safetensors"
-    assert main(["convert", "contact-graspnet", str(ck2), "--out", str(out2)]) == 2
-    err = capsys.readouterr().err
+    r = _convert(ck2, out2)
+    assert r.returncode == 2
+    err = r.stderr.strip().splitlines()[-1]
     assert "1 missing keys (fc3_app/biases)" in err and "(1, 1, 6, 32) vs (1, 1, 3, 32)" in err
     assert not out2.exists() and not list(tmp_path.glob("*.part"))
