@@ -65,6 +65,15 @@ def test_registry_and_protocol():
         ("guided_pyramid_levels", 7),
         ("min_isotropy", 1.0),
         ("min_isotropy", -0.1),
+        ("keyframe_min_interval", 0),
+        ("reloc_levels", 0),
+        ("max_candidates", -1),
+        ("reobserve_levels", -2),
+        ("reloc_ratio", 0.0),
+        ("motion_max_gap_s", 0.0),
+        ("map_keyframes", 0),
+        ("reloc_min_inliers", 5),
+        ("min_parallax_deg", 0.0),
     ],
 )
 def test_config_validation(field, value):
@@ -369,3 +378,15 @@ def test_detect_keeps_no_corners_on_a_straight_edge():
     mask[:20], mask[-20:] = 0, 0  # away from where the edge meets the image border
     assert len(detect_corners(gray, mask, 300, AnchoredConfig(min_isotropy=0.0))) >= 5
     assert len(detect_corners(gray, mask, 300, AnchoredConfig())) == 0
+
+
+def test_needs_keyframe_rate_limits_the_few_tracks_rule():
+    """Below keyframe_min_tracks a keyframe comes at most every keyframe_min_interval frames; a fast loss always calls one."""
+    from byogg.odometry.anchored.keyframes import needs_keyframe
+
+    cfg = AnchoredConfig(keyframe_min_tracks=150, keyframe_min_fraction=0.6, keyframe_min_interval=3, min_inliers=20)
+    assert not needs_keyframe(120, 130, cfg, frames_since=1) and not needs_keyframe(120, 130, cfg, frames_since=2)
+    assert needs_keyframe(120, 130, cfg, frames_since=3)
+    assert needs_keyframe(70, 130, cfg, frames_since=1)  # under 60 % of the count after the last keyframe
+    assert needs_keyframe(39, 40, cfg, frames_since=1)  # under twice min_inliers
+    assert not needs_keyframe(200, 210, cfg, frames_since=10)

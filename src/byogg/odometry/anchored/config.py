@@ -59,6 +59,8 @@ class AnchoredConfig:
         keyframe_min_tracks: add features when fewer inliers than this remain.
         keyframe_min_fraction: add features when the inliers fall below this fraction of the
             count right after the last keyframe.
+        keyframe_min_interval: below ``keyframe_min_tracks`` (but above the fraction and twice
+            ``min_inliers``), add features at most every this many frames.
         depth_edge_rel: a D0 pixel is on a depth edge when the second difference of the inverse
             depth across it (horizontally or vertically) exceeds this fraction of its inverse
             depth; also the largest such relative second difference in the smooth-surface test.
@@ -93,8 +95,6 @@ class AnchoredConfig:
         map_min_baseline: a map keyframe is added when the camera moved by more than this times
             the median depth of every map keyframe's points...
         map_min_rotation_deg: ...or rotated by more than this, degrees.
-        map_search_px: a new corner at a keyframe takes the id and world point of a map point
-            whose projection is within this distance and whose descriptor matches (0 = never).
         reobserve_levels: at a keyframe, F0's points that the pose puts in view are tracked again from
             F0's image, with this many pyramid levels (-1 = never).
         reloc_features: corners detected (per level) in a frame to relocalise.
@@ -133,6 +133,7 @@ class AnchoredConfig:
     max_step_m: float = 0.1
     keyframe_min_tracks: int = 150
     keyframe_min_fraction: float = 0.6
+    keyframe_min_interval: int = 2
     depth_edge_rel: float = 0.04
     depth_edge_window_px: int = 5
     min_depth_m: float = 0.005
@@ -154,7 +155,6 @@ class AnchoredConfig:
     map_keyframes: int = 10
     map_min_baseline: float = 0.15
     map_min_rotation_deg: float = 15.0
-    map_search_px: float = 40.0
     reobserve_levels: int = 2
     reloc_features: int = 600
     reloc_levels: int = 2
@@ -176,6 +176,7 @@ class AnchoredConfig:
         check_int(_P + "reloc_features", self.reloc_features, min_value=8)
         check_int(_P + "max_candidates", self.max_candidates, min_value=0)
         check_int(_P + "reloc_levels", self.reloc_levels, min_value=1, max_value=4)
+        check_int(_P + "keyframe_min_interval", self.keyframe_min_interval, min_value=1)
         check_int(_P + "reobserve_levels", self.reobserve_levels, min_value=-1, max_value=6)
         for name in ("min_inliers", "keyframe_min_tracks", "reloc_min_inliers"):  # PnP needs at least 6 points
             check_int(_P + name, getattr(self, name), min_value=6)
@@ -208,7 +209,7 @@ class AnchoredConfig:
             "candidate_max_px",
         ):
             check_positive(_P + name, getattr(self, name))
-        for name in ("feature_min_eig", "point_sigma_m", "map_min_rotation_deg", "map_search_px"):
+        for name in ("feature_min_eig", "point_sigma_m", "map_min_rotation_deg"):
             check_positive(_P + name, getattr(self, name), allow_zero=True)
         check_range(_P + "min_isotropy", self.min_isotropy, 0.0, 1.0, hi_open=True)
         check_range(_P + "feature_quality", self.feature_quality, 0.0, 1.0, lo_open=True, hi_open=True)

@@ -6,7 +6,7 @@ current tracks, and given 3D world positions on D0's surface (:class:`D0Surface`
 must see one smooth surface over the KLT window (``surface_check_px``): a corner on a silhouette
 of the current view slides along the edge and is not a fixed 3D point. A new point inherits the
 pose error of its keyframe (slow drift, no bundle adjustment), unless the keyframe map recognises it
-as a point anchored before (:meth:`~byogg.odometry.anchored.relocalise.KeyframeMap.match_projected`).
+as a point anchored before (:meth:`~byogg.odometry.anchored.relocalise.KeyframeMap.reobserve`).
 """
 
 from __future__ import annotations
@@ -25,9 +25,18 @@ __all__ = ["anchor_new", "anchor_on_d0", "anchor_on_depth", "needs_keyframe", "n
 F64 = NDArray[np.float64]
 
 
-def needs_keyframe(n_tracks: int, n_after_keyframe: int, cfg: AnchoredConfig) -> bool:
-    """Whether to add features with ``n_tracks`` inliers left and ``n_after_keyframe`` after the last keyframe."""
-    return n_tracks < cfg.keyframe_min_tracks or n_tracks < cfg.keyframe_min_fraction * n_after_keyframe
+def needs_keyframe(n_tracks: int, n_after_keyframe: int, cfg: AnchoredConfig, frames_since: int = 1 << 30) -> bool:
+    """Whether to add features with ``n_tracks`` inliers left, ``n_after_keyframe`` after the last keyframe,
+    ``frames_since`` frames after it.
+
+    The tracks falling below ``keyframe_min_fraction`` of the count after the last keyframe (they leave
+    the view, KLT loses them) always calls for one; fewer than ``keyframe_min_tracks`` does so at most
+    every ``keyframe_min_interval`` frames (a scene that holds fewer points would otherwise make every
+    frame a keyframe), unless fewer than twice ``min_inliers`` remain.
+    """
+    if n_tracks < cfg.keyframe_min_fraction * n_after_keyframe or n_tracks < 2 * cfg.min_inliers:
+        return True
+    return n_tracks < cfg.keyframe_min_tracks and frames_since >= cfg.keyframe_min_interval
 
 
 def anchor_on_d0(uv: F64, surface: D0Surface, T_world_cam: F64, X_tracked: F64) -> F64:

@@ -175,6 +175,8 @@ class AnchoredOdometry:
         self._frames_since_good = 0
         self._n_after_keyframe = 0
         self._n_keyframes = 0
+        self._keyframe_index = 0  # frame index of the last keyframe (F0's at the start)
+        self._frame_index = 0
         self.last_stats: AnchoredStats | None = None
 
     def start(self, frame0: RgbFrame, depth0: DepthMap) -> OdometryResult:
@@ -221,6 +223,7 @@ class AnchoredOdometry:
         self._n_f0 = self._next_id = len(X)
         self._n_after_keyframe = len(X)
         self._motion.reset(np.eye(4), frame0.timestamp_s)
+        self._keyframe_index = self._frame_index = frame0.index
         if cfg.relocalise:
             self._map.add(frame0.index, gray, self._pts_prev, X, self._ids, np.eye(4))
         self._started = True
@@ -264,6 +267,7 @@ class AnchoredOdometry:
         cfg = self.config
         gray = cv2.cvtColor(frame.image_rgb_u8, cv2.COLOR_RGB2GRAY)
         self._frames_since_good += 1
+        self._frame_index = frame.index
         failure = _Failure("too_few_tracks", 0)
         for n_try, (T_guess, init) in enumerate(self._guesses(frame.timestamp_s, K)):
             out = self._track(gray, T_guess, init, K)
@@ -436,7 +440,9 @@ class AnchoredOdometry:
         if cfg.relocalise and self._map.wants(tr.T):
             self._map.add(frame.index, gray, self._pts_prev, self._X_world, self._ids, tr.T)
         n_added = (
-            self._keyframe(gray, self._frame_depth(frame)) if needs_keyframe(n_now, self._n_after_keyframe, cfg) else 0
+            self._keyframe(gray, self._frame_depth(frame))
+            if needs_keyframe(n_now, self._n_after_keyframe, cfg, frame.index - self._keyframe_index)
+            else 0
         )
         self.last_stats = AnchoredStats(
             index=frame.index,
@@ -482,8 +488,8 @@ class AnchoredOdometry:
         return frame.depth_sensor_m
 
     def _keyframe(self, gray: NDArray[np.uint8], depth_m: NDArray[np.float32] | None = None) -> int:
-        """Top up the tracks with new corners: map points seen again, else anchored on D0 (or on the
-        frame's own depth ``depth_m`` (H, W) when given); returns how many."""
+        """Top up the tracks: map points seen again, then new corners anchored on D0 (or on the frame's own
+        depth ``depth_m`` (H, W) when given; without depth they become candidates); returns how many."""
         cfg = self.config
         K = self._intrinsics
         assert self._surface is not None and K is not None
@@ -498,37 +504,27 @@ class AnchoredOdometry:
                     n_seen += len(pid)
         taken = np.concatenate([self._pts_prev, self._cand.uv]) if len(self._cand) else self._pts_prev
         new = new_corners(gray, taken, cfg, cfg.max_features - len(self._pts_prev))
-        n_detected = len(new)
-        ids = np.full(n_detected, -1, np.int64)
-        X = np.full((n_detected, 3), np.nan)
-        if n_detected and cfg.relocalise and cfg.map_search_px > 0:
-            q, pid = self._map.match_projected(gray, new, self._T_world_cam, K, self._ids)
-            ids[q] = pid
-            X[q] = self._map.points(pid)
-        fresh = np.flatnonzero(ids < 0)
-        if fresh.size:
+        n_anchored = 0
+        if len(new):
             if depth_m is not None:
-                ok, Xf = anchor_on_depth(new[fresh], depth_m, self._T_world_cam, K, cfg)
+                ok, X = anchor_on_depth(new, depth_m, self._T_world_cam, K, cfg)
             else:
-                ok, Xf = anchor_new(new[fresh], self._X_world, self._T_world_cam, self._surface)
-            if cfg.max_candidates > 0 and depth_m is None:
-                self._cand.add(new[fresh[~ok]], self._T_world_cam, K, cfg.max_candidates)
-            fresh = fresh[ok]
-            X[fresh] = Xf[ok]
-            ids[fresh] = self._next_id + np.arange(fresh.size)
-            self._next_id += int(fresh.size)
-        keep = ids >= 0
-        n_new = int(keep.sum()) + n_seen
-        if keep.any():
-            self._pts_prev = np.concatenate([self._pts_prev, new[keep]]).astype(np.float32)
-            self._X_world = np.concatenate([self._X_world, X[keep]])
-            self._ids = np.concatenate([self._ids, ids[keep]])
+                ok, X = anchor_new(new, self._X_world, self._T_world_cam, self._surface)
+                if cfg.max_candidates > 0:
+                    self._cand.add(new[~ok], self._T_world_cam, K, cfg.max_candidates)
+            n_anchored = int(ok.sum())
+            self._pts_prev = np.concatenate([self._pts_prev, new[ok]]).astype(np.float32)
+            self._X_world = np.concatenate([self._X_world, X[ok]])
+            self._ids = np.concatenate([self._ids, self._next_id + np.arange(n_anchored, dtype=np.int64)])
+            self._next_id += n_anchored
             log.debug(
-                "anchored: keyframe, %d/%d new corners (%d map points seen again)",
-                int(keep.sum()), n_detected, int(keep.sum()) - int(fresh.size),
+                "anchored: keyframe, %d map points seen again, %d/%d new corners anchored",
+                n_seen, n_anchored, len(new),
             )
+        n_new = n_seen + n_anchored
         self._n_after_keyframe = len(self._pts_prev)
         self._n_keyframes += 1
+        self._keyframe_index = self._frame_index
         return n_new
 
     def _fail(self, frame: RgbFrame, f: _Failure) -> OdometryResult:

@@ -10,10 +10,11 @@ anchored with), however many keyframes hold a descriptor of it. The map serves t
   as the camera may be nearer than at the keyframe) get ORB descriptors, are matched to the map by
   Hamming distance with Lowe's ratio test (against the best match of *another* point), and the
   pose comes from PnP-RANSAC on those 2D-3D matches;
-* **re-observation** (:meth:`KeyframeMap.match_projected`): new corners of a keyframe that lie
-  where the current pose projects a map point, and look like it, take that point's id and world
-  position instead of a new ray cast. A point that F0 anchored keeps D0's exact position however
-  often KLT loses it, so the pose does not inherit the error of each ray cast (drift).
+* **re-observation** (:meth:`KeyframeMap.reobserve`): at a keyframe, the points of F0 and of the
+  nearest map keyframe that the pose puts in view are tracked again by KLT from that keyframe's
+  image (starting where the pose projects them) and keep their id and world position. A point
+  that F0 anchored keeps D0's exact position however often KLT loses it, so the pose does not
+  inherit the error of a new ray cast each time (drift).
 
 Why ORB descriptors: binary (fast matching), steered for in-plane rotation, in OpenCV (no new
 dependency); ORB's own FAST keypoints are not used, because they do not fall on the odometer's
@@ -203,43 +204,6 @@ class KeyframeMap:
         return self._rows
 
     # -- using -------------------------------------------------------------------------------
-
-    def match_projected(
-        self, gray: U8, uv: NDArray[np.float32], T_world_cam: F64, K: Intrinsics, exclude: I64
-    ) -> tuple[I64, I64]:
-        """Map points seen again at new corners ``uv`` (N, 2) of the current frame.
-
-        A corner matches the map point whose projection (with ``T_world_cam``) is within
-        ``map_search_px`` and whose descriptor is nearest in Hamming distance, at most
-        ``_MAX_HAMMING`` and less than ``reloc_ratio`` times that of any other point there.
-        Each point matches one corner at most; points in ``exclude`` (ids tracked now) do not match.
-
-        Returns:
-            (indices into ``uv`` (M,), the ids they match (M,)).
-        """
-        none = (np.zeros(0, np.int64), np.zeros(0, np.int64))
-        if not self.keyframes or len(uv) == 0:
-            return none
-        ids, desc, X = self._all_rows()
-        R, t = T_world_cam[:3, :3], T_world_cam[:3, 3]
-        Xc = (X - t) @ R
-        front = (Xc[:, 2] > 1e-6) & ~np.isin(ids, exclude)
-        if not front.any():
-            return none
-        rows = np.flatnonzero(front)
-        z = Xc[rows, 2]
-        proj = np.stack([K.fx * Xc[rows, 0] / z + K.cx, K.fy * Xc[rows, 1] / z + K.cy], axis=1)
-        keep, qdesc = self.describe(gray, uv)
-        if len(keep) == 0:
-            return none
-        r = self.config.map_search_px
-        d2 = ((uv[keep, None, :].astype(np.float64) - proj[None, :, :]) ** 2).sum(axis=2)
-        qi, ri = np.nonzero(d2 <= r * r)
-        if qi.size == 0:
-            return none
-        dist = hamming(qdesc[qi], desc[rows[ri]])
-        pid = ids[rows[ri]]
-        return _best_unique(keep[qi], pid, dist, self.config.reloc_ratio)
 
     def nearest(self, T_world_cam: F64) -> int:
         """Index of the map keyframe nearest to ``T_world_cam`` (distance over its points' depth, plus rotation in radians)."""
