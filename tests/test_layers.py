@@ -156,7 +156,7 @@ def test_no_byogg_import_inside_a_function_unless_it_keeps_a_heavy_extra_lazy():
 # -- declared only where used ---------------------------------------------------------------------------
 
 _IMPORT_NAME = {"rerun-sdk": "rerun", "eclipse-zenoh": "zenoh", "pyserial": "serial", "pillow": "PIL",
-                "opencv-python": "cv2", "opencv-python-headless": "cv2"}
+                "opencv-python": "cv2", "opencv-python-headless": "cv2", "tensorflow-cpu": "tensorflow"}
 
 
 def _pyproject() -> dict:

@@ -61,7 +61,7 @@ PROTOCOLS = {
 # The components there are, per registry: a new one must be added here (and so gets checked).
 EXPECTED = {
     "depth": ["depth_anything_v2", "dinov2_dpt", "remote", "sensor", "tiny"],
-    "grasps": ["antipodal", "remote"],
+    "grasps": ["antipodal", "contact_graspnet", "file", "remote"],
     "odometry": ["anchored"],
     "hand": ["hannes"],
     "trigger": ["cocontraction", "double_peak", "manual", "open_hold"],
@@ -72,8 +72,11 @@ EXPECTED = {
     "fixation_filter": ["ivt"],
 }
 CASES = [(stage, name) for stage, reg in REGISTRIES.items() for name in reg.names()]
-NEEDS_WEIGHTS = {("depth", "depth_anything_v2"), ("depth", "dinov2_dpt")}  # no default weights file
-NEEDS_PARAMS = {("gaze_recorder", "tobii_glasses3"): {"host": "192.168.75.51"}}  # no default device address
+NEEDS_WEIGHTS = {("depth", "depth_anything_v2"), ("depth", "dinov2_dpt"),
+                 ("grasps", "contact_graspnet")}  # no default weights file
+FILE_GRASPS = ROOT / "tests" / "fixtures" / "cgn_file_grasps.npz"  # five grasps in the byogg format
+NEEDS_PARAMS = {("gaze_recorder", "tobii_glasses3"): {"host": "192.168.75.51"},  # no default device address
+                ("grasps", "file"): {"path": str(FILE_GRASPS)}}  # no default file
 EXTRAS = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
 
 
@@ -83,7 +86,7 @@ def _ids(cases):
 
 def test_every_registry_and_component_is_covered():
     assert {s: REGISTRIES[s].names() for s in REGISTRIES} == EXPECTED
-    assert len(CASES) == 29
+    assert len(CASES) == 31
     assert set(PROTOCOLS) == set(REGISTRIES)
     assert all(reg.stage == s for s, reg in REGISTRIES.items())
     # every Registry(...) made in src/byogg is one of all_registries()
@@ -418,7 +421,16 @@ def _run_remote_grasps(obj, frames):
     np.testing.assert_array_equal(g.contacts_m, _grasps(frames).contacts_m)  # the node's antipodal, the same rng
 
 
+def _run_file_grasps(obj, frames):
+    cloud = depth_to_cloud(frames[2], frames[0].image_rgb_u8, rng=np.random.default_rng(0))
+    g = obj.generate(cloud, rng=np.random.default_rng(0))
+    want = np.load(FILE_GRASPS)
+    np.testing.assert_array_equal(g.contacts_m, want["contacts_m"])  # the file's grasps, the cloud unused
+    np.testing.assert_array_equal(g.scores, want["scores"])
+
+
 RUN = {
+    ("grasps", "file"): _run_file_grasps,
     ("depth", "remote"): _run_remote_depth,
     ("grasps", "remote"): _run_remote_grasps,
     ("camera", "folder"): _run_folder,
@@ -443,7 +455,9 @@ RUN = {
     ("fixation_filter", "ivt"): _run_fixation,
 }
 # Not run here: the learned depth models take 10-20 s a frame on a CPU with random weights (their parity
-# tests in tests/depth check their outputs); the Glasses 3 recorder needs the device on the network; the
+# tests in tests/depth check their outputs), contact_graspnet needs converted weights (its parity test in
+# tests/grasp/contact_graspnet runs the committed random-weight fixture); the Glasses 3 recorder needs
+# the device on the network; the
 # uvc and realsense cameras need a device (tests/hw/test_cameras_* drive them against fakes of the
 # cv2.VideoCapture and pyrealsense2 APIs); LSL finds streams by multicast (tests/hw/test_emg_lsl.py runs a
 # real outlet restricted to loopback); the serial hand needs a firmware that answers (tests/hw/test_serial_hand.py).
@@ -462,7 +476,7 @@ def test_every_component_is_run_or_says_why_not():
 
 @pytest.mark.parametrize("stage, name", sorted(RUN), ids=_ids(sorted(RUN)))
 def test_cheap_components_run_on_a_synthetic_input(stage, name, frames):
-    RUN[(stage, name)](REGISTRIES[stage].create(name), frames)
+    RUN[(stage, name)](REGISTRIES[stage].create(name, **NEEDS_PARAMS.get((stage, name), {})), frames)
 
 
 def test_component_params_types_toml_values_like_the_config():
