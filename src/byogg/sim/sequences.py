@@ -85,7 +85,7 @@ F64 = NDArray[np.float64]
 BACKGROUND_ID = 0
 
 # streams of a sequence's seed for the world's options (numpy SeedSequence spawn keys)
-_STREAM_CAMERA, _STREAM_CAMERA_NOISE, _STREAM_SURFACES, _STREAM_HAND = 1, 2, 3, 4
+STREAM_CAMERA, STREAM_CAMERA_NOISE, _STREAM_SURFACES, _STREAM_HAND = 1, 2, 3, 4
 _OPTIONS = ("camera_effects", "surfaces", "hand")  # SequenceConfig fields left out of meta.json while None
 
 
@@ -184,12 +184,12 @@ def sequence_name(index: int) -> str:
     return f"seq_{index:06d}"
 
 
-def _seed_seq(seed: int | Seq[int]) -> np.random.SeedSequence:
+def seed_sequence(seed: int | Seq[int]) -> np.random.SeedSequence:
     ent = [int(seed)] if np.isscalar(seed) else [int(s) for s in seed]
     return np.random.SeedSequence(ent)
 
 
-def _stream(seed_seq: np.random.SeedSequence, key: int) -> np.random.SeedSequence:
+def seed_stream(seed_seq: np.random.SeedSequence, key: int) -> np.random.SeedSequence:
     """An independent stream of the sequence's seed (the scene's own generator never sees it)."""
     return np.random.SeedSequence(seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, key))
 
@@ -254,7 +254,7 @@ def _objects_truth(scene, plan, T_w_mj: F64) -> dict:
     }
 
 
-def _trajectory_truth(plan, T_world_cams: F64, T_w_mj: F64, fps: float) -> dict:
+def trajectory_truth(plan, T_world_cams: F64, T_w_mj: F64, fps: float) -> dict:
     R, t = T_w_mj[:3, :3], T_w_mj[:3, 3]
     contact = R @ plan.contact_mj + t
     aim = R @ plan.aim_mj + t
@@ -286,13 +286,13 @@ def generate_sequence(cfg: SequenceConfig, seed: int | Seq[int], out_dir: str | 
         ConfigError: no valid scene/reach in ``cfg.max_tries`` scenes.
     """
     out_dir = Path(out_dir)
-    seed_seq = _seed_seq(seed)
+    seed_seq = seed_sequence(seed)
     rng = np.random.default_rng(seed_seq)
     K = cfg.intrinsics()
     reason = ""
     stats = PlanStats()  # every reach drawn for this sequence, over all scenes
-    surf = None if cfg.surfaces is None else Surfacer(cfg.surfaces, np.random.default_rng(_stream(seed_seq, _STREAM_SURFACES)))
-    hand = None if cfg.hand is None else HandInView(cfg.hand, np.random.default_rng(_stream(seed_seq, _STREAM_HAND)), K)
+    surf = None if cfg.surfaces is None else Surfacer(cfg.surfaces, np.random.default_rng(seed_stream(seed_seq, _STREAM_SURFACES)))
+    hand = None if cfg.hand is None else HandInView(cfg.hand, np.random.default_rng(seed_stream(seed_seq, _STREAM_HAND)), K)
     for attempt in range(cfg.max_tries):
         scene = build_scene(cfg.scene, rng, intrinsics=K, size_wh=K.size_wh, surfaces=surf, hand=hand)
         with SceneRenderer(scene, K, max_depth_m=cfg.max_depth_m) as r:
@@ -301,7 +301,7 @@ def generate_sequence(cfg: SequenceConfig, seed: int | Seq[int], out_dir: str | 
                 log.debug("sequence %s: scene %d rejected (%s)", out_dir.name, attempt, reason)
                 continue
             return _write_sequence(r, scene, plan, cfg, K, out_dir,
-                                   {"seed": _seed_meta(seed_seq), "planning": {"scenes": attempt + 1, **stats.as_dict()}},
+                                   {"seed": seed_meta(seed_seq), "planning": {"scenes": attempt + 1, **stats.as_dict()}},
                                    seed_seq=seed_seq, hand=hand)
     raise ConfigError(f"sequence {out_dir}: no valid scene and reach in {cfg.max_tries} scenes (last: {reason})")
 
@@ -324,7 +324,7 @@ def _plan_with_views(r: SceneRenderer, scene: Scene, cfg: SequenceConfig, K: Int
     return None, reason
 
 
-def _seed_meta(seed_seq: np.random.SeedSequence) -> int | list[int]:
+def seed_meta(seed_seq: np.random.SeedSequence) -> int | list[int]:
     """The seed as written in meta.json: an int, or the list of ints of a ``(seed, index)`` seed."""
     return [int(x) for x in seed_seq.entropy] if not np.isscalar(seed_seq.entropy) else int(seed_seq.entropy)
 
@@ -349,10 +349,7 @@ def _write_sequence(r: SceneRenderer, scene: Scene, plan: ApproachPlan, cfg: Seq
             hand.place(r.data, T)
         return r.render(T, **kw)
 
-    cam = None
-    if cfg.camera_effects is not None:
-        params = cfg.camera_effects.draw(np.random.default_rng(_stream(seed_seq, _STREAM_CAMERA)))
-        cam = CameraSimulator(params, K, plan.T_mj_cam, cfg.approach.fps, _stream(seed_seq, _STREAM_CAMERA_NOISE))
+    cam = camera_simulator(cfg.camera_effects, K, plan.T_mj_cam, cfg.approach.fps, seed_seq)
     try:
         # encode files on a helper thread while the next frame renders (OpenCV releases the GIL)
         with ThreadPoolExecutor(max_workers=1) as pool:
@@ -364,7 +361,7 @@ def _write_sequence(r: SceneRenderer, scene: Scene, plan: ApproachPlan, cfg: Seq
                     world = np.where(o.labels == HAND_LABEL, 0.0, o.depth_m) if hand_on else o.depth_m
                     rgb = cam.frame(k, lambda T_sub: render(T_sub, depth=False, labels=False).rgb, depth_m=world,
                                     sharp_rgb=o.rgb)
-                futures.append(pool.submit(_write_frame, writer, seg_dir, k, rgb, o.depth_m,
+                futures.append(pool.submit(write_frame, writer, seg_dir, k, rgb, o.depth_m,
                                            o.labels.astype(np.uint16), T_world_cams[k]))
             for f in futures:
                 f.result()
@@ -374,13 +371,7 @@ def _write_sequence(r: SceneRenderer, scene: Scene, plan: ApproachPlan, cfg: Seq
             objects["ids"][str(HAND_LABEL)] = "the hand in view (meta.json scene.hand)"
         (truth / "objects.json").write_text(json.dumps(objects, indent=1))
         (truth / "trajectory.json").write_text(
-            json.dumps(_trajectory_truth(plan, T_world_cams, T_w_mj, cfg.approach.fps), indent=1, default=_jd))
-        if cam is not None:
-            (truth / "camera.json").write_text(json.dumps({
-                "note": "per frame: renders averaged (subframes), image motion during the exposure (motion_px, "
-                        "95th percentile of the frame's surfaces), auto-exposure gain, (r, g, b) white-balance gains, "
-                        "metered linear mean",
-                "frames": cam.records}, indent=1, default=_jd))
+            json.dumps(trajectory_truth(plan, T_world_cams, T_w_mj, cfg.approach.fps), indent=1, default=json_default))
         meta = {
             "generator": "byogg.sim.sequences",
             "seed": meta_run["seed"],
@@ -395,12 +386,35 @@ def _write_sequence(r: SceneRenderer, scene: Scene, plan: ApproachPlan, cfg: Seq
             "ground_truth": "truth/ (seg, objects.json, trajectory.json); poses.txt",
             "config": describe(cfg),
         }
-        if cam is not None:
-            meta["camera_effects"] = {"preset": cfg.camera_effects.preset, **cam.params.as_dict()}
-        return writer.finish(meta=json.loads(json.dumps(meta, default=_jd)))
+        return finish_sequence(writer, meta, cam, cfg.camera_effects)
     except BaseException:
         writer.abort()
         raise
+
+
+def camera_simulator(effects: CameraEffectsConfig | None, K: Intrinsics, T_cams: F64, fps: float,
+                     seed_seq: np.random.SeedSequence) -> CameraSimulator | None:
+    """The sequence's camera (its parameters drawn from ``effects`` on the seed's own streams), or None when off.
+
+    ``T_cams`` (N, 4, 4) are the frames' camera poses in the renderer's world (any renderer).
+    """
+    if effects is None:
+        return None
+    params = effects.draw(np.random.default_rng(seed_stream(seed_seq, STREAM_CAMERA)))
+    return CameraSimulator(params, K, T_cams, fps, seed_stream(seed_seq, STREAM_CAMERA_NOISE))
+
+
+def finish_sequence(writer: SequenceWriter, meta: dict[str, Any], cam: CameraSimulator | None,
+                    effects: CameraEffectsConfig | None) -> Path:
+    """Write truth/camera.json and meta.json's ``camera_effects`` when the camera has effects, then finish ``writer``."""
+    if cam is not None:
+        (writer.extra_dir / "truth" / "camera.json").write_text(json.dumps({
+            "note": "per frame: renders averaged (subframes), image motion during the exposure (motion_px, "
+                    "95th percentile of the frame's surfaces), auto-exposure gain, (r, g, b) white-balance gains, "
+                    "metered linear mean",
+            "frames": cam.records}, indent=1, default=json_default))
+        meta = {**meta, "camera_effects": {"preset": effects.preset, **cam.params.as_dict()}}
+    return writer.finish(meta=json.loads(json.dumps(meta, default=json_default)))
 
 
 def _reason_key(message: str) -> str:
@@ -409,13 +423,13 @@ def _reason_key(message: str) -> str:
     return re.sub(r"\s+", " ", re.sub(r"-?\d+(\.\d+)?", "N", message.split(" (")[0])).strip()
 
 
-def _write_frame(writer: SequenceWriter, seg_dir: Path, k: int, rgb, depth_m, seg_u16, T_world_cam) -> None:
+def write_frame(writer: SequenceWriter, seg_dir: Path, k: int, rgb, depth_m, seg_u16, T_world_cam) -> None:
     writer.add(rgb, depth_m=depth_m, T_world_cam=T_world_cam)
     if not cv2.imwrite(str(seg_dir / f"{k:06d}.png"), seg_u16):
         raise OSError(f"{seg_dir}: could not write segmentation frame {k}")
 
 
-def _jd(o: Any) -> Any:
+def json_default(o: Any) -> Any:
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, (np.floating, np.integer, np.bool_)):
@@ -515,7 +529,7 @@ def config_with(cfg: SequenceConfig, **changes: Any) -> SequenceConfig:
 
 def describe(cfg: SequenceConfig) -> dict:
     """The config as plain data (for meta files and logs); the world's options only when they are on."""
-    d = json.loads(json.dumps(asdict(cfg), default=_jd))
+    d = json.loads(json.dumps(asdict(cfg), default=json_default))
     for name in _OPTIONS:
         if d.get(name) is None:
             d.pop(name, None)

@@ -44,9 +44,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, replace
 from importlib import metadata
 from pathlib import Path
-from typing import Any
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -55,11 +53,20 @@ from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import inverse, make_T
 from byogg.io.sequence import SequenceWriter
 from byogg.sim.approach import ApproachPlan, PlanStats, plan_approach, target_surface_samples
-from byogg.sim.camera_effects import CameraSimulator
 from byogg.sim.pybullet_world.config import BulletSequenceConfig
 from byogg.sim.pybullet_world.scene import BulletScene
 from byogg.sim.pybullet_world.world import build_world
-from byogg.sim.sequences import run_parallel, sequence_name
+from byogg.sim.sequences import (
+    camera_simulator,
+    finish_sequence,
+    json_default,
+    run_parallel,
+    seed_meta,
+    seed_sequence,
+    sequence_name,
+    trajectory_truth,
+    write_frame,
+)
 from byogg.validate import check_int
 
 __all__ = ["GENERATOR", "generate_sequence", "generate_sequences", "describe"]
@@ -69,21 +76,6 @@ log = logging.getLogger(__name__)
 F64 = NDArray[np.float64]
 
 GENERATOR = "byogg.sim.pybullet_world"
-
-_STREAM_CAMERA, _STREAM_CAMERA_NOISE = 1, 2  # streams of the sequence's seed for the camera effects
-
-def _seed_seq(seed: int | Seq[int]) -> np.random.SeedSequence:
-    ent = [int(seed)] if np.isscalar(seed) else [int(s) for s in seed]
-    return np.random.SeedSequence(ent)
-
-
-def _stream(seed_seq: np.random.SeedSequence, key: int) -> np.random.SeedSequence:
-    """An independent stream of the sequence's seed (the scene's own generator never sees it)."""
-    return np.random.SeedSequence(seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, key))
-
-
-def _seed_meta(seed_seq: np.random.SeedSequence) -> int | list[int]:
-    return [int(x) for x in seed_seq.entropy] if not np.isscalar(seed_seq.entropy) else int(seed_seq.entropy)
 
 
 def _occlusion(scene: BulletScene, plan: ApproachPlan, cfg: BulletSequenceConfig) -> float:
@@ -156,7 +148,7 @@ def generate_sequence(cfg: BulletSequenceConfig, seed: int | Seq[int], out_dir: 
         ConfigError: no valid scene and reach in ``cfg.max_tries`` scenes.
     """
     out_dir = Path(out_dir)
-    seed_seq = _seed_seq(seed)
+    seed_seq = seed_sequence(seed)
     rng = np.random.default_rng(seed_seq)
     K = cfg.intrinsics()
     stats = PlanStats()
@@ -167,7 +159,7 @@ def generate_sequence(cfg: BulletSequenceConfig, seed: int | Seq[int], out_dir: 
             if plan is None:
                 log.debug("sequence %s: scene %d rejected (%s)", out_dir.name, attempt, reason)
                 continue
-            meta_run = {"seed": _seed_meta(seed_seq), "planning": {"scenes": attempt + 1, **stats.as_dict()}}
+            meta_run = {"seed": seed_meta(seed_seq), "planning": {"scenes": attempt + 1, **stats.as_dict()}}
             return _write_sequence(scene, plan, cfg, K, out_dir, meta_run, seed_seq)
     raise ConfigError(f"sequence {out_dir}: no valid pybullet scene and reach in {cfg.max_tries} scenes "
                       f"(last: {reason})")
@@ -191,29 +183,21 @@ def _write_sequence(scene: BulletScene, plan: ApproachPlan, cfg: BulletSequenceC
     writer = SequenceWriter(out_dir, K, fps=cfg.approach.fps, image_format=cfg.image_format)
     seg_dir = writer.extra_dir / "truth" / "seg"
     seg_dir.mkdir(parents=True)
-    cam = None
-    if cfg.camera_effects is not None:
-        params = cfg.camera_effects.draw(np.random.default_rng(_stream(seed_seq, _STREAM_CAMERA)))
-        cam = CameraSimulator(params, K, plan.T_mj_cam, cfg.approach.fps, _stream(seed_seq, _STREAM_CAMERA_NOISE))
+    cam = camera_simulator(cfg.camera_effects, K, plan.T_mj_cam, cfg.approach.fps, seed_seq)
     try:
         with ThreadPoolExecutor(max_workers=1) as pool:  # encode files while the next frame renders
             futures = []
             for k, T in enumerate(plan.T_mj_cam):
                 o = scene.render(T)
                 rgb = o.rgb if cam is None else cam.frame(k, scene.render_rgb, depth_m=o.depth_m, sharp_rgb=o.rgb)
-                futures.append(pool.submit(_write_frame, writer, seg_dir, k, rgb, o.depth_m,
+                futures.append(pool.submit(write_frame, writer, seg_dir, k, rgb, o.depth_m,
                                            o.labels.astype(np.uint16), T_world_cams[k]))
             for f in futures:
                 f.result()
         truth = writer.extra_dir / "truth"
         (truth / "objects.json").write_text(json.dumps(objects_truth(scene, plan, T_w_pb), indent=1))
         (truth / "trajectory.json").write_text(
-            json.dumps(trajectory_truth(plan, T_world_cams, T_w_pb, cfg.approach.fps), indent=1, default=_jd))
-        if cam is not None:
-            (truth / "camera.json").write_text(json.dumps({
-                "note": "per frame: renders averaged (subframes), image motion during the exposure (motion_px), "
-                        "auto-exposure gain, (r, g, b) white-balance gains, metered linear mean",
-                "frames": cam.records}, indent=1, default=_jd))
+            json.dumps(trajectory_truth(plan, T_world_cams, T_w_pb, cfg.approach.fps), indent=1, default=json_default))
         meta = {
             "generator": GENERATOR,
             "renderer": "pybullet",
@@ -230,9 +214,7 @@ def _write_sequence(scene: BulletScene, plan: ApproachPlan, cfg: BulletSequenceC
             "ground_truth": "truth/ (seg, objects.json, trajectory.json); poses.txt",
             "config": describe(cfg),
         }
-        if cam is not None:
-            meta["camera_effects"] = {"preset": cfg.camera_effects.preset, **cam.params.as_dict()}
-        return writer.finish(meta=json.loads(json.dumps(meta, default=_jd)))
+        return finish_sequence(writer, meta, cam, cfg.camera_effects)
     except BaseException:
         writer.abort()
         raise
@@ -272,39 +254,9 @@ def objects_truth(scene: BulletScene, plan: ApproachPlan, T_w_pb: F64) -> dict:
     }
 
 
-def trajectory_truth(plan: ApproachPlan, T_world_cams: F64, T_w_pb: F64, fps: float) -> dict:
-    """truth/trajectory.json: per frame, the camera's distances to the contact and aim points, the roll, holds."""
-    R, t = T_w_pb[:3, :3], T_w_pb[:3, 3]
-    pos = T_world_cams[:, :3, 3]
-    n = len(pos)
-    return {
-        "fps": fps,
-        "t_s": [i / fps for i in range(n)],
-        "camera_to_contact_m": np.linalg.norm(pos - (R @ plan.contact_mj + t), axis=1).tolist(),
-        "camera_to_aim_m": np.linalg.norm(pos - (R @ plan.aim_mj + t), axis=1).tolist(),
-        "wrist_roll_rad": plan.roll_rad.tolist(),
-        "hold": [i >= n - plan.n_hold for i in range(n)],
-        "params": plan.params,
-    }
-
-
-def _write_frame(writer: SequenceWriter, seg_dir: Path, k: int, rgb, depth_m, seg_u16, T_world_cam) -> None:
-    writer.add(rgb, depth_m=depth_m, T_world_cam=T_world_cam)
-    if not cv2.imwrite(str(seg_dir / f"{k:06d}.png"), seg_u16):
-        raise OSError(f"{seg_dir}: could not write segmentation frame {k}")
-
-
-def _jd(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
 def describe(cfg: BulletSequenceConfig) -> dict:
     """The config as plain data (for meta files and logs); ``camera_effects`` only when on."""
-    d = json.loads(json.dumps(asdict(cfg), default=_jd))
+    d = json.loads(json.dumps(asdict(cfg), default=json_default))
     if d["camera_effects"] is None:
         del d["camera_effects"]
     return d
