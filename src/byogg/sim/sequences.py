@@ -372,20 +372,7 @@ def _write_sequence(r: SceneRenderer, scene: Scene, plan: ApproachPlan, cfg: Seq
         (truth / "objects.json").write_text(json.dumps(objects, indent=1))
         (truth / "trajectory.json").write_text(
             json.dumps(trajectory_truth(plan, T_world_cams, T_w_mj, cfg.approach.fps), indent=1, default=json_default))
-        meta = {
-            "generator": "byogg.sim.sequences",
-            "seed": meta_run["seed"],
-            "camera": str(cfg.camera),
-            "target": scene.target.name,
-            "target_split": scene.target.model.split,
-            "objects": [o.name for o in scene.objects],
-            "scene": scene.info,
-            "approach": plan.params,
-            "planning": meta_run["planning"],
-            "max_depth_m": cfg.max_depth_m,
-            "ground_truth": "truth/ (seg, objects.json, trajectory.json); poses.txt",
-            "config": describe(cfg),
-        }
+        meta = sequence_meta({"generator": "byogg.sim.sequences"}, scene, plan, cfg, meta_run, describe(cfg))
         return finish_sequence(writer, meta, cam, cfg.camera_effects)
     except BaseException:
         writer.abort()
@@ -402,6 +389,29 @@ def camera_simulator(effects: CameraEffectsConfig | None, K: Intrinsics, T_cams:
         return None
     params = effects.draw(np.random.default_rng(seed_stream(seed_seq, STREAM_CAMERA)))
     return CameraSimulator(params, K, T_cams, fps, seed_stream(seed_seq, STREAM_CAMERA_NOISE))
+
+
+def sequence_meta(head: dict[str, Any], scene: Any, plan: ApproachPlan, cfg: Any, meta_run: dict[str, Any],
+                  config: dict[str, Any]) -> dict[str, Any]:
+    """meta.json of a sequence: ``head`` (generator, renderer) then what every world writes.
+
+    ``scene`` has ``target``, ``objects`` and ``info`` (a MuJoCo or pybullet scene); ``cfg`` has ``camera`` and
+    ``max_depth_m``; ``meta_run`` holds ``seed`` and ``planning``; ``config`` is the config as plain data.
+    """
+    return {
+        **head,
+        "seed": meta_run["seed"],
+        "camera": str(cfg.camera),
+        "target": scene.target.name,
+        "target_split": scene.target.model.split,
+        "objects": [o.name for o in scene.objects],
+        "scene": scene.info,
+        "approach": plan.params,
+        "planning": meta_run["planning"],
+        "max_depth_m": cfg.max_depth_m,
+        "ground_truth": "truth/ (seg, objects.json, trajectory.json); poses.txt",
+        "config": config,
+    }
 
 
 def finish_sequence(writer: SequenceWriter, meta: dict[str, Any], cam: CameraSimulator | None,

@@ -63,6 +63,7 @@ from byogg.sim.sequences import (
     run_parallel,
     seed_meta,
     seed_sequence,
+    sequence_meta,
     sequence_name,
     trajectory_truth,
     write_frame,
@@ -198,22 +199,8 @@ def _write_sequence(scene: BulletScene, plan: ApproachPlan, cfg: BulletSequenceC
         (truth / "objects.json").write_text(json.dumps(objects_truth(scene, plan, T_w_pb), indent=1))
         (truth / "trajectory.json").write_text(
             json.dumps(trajectory_truth(plan, T_world_cams, T_w_pb, cfg.approach.fps), indent=1, default=json_default))
-        meta = {
-            "generator": GENERATOR,
-            "renderer": "pybullet",
-            "render": renderer_info(scene),
-            "seed": meta_run["seed"],
-            "camera": str(cfg.camera),
-            "target": scene.target.name,
-            "target_split": scene.target.model.split,
-            "objects": [o.name for o in scene.objects],
-            "scene": scene.info,
-            "approach": plan.params,
-            "planning": meta_run["planning"],
-            "max_depth_m": cfg.max_depth_m,
-            "ground_truth": "truth/ (seg, objects.json, trajectory.json); poses.txt",
-            "config": describe(cfg),
-        }
+        head = {"generator": GENERATOR, "renderer": "pybullet", "render": renderer_info(scene)}
+        meta = sequence_meta(head, scene, plan, cfg, meta_run, describe(cfg))
         return finish_sequence(writer, meta, cam, cfg.camera_effects)
     except BaseException:
         writer.abort()
