@@ -8,7 +8,8 @@ received / processed / dropped) and ``R/trials.csv`` (GSR); runs ``byogg sim tri
 default study's first N: its first subjects, the palm camera at the live session's 320x240) and compares the
 GSR and each trial's outcome; and replays every recorded attempt with ``byogg run R --config
 R/attempts/NNN/config.toml`` to check that it makes the same decisions (status, trigger, reference and grasp
-frames, selected grasp). The machine's load average before and after each run is recorded with the figures.
+frames, selected grasp). All three run one copy of ``src/`` taken at the start (the files not committed yet
+are listed in the result). The machine's load average before and after each run is recorded with the figures.
 Results go to ``benchmarks/results/bench_live.json``.
 
 Usage::
@@ -127,11 +128,15 @@ def main() -> None:
                     help="The trials.csv of a `byogg sim trials` run of the same trials (as _study runs it), "
                     "instead of running it here.")
     args = ap.parse_args()
-    src = Path(__file__).resolve().parents[1] / "src"
-    env = dict(os.environ, PYTHONPATH=f"{src}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
-    env.setdefault("MUJOCO_GL", "egl")
+    repo = Path(__file__).resolve().parents[1]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
+        # the live run, the study and the replays run one copy of the code (others may edit the tree meanwhile)
+        shutil.copytree(repo / "src" / "byogg", work / "src" / "byogg", ignore=shutil.ignore_patterns("__pycache__"))
+        uncommitted = subprocess.run(["git", "status", "--porcelain", "--", "src"], cwd=repo, capture_output=True,
+                                     text=True).stdout.splitlines()
+        env = dict(os.environ, PYTHONPATH=f"{work / 'src'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+        env.setdefault("MUJOCO_GL", "egl")
         rec = work / "R"
         render = {"load_average_1min": os.getloadavg()[0],
                   **{f"{w}x{h}": _render_cost((w, h)) for w, h in ((320, 240), (640, 480))}}
@@ -178,6 +183,7 @@ def main() -> None:
             "replay": replay,
             "view_rrd_mb": (rec / "view.rrd").stat().st_size / 2**20,
             "sim_camera_read_ms": render,
+            "source_uncommitted": uncommitted,  # files of src/ that differ from the commit (the copy run had them)
         }
         if args.keep is not None:
             shutil.copytree(work, args.keep)
