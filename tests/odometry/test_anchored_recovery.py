@@ -139,3 +139,27 @@ def test_frame_depth_anchors_on_each_frames_depth(sequence_factory):
     # Off by default: the same frames (which carry depth) tracked monocularly give other poses.
     mono, _ = _run(AnchoredOdometry(), frames, depth0)
     assert not np.allclose(mono[-1].T_world_cam, res[-1].T_world_cam)
+
+
+def test_reobserve_finds_the_keyframes_points_again(seq_qvga):
+    """Points of F0 are tracked again from F0's image into a later frame, at the pixels the true pose gives."""
+    import cv2
+
+    from byogg.odometry.anchored.relocalise import KeyframeMap
+
+    K = seq_qvga.intrinsics
+    vo = AnchoredOdometry()
+    vo.start(seq_qvga.frames[0], seq_qvga.depth0)
+    kmap: KeyframeMap = vo._map
+    assert len(kmap.keyframes) == 1 and kmap.keyframes[0].index == 0
+    k = 6
+    T = seq_qvga.poses[k]
+    gray = cv2.cvtColor(seq_qvga.frames[k].image_rgb_u8, cv2.COLOR_RGB2GRAY)
+    uv, ids = kmap.reobserve(gray, T @ make_T(t=[0.002, -0.001, 0.0]), K, np.zeros(0, np.int64))  # 2 mm off
+    assert len(ids) >= 0.5 * len(kmap.keyframes[0].ids)
+    X = kmap.points(ids)
+    true_uv, _ = K.project((X - T[:3, 3]) @ T[:3, :3])
+    assert np.median(np.linalg.norm(uv - true_uv, axis=1)) < 0.3
+    # Points already tracked are not returned again.
+    uv2, ids2 = kmap.reobserve(gray, T, K, ids[: len(ids) // 2])
+    assert not np.isin(ids2, ids[: len(ids) // 2]).any() and len(ids2) >= len(ids) // 3

@@ -95,8 +95,8 @@ class AnchoredConfig:
         map_min_baseline: a map keyframe is added when the camera moved by more than this times
             the median depth of every map keyframe's points...
         map_min_rotation_deg: ...or rotated by more than this, degrees.
-        reobserve_levels: at a keyframe, F0's points that the pose puts in view are tracked again from
-            F0's image, with this many pyramid levels (-1 = never).
+        reobserve_levels: at a keyframe, the nearest map keyframe's points that the pose puts in view
+            are tracked again from its image, with this many pyramid levels (-1 = never).
         reloc_features: corners detected (per level) in a frame to relocalise.
         reloc_levels: image levels searched for them (1 = full resolution, 2 = also half, ...).
         reloc_ratio: Lowe's ratio of the best to the second-best Hamming distance.

@@ -19,8 +19,8 @@ Per frame:
    is reported with ``tracking_ok=False`` and the last good pose, and the next frame is tried again
    the same way (from the last good frame, the prediction, the map);
 7. upkeep: candidates with enough parallax are triangulated into points; a map keyframe is stored
-   when the viewpoint is new; when the tracks thin out, F0's points (and the nearest map
-   keyframe's) are tracked again from their keyframe images, then new corners are anchored: on
+   when the viewpoint is new; when the tracks thin out, the points of the map keyframe nearest in
+   viewpoint are tracked again from its image, then new corners are anchored: on
    D0 by ray casting (:mod:`~byogg.odometry.anchored.keyframes`), on the frame's own depth with
    ``frame_depth``, or kept as candidates.
 
@@ -494,14 +494,13 @@ class AnchoredOdometry:
         K = self._intrinsics
         assert self._surface is not None and K is not None
         n_seen = 0
-        if cfg.relocalise and cfg.reobserve_levels >= 0:
-            for kf in sorted({0, self._map.nearest(self._T_world_cam)}):
-                uv, pid = self._map.reobserve(gray, self._T_world_cam, K, self._ids, kf)
-                if len(pid):
-                    self._pts_prev = np.concatenate([self._pts_prev, uv]).astype(np.float32)
-                    self._X_world = np.concatenate([self._X_world, self._map.points(pid)])
-                    self._ids = np.concatenate([self._ids, pid])
-                    n_seen += len(pid)
+        if cfg.relocalise and cfg.reobserve_levels >= 0:  # from the map keyframe nearest in viewpoint
+            uv, pid = self._map.reobserve(gray, self._T_world_cam, K, self._ids, self._map.nearest(self._T_world_cam))
+            if len(pid):
+                self._pts_prev = np.concatenate([self._pts_prev, uv]).astype(np.float32)
+                self._X_world = np.concatenate([self._X_world, self._map.points(pid)])
+                self._ids = np.concatenate([self._ids, pid])
+                n_seen = len(pid)
         taken = np.concatenate([self._pts_prev, self._cand.uv]) if len(self._cand) else self._pts_prev
         new = new_corners(gray, taken, cfg, cfg.max_features - len(self._pts_prev))
         n_anchored = 0

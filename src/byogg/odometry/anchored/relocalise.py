@@ -10,8 +10,8 @@ anchored with), however many keyframes hold a descriptor of it. The map serves t
   as the camera may be nearer than at the keyframe) get ORB descriptors, are matched to the map by
   Hamming distance with Lowe's ratio test (against the best match of *another* point), and the
   pose comes from PnP-RANSAC on those 2D-3D matches;
-* **re-observation** (:meth:`KeyframeMap.reobserve`): at a keyframe, the points of F0 and of the
-  nearest map keyframe that the pose puts in view are tracked again by KLT from that keyframe's
+* **re-observation** (:meth:`KeyframeMap.reobserve`): at a keyframe, the points of the map keyframe
+  nearest in viewpoint (F0 while the camera is near it) that the pose puts in view are tracked again by KLT from that keyframe's
   image (starting where the pose projects them) and keep their id and world position. A point
   that F0 anchored keeps D0's exact position however often KLT loses it, so the pose does not
   inherit the error of a new ray cast each time (drift).

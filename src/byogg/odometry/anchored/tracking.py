@@ -47,16 +47,21 @@ def mask_border(mask: NDArray[np.uint8], border_px: int) -> None:
         mask[:, -b:] = 0
 
 
-def isotropy(gray: NDArray[np.uint8], window_px: int) -> NDArray[np.float32]:
-    """(H, W) ratio of the smaller to the larger eigenvalue of the gradient structure tensor over a
-    ``window_px`` square: 0 on a straight edge or a flat region, 1 where the gradients point every way."""
-    g = gray.astype(np.float32)
-    gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
-    gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
+def isotropy(gray: NDArray[np.uint8], window_px: int, v: NDArray[np.int64] | None = None, u: NDArray[np.int64] | None = None) -> NDArray[np.float32]:
+    """Ratio of the smaller to the larger eigenvalue of the gradient structure tensor over a ``window_px``
+    square: 0 on a straight edge or a flat region, 1 where the gradients point every way.
+
+    Returns (H, W), or (M,) at pixels (rows ``v``, columns ``u``) when they are given (the box filters still
+    run over the image; only the eigenvalues are computed at those pixels).
+    """
+    gx = cv2.Sobel(gray, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(gray, cv2.CV_32F, 0, 1, ksize=3)
     win = (window_px, window_px)
-    a = cv2.boxFilter(gx * gx, -1, win)
-    b = cv2.boxFilter(gy * gy, -1, win)
-    c = cv2.boxFilter(gx * gy, -1, win)
+    a = cv2.boxFilter(cv2.multiply(gx, gx), -1, win)
+    b = cv2.boxFilter(cv2.multiply(gy, gy), -1, win)
+    c = cv2.boxFilter(cv2.multiply(gx, gy), -1, win)
+    if v is not None and u is not None:
+        a, b, c = a[v, u], b[v, u], c[v, u]
     half_tr = 0.5 * (a + b)
     disc = np.sqrt(np.maximum(0.25 * (a - b) ** 2 + c * c, 0.0))
     return (half_tr - disc) / np.maximum(half_tr + disc, 1e-12)
@@ -102,8 +107,12 @@ def detect_corners(
     cand = (eig >= peak) & (small_mask > 0) & (eig > cfg.feature_min_eig)
     v, u = np.nonzero(cand)
     if u.size and cfg.min_isotropy > 0:
-        win = max(3, int(round(cfg.window_px / f)) | 1)
-        iso = isotropy(small, win)[v, u] >= cfg.min_isotropy
+        # At half the detection resolution (a quarter of the cost): a window of half the side.
+        half_img = cv2.pyrDown(small)
+        win = max(3, int(round(cfg.window_px / (2 * f))) | 1)
+        vh = np.minimum(v // 2, half_img.shape[0] - 1)
+        uh = np.minimum(u // 2, half_img.shape[1] - 1)
+        iso = isotropy(half_img, win, vh, uh) >= cfg.min_isotropy
         v, u = v[iso], u[iso]
     if u.size == 0:
         return np.zeros((0, 2), np.float32)
