@@ -3,6 +3,8 @@ candidates triangulated where D0 has no depth, and each frame's own depth (``fra
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -163,3 +165,29 @@ def test_reobserve_finds_the_keyframes_points_again(seq_qvga):
     # Points already tracked are not returned again.
     uv2, ids2 = kmap.reobserve(gray, T, K, ids[: len(ids) // 2])
     assert not np.isin(ids2, ids[: len(ids) // 2]).any() and len(ids2) >= len(ids) // 3
+
+
+def test_refine_with_prior_data_decide_when_many_prior_when_few():
+    from byogg.geometry.camera import Intrinsics
+    from byogg.odometry.anchored.pose import project, refine_with_prior
+
+    K = Intrinsics(fx=600.0, fy=600.0, cx=319.5, cy=239.5, width_px=640, height_px=480)
+    X = np.random.default_rng(0).uniform([-0.2, -0.15, 0.4], [0.2, 0.15, 0.8], (50, 3))
+    T_true = se3_exp([0.01, -0.005, 0.02, 0.01, -0.02, 0.005])
+    uv = project(T_true, X, K)
+    np.testing.assert_allclose(refine_with_prior(X, uv, np.eye(4), 1.0, 1.0, K), T_true, atol=1e-6)
+    # Two points cannot fix six degrees of freedom: the prior holds the rest.
+    T = refine_with_prior(X[:2], uv[:2], np.eye(4), 1e-4, 1e-4, K)
+    assert np.abs(T - np.eye(4)).max() < 1e-3
+
+
+def test_few_points_are_tracked_with_the_motion_prior(seq_qvga):
+    """Fewer points than PnP-RANSAC is given (min_inliers 150 here stands for a plain view): the pose
+    from them and the constant-velocity prior carries on; without the prior those frames are lost."""
+    cfg = AnchoredConfig(min_inliers=150, keyframe_min_tracks=200)
+    res, stats = _run(AnchoredOdometry(cfg), seq_qvga.frames, seq_qvga.depth0)
+    assert all(r.tracking_ok for r in res)
+    assert sum(s.reason == "ok_prior" for s in stats) >= 8
+    assert _err(res, seq_qvga.poses).max() < 0.002
+    off, _ = _run(AnchoredOdometry(replace(cfg, prior_min_inliers=0)), seq_qvga.frames, seq_qvga.depth0)
+    assert sum(not r.tracking_ok for r in off) >= 8

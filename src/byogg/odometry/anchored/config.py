@@ -78,6 +78,12 @@ class AnchoredConfig:
         surface_check_px: a new feature is kept only when the rays this many pixels left, right,
             above and below it meet the same smooth D0 surface (0 = no test).
         surface_depth_span: those rays are searched up to this relative depth behind the centre's.
+        prior_min_inliers: with fewer points than ``min_inliers`` (a plain surface filling the view),
+            a pose from at least this many together with the constant-velocity prior is accepted
+            (0 = never).
+        prior_sigma_fraction: the prior's standard deviation as a fraction of the predicted step...
+        prior_sigma_min_m: ...at least this in translation, metres...
+        prior_sigma_min_deg: ...and this in rotation, degrees.
         frame_depth: anchor new points on each frame's own depth when the frame has one (an RGB-D
             camera, a recording with ``depth/``) instead of ray casting them onto D0; off in the
             paper's monocular setting, where only D0 exists.
@@ -144,6 +150,10 @@ class AnchoredConfig:
     raymarch_max_gap_px: float = 8.0
     surface_check_px: int = 7
     surface_depth_span: float = 0.25
+    prior_min_inliers: int = 8
+    prior_sigma_fraction: float = 0.5
+    prior_sigma_min_m: float = 0.001
+    prior_sigma_min_deg: float = 0.5
     frame_depth: bool = False
     max_candidates: int = 150
     min_parallax_deg: float = 3.0
@@ -175,6 +185,8 @@ class AnchoredConfig:
         check_int(_P + "map_keyframes", self.map_keyframes, min_value=1)
         check_int(_P + "reloc_features", self.reloc_features, min_value=8)
         check_int(_P + "max_candidates", self.max_candidates, min_value=0)
+        if self.prior_min_inliers != 0:
+            check_int(_P + "prior_min_inliers", self.prior_min_inliers, min_value=6)
         check_int(_P + "reloc_levels", self.reloc_levels, min_value=1, max_value=4)
         check_int(_P + "keyframe_min_interval", self.keyframe_min_interval, min_value=1)
         check_int(_P + "reobserve_levels", self.reobserve_levels, min_value=-1, max_value=6)
@@ -207,6 +219,9 @@ class AnchoredConfig:
             "reloc_reproj_px",
             "min_parallax_deg",
             "candidate_max_px",
+            "prior_sigma_fraction",
+            "prior_sigma_min_m",
+            "prior_sigma_min_deg",
         ):
             check_positive(_P + name, getattr(self, name))
         for name in ("feature_min_eig", "point_sigma_m", "map_min_rotation_deg"):

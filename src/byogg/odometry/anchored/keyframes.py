@@ -118,7 +118,12 @@ def anchor_on_depth(
     smooth = (d2u[:, 1:-1, :] <= thr).all(axis=(1, 2)) & (d2v[:, :, 1:-1] <= thr).all(axis=(1, 2))
     good = valid.all(axis=(1, 2)) & smooth
     idx = idx[good]
-    z = depth_m[v[idx], u[idx]].astype(np.float64)
+    # Bilinear at the corner's sub-pixel position (the window around it is smooth and has depth).
+    uf, vf = new[idx, 0].astype(np.float64), new[idx, 1].astype(np.float64)
+    x0, y0 = np.floor(uf).astype(np.int64), np.floor(vf).astype(np.int64)
+    ax, ay = uf - x0, vf - y0
+    d = depth_m.astype(np.float64, copy=False)
+    z = (d[y0, x0] * (1 - ax) + d[y0, x0 + 1] * ax) * (1 - ay) + (d[y0 + 1, x0] * (1 - ax) + d[y0 + 1, x0 + 1] * ax) * ay
     Xc = K.unproject(new[idx].astype(np.float64), z)
     X[idx] = Xc @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
     ok[idx] = True

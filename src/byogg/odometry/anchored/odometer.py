@@ -14,7 +14,8 @@ Per frame:
 5. acceptance: enough inliers, a clear share of the followed tracks agreeing with the pose, inlier
    reprojection RMSE small, no implausible jump;
 6. if that fails, the same from the constant-velocity prediction at the frame's capture time
-   (:mod:`~byogg.odometry.anchored.motion`: a dropped frame or a fast turn), then re-acquisition
+   (:mod:`~byogg.odometry.anchored.motion`: a dropped frame or a fast turn; with fewer points than
+   PnP-RANSAC needs, the pose from them and the prediction as a prior), then re-acquisition
    against the keyframe map (:mod:`~byogg.odometry.anchored.relocalise`); if all fail, the frame
    is reported with ``tracking_ok=False`` and the last good pose, and the next frame is tried again
    the same way (from the last good frame, the prediction, the map);
@@ -34,8 +35,6 @@ the coarse pyramid levels; it runs only after a pose has been found, and is chec
 from __future__ import annotations
 
 import logging
-import math
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -43,12 +42,22 @@ from numpy.typing import NDArray
 
 from byogg.errors import InputError, ShapeError
 from byogg.geometry.camera import Intrinsics
+from byogg.geometry.se3 import se3_log
 from byogg.odometry.anchored.candidates import Candidates
 from byogg.odometry.anchored.config import AnchoredConfig
 from byogg.odometry.anchored.keyframes import anchor_new, anchor_on_depth, needs_keyframe, new_corners
 from byogg.odometry.anchored.motion import ConstantVelocity
-from byogg.odometry.anchored.pose import in_view, project, ransac_pose, refine_pose, residual_px, tolerance_px
+from byogg.odometry.anchored.pose import (
+    in_view,
+    project,
+    ransac_pose,
+    refine_pose,
+    refine_with_prior,
+    residual_px,
+    tolerance_px,
+)
 from byogg.odometry.anchored.relocalise import KeyframeMap, Relocalisation
+from byogg.odometry.anchored.results import AnchoredStats, _Failure, _Matches, _Tracked
 from byogg.odometry.anchored.surface import D0Surface
 from byogg.odometry.anchored.tracking import detect_corners, mask_border, track_klt
 from byogg.types import DepthMap, OdometryResult, RgbFrame
@@ -58,90 +67,6 @@ __all__ = ["AnchoredOdometry", "AnchoredStats"]
 log = logging.getLogger(__name__)
 
 F64 = NDArray[np.float64]
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class AnchoredStats:
-    """Diagnostics of the last processed frame.
-
-    Attributes:
-        index: frame index.
-        tracking_ok: whether the pose was accepted.
-        reason: ``"ok"``, ``"ok_motion"`` (tracked from the constant-velocity prediction),
-            ``"relocalised"`` (found by ORB matches to the keyframe map), ``"start"``, ``"too_few_tracks"``, ``"pnp_failed"``, ``"too_few_inliers"``,
-            ``"weak_consensus"``, ``"reprojection"`` or ``"jump"``.
-        n_tracked: points that survived the first KLT pass and the forward-backward check.
-        n_inliers: PnP inliers (the points kept for the next frame when ``tracking_ok``).
-        reproj_rmse_px: inlier reprojection RMSE, pixels, scaled as for ``max_rmse_px`` (NaN when
-            no pose was computed).
-        n_from_f0: inliers whose 3D point was read from D0 at F0 (not added at a later keyframe).
-        n_added: points added at this frame (a keyframe when > 0).
-        n_keyframes: keyframes so far after F0.
-        n_retracked: inliers recovered by guided re-tracking.
-        n_support: first-pass tracks that agree with the RANSAC pose.
-        n_followed: tracks followed by KLT (either pass) that the pose puts inside the image
-            (the denominator of the ``min_inlier_fraction`` test).
-        n_map_keyframes: keyframes in the relocalisation map.
-        n_promoted: candidates triangulated at this frame (they are among the inliers of the next).
-        n_candidates: corners without depth being tracked until they can be triangulated.
-    """
-
-    index: int
-    tracking_ok: bool
-    reason: str
-    n_tracked: int
-    n_inliers: int
-    reproj_rmse_px: float
-    n_from_f0: int
-    n_added: int
-    n_keyframes: int
-    n_retracked: int = 0
-    n_support: int = 0
-    n_followed: int = 0
-    n_map_keyframes: int = 0
-    n_promoted: int = 0
-    n_candidates: int = 0
-
-
-@dataclass(frozen=True, slots=True)
-class _Matches:
-    """Tracks of one frame against a pose: positions, masks and the counts of the first pass."""
-
-    p1: NDArray[np.float32]  # (N, 2) positions in the current frame
-    good: NDArray[np.bool_]  # (N,) followed by KLT (either pass)
-    inlier: NDArray[np.bool_]  # (N,) followed and within tolerance of the pose
-    n_support: int
-    n_retracked: int
-    n_followed: int
-
-
-@dataclass(frozen=True, slots=True)
-class _Failure:
-    """Why a try gave no pose, with the counts it got to."""
-
-    reason: str
-    n_tracked: int
-    n_inl: int = 0
-    rmse: float = math.nan
-    n_support: int = 0
-    n_followed: int = 0
-
-
-@dataclass(frozen=True, slots=True, kw_only=False)
-class _Tracked:
-    """An accepted pose and the tracks that carry on: pixels (K, 2), world points (K, 3), point ids (K,)."""
-
-    T: F64
-    pts: NDArray[np.float32]
-    X: F64
-    ids: NDArray[np.int64]
-    n_tracked: int
-    rmse: float
-    n_retracked: int
-    n_support: int
-    n_followed: int
-    cand_uv: NDArray[np.float32]  # (C, 2) the candidates' pixels in this frame
-    cand_ok: NDArray[np.bool_]  # (C,) followed by KLT
 
 
 class AnchoredOdometry:
@@ -269,10 +194,10 @@ class AnchoredOdometry:
         self._frames_since_good += 1
         self._frame_index = frame.index
         failure = _Failure("too_few_tracks", 0)
-        for n_try, (T_guess, init) in enumerate(self._guesses(frame.timestamp_s, K)):
-            out = self._track(gray, T_guess, init, K)
+        for n_try, (T_guess, init, T_prior) in enumerate(self._guesses(frame.timestamp_s, K)):
+            out = self._track(gray, T_guess, init, K, T_prior)
             if isinstance(out, _Tracked):
-                return self._accept(frame, gray, out, "ok" if n_try == 0 else "ok_motion")
+                return self._accept(frame, gray, out, out.reason if out.reason != "ok" else ("ok" if n_try == 0 else "ok_motion"))
             if n_try == 0:
                 failure = out
         if cfg.relocalise:
@@ -298,26 +223,29 @@ class AnchoredOdometry:
             )
         return K
 
-    def _guesses(self, t_s: float, K: Intrinsics) -> list[tuple[F64, F64 | None]]:
-        """The tries of this frame: (pose to start from, the tracks' predicted pixels (N, 2) or None).
+    def _guesses(self, t_s: float, K: Intrinsics) -> list[tuple[F64, F64 | None, F64 | None]]:
+        """The tries of this frame: (pose to start from, the tracks' predicted pixels (N, 2) or None,
+        the motion prior for few points or None)."""
+        # The last good pose with the tracks where they were, and the constant-velocity prediction
 
-        The last good pose with the tracks where they were, and the constant-velocity prediction
-        at the frame's time with the tracks where it puts them; ``predict_motion`` puts the
-        prediction first, ``retry_with_motion`` adds the other one as a second try.
-        """
+        # at the frame's time with the tracks where it puts them (and it as the prior of the few-points
+        # solve); predict_motion puts the prediction first, retry_with_motion adds the other as a second try.
         cfg = self.config
         if len(self._pts_prev) < cfg.min_inliers:
             return []
-        still: tuple[F64, F64 | None] = (self._T_world_cam, None)
+        still: tuple[F64, F64 | None, F64 | None] = (self._T_world_cam, None, None)
         T_pred = self._motion.predict(t_s) if (cfg.predict_motion or cfg.retry_with_motion) else None
         if T_pred is None:
             return [still]
-        moving = (T_pred, project(T_pred, self._X_world, K))
+        moving = (T_pred, project(T_pred, self._X_world, K), T_pred)
         tries = [moving, still] if cfg.predict_motion else [still, moving]
         return tries if cfg.retry_with_motion else tries[:1]
 
-    def _track(self, gray: NDArray[np.uint8], T_guess: F64, init: F64 | None, K: Intrinsics) -> _Tracked | _Failure:
-        """One try: KLT from the last good frame, PnP-RANSAC, guided re-tracking, LM and the gates."""
+    def _track(
+        self, gray: NDArray[np.uint8], T_guess: F64, init: F64 | None, K: Intrinsics, T_prior: F64 | None = None
+    ) -> _Tracked | _Failure:
+        """One try: KLT from the last good frame, PnP-RANSAC, guided re-tracking, LM and the gates; with a
+        motion prior ``T_prior``, too few points for these go to :meth:`_track_few`."""
         cfg = self.config
         assert self._gray_prev is not None
         n = len(self._pts_prev)
@@ -328,16 +256,23 @@ class AnchoredOdometry:
         cand_uv, cand_ok = p1[n:], good[n:]
         p1, good = p1[:n], good[:n]
         n_tracked = int(good.sum())
+        few = T_prior is not None and cfg.prior_min_inliers > 0
         if n_tracked < cfg.min_inliers:
+            if few:
+                return self._track_few(p1, good, T_prior, K, n_tracked, cand_uv, cand_ok)
             return _Failure("too_few_tracks", n_tracked)
         sel = np.flatnonzero(good)
         T_new, reason = ransac_pose(self._X_world[sel], p1[sel], T_guess, K, cfg)
         if T_new is None:
+            if few:
+                return self._track_few(p1, good, T_prior, K, n_tracked, cand_uv, cand_ok)
             return _Failure(reason, n_tracked)
         m = self._match(gray, T_new, p1, good)
         counts = {"n_support": m.n_support, "n_followed": m.n_followed}
         n_inl = int(m.inlier.sum())
         if n_inl < cfg.min_inliers:
+            if few:
+                return self._track_few(m.p1, m.good, T_prior, K, n_tracked, cand_uv, cand_ok)
             return _Failure("too_few_inliers", n_tracked, n_inl, **counts)
         T_new = refine_pose(self._X_world[m.inlier], m.p1[m.inlier], T_new, K)
         err = residual_px(T_new, self._X_world, m.p1, K)
@@ -359,6 +294,56 @@ class AnchoredOdometry:
         return _Tracked(
             T_new, m.p1[inlier], self._X_world[inlier], self._ids[inlier], n_tracked, rmse, m.n_retracked,
             **counts, cand_uv=cand_uv, cand_ok=cand_ok,
+        )
+
+    def _track_few(
+        self,
+        p1: NDArray[np.float32],
+        good: NDArray[np.bool_],
+        T_prior: F64,
+        K: Intrinsics,
+        n_tracked: int,
+        cand_uv: NDArray[np.float32],
+        cand_ok: NDArray[np.bool_],
+    ) -> _Tracked | _Failure:
+        """Too few points for PnP-RANSAC: the pose from them and the constant-velocity prior together.
+
+        The prior's standard deviations are ``prior_sigma_fraction`` of the predicted step (at least
+        ``prior_sigma_min_m`` and ``prior_sigma_min_deg``); the pose needs ``prior_min_inliers``
+        points within their tolerance, the same share of the followed tracks as any pose, the
+        reprojection RMSE and no jump. Reported as ``reason="ok_prior"``.
+        """
+        cfg = self.config
+        sel = np.flatnonzero(good)
+        if sel.size < cfg.prior_min_inliers:
+            return _Failure("too_few_tracks", n_tracked)
+        step = se3_log(np.linalg.inv(self._T_world_cam) @ T_prior)
+        sig_t = max(cfg.prior_sigma_min_m, cfg.prior_sigma_fraction * float(np.linalg.norm(step[:3])))
+        sig_r = max(np.deg2rad(cfg.prior_sigma_min_deg), cfg.prior_sigma_fraction * float(np.linalg.norm(step[3:])))
+        X = self._X_world
+        T = refine_with_prior(X[sel], p1[sel].astype(np.float64), T_prior, sig_t, sig_r, K)
+        tol = tolerance_px(T, X, K, cfg)
+        inlier = good & (residual_px(T, X, p1, K) < tol)
+        if int(inlier.sum()) < cfg.prior_min_inliers:
+            return _Failure("too_few_inliers", n_tracked, int(inlier.sum()))
+        T = refine_with_prior(X[inlier], p1[inlier].astype(np.float64), T_prior, sig_t, sig_r, K)
+        err = residual_px(T, X, p1, K)
+        tol = tolerance_px(T, X, K, cfg)
+        inlier = good & (err < tol)
+        n_inl = int(inlier.sum())
+        n_followed = int((good & in_view(project(T, X, K), K, cfg.border_px)).sum())
+        if n_inl < cfg.prior_min_inliers:
+            return _Failure("too_few_inliers", n_tracked, n_inl, n_followed=n_followed)
+        if n_inl < cfg.min_inlier_fraction * n_followed:
+            return _Failure("weak_consensus", n_tracked, n_inl, n_followed=n_followed)
+        rmse = float(np.sqrt(np.mean((err[inlier] * (cfg.ransac_reproj_px / tol[inlier])) ** 2)))
+        if rmse > cfg.max_rmse_px:
+            return _Failure("reprojection", n_tracked, n_inl, rmse, n_followed=n_followed)
+        if self._jumped(T):
+            return _Failure("jump", n_tracked, n_inl, rmse, n_followed=n_followed)
+        return _Tracked(
+            T, p1[inlier], X[inlier], self._ids[inlier], n_tracked, rmse, 0, n_inl, n_followed,
+            cand_uv, cand_ok, reason="ok_prior",
         )
 
     def _jumped(self, T_new: F64) -> bool:

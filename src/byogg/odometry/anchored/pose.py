@@ -15,9 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from byogg.geometry.camera import Intrinsics
+from byogg.geometry.se3 import inverse, se3_exp, se3_log
 from byogg.odometry.anchored.config import AnchoredConfig
 
-__all__ = ["in_view", "project", "ransac_pose", "refine_pose", "residual_px", "tolerance_px"]
+__all__ = ["in_view", "project", "ransac_pose", "refine_pose", "refine_with_prior", "residual_px", "tolerance_px"]
 
 F64 = NDArray[np.float64]
 
@@ -125,3 +126,64 @@ def refine_pose(obj: F64, img: F64, T_init: F64, K: Intrinsics) -> F64:
         tvec,
     )
     return _T_world_cam_from_rodrigues(rvec, tvec)
+
+
+def refine_with_prior(
+    obj: F64,
+    img: F64,
+    T_prior: F64,
+    sigma_t_m: float,
+    sigma_r_rad: float,
+    K: Intrinsics,
+    sigma_px: float = 1.0,
+    iterations: int = 8,
+) -> F64:
+    """``T_world_cam`` (4, 4) from few correspondences and a pose prior: Gauss-Newton on SE(3).
+
+    Minimises the Huber-robust reprojection errors of world points ``obj`` (N, 3) at pixels ``img``
+    (N, 2) (scale ``sigma_px``) plus the prior term ``|log(T_prior^-1 T)|`` with standard deviations
+    ``sigma_t_m`` (translation) and ``sigma_r_rad`` (rotation), starting at ``T_prior``. With many
+    points the data decide; with few (a plain surface filling the view) the prior holds the poorly
+    seen directions where the constant-velocity motion puts them.
+
+    Written here because OpenCV's PnP refiners take no prior; the increments are in the camera frame
+    (``T <- T exp(delta)``, ``delta = (v, omega)``).
+    """
+    T = np.array(T_prior, dtype=np.float64)
+    w_prior = np.concatenate([np.full(3, 1.0 / max(sigma_t_m, 1e-9)), np.full(3, 1.0 / max(sigma_r_rad, 1e-9))])
+    for _ in range(iterations):
+        R, t = T[:3, :3], T[:3, 3]
+        Xc = (obj - t) @ R
+        z = np.maximum(Xc[:, 2], 1e-6)
+        u = K.fx * Xc[:, 0] / z + K.cx
+        v = K.fy * Xc[:, 1] / z + K.cy
+        r = np.stack([u - img[:, 0], v - img[:, 1]], axis=1) / sigma_px  # (N, 2)
+        Jp = np.zeros((len(obj), 2, 3))
+        Jp[:, 0, 0] = K.fx / z
+        Jp[:, 0, 2] = -K.fx * Xc[:, 0] / z**2
+        Jp[:, 1, 1] = K.fy / z
+        Jp[:, 1, 2] = -K.fy * Xc[:, 1] / z**2
+        # d Xc / d delta = [-I, hat(Xc)] for T <- T exp(delta)
+        dX = np.concatenate([np.broadcast_to(-np.eye(3), (len(obj), 3, 3)), hat_batch(Xc)], axis=2)
+        J = np.einsum("nij,njk->nik", Jp, dX) / sigma_px  # (N, 2, 6)
+        norm = np.linalg.norm(r, axis=1)
+        w = np.where(norm <= 1.0, 1.0, 1.0 / np.maximum(norm, 1e-12))  # Huber at 1 sigma
+        H = np.einsum("n,nik,nil->kl", w, J, J)
+        g = np.einsum("n,nik,ni->k", w, J, r)
+        e = se3_log(inverse(T_prior) @ T)  # prior residual (identity Jacobian near the prior)
+        H += np.diag(w_prior**2)
+        g += w_prior**2 * e
+        delta = -np.linalg.solve(H, g)
+        T = T @ se3_exp(delta)
+        if float(np.linalg.norm(delta)) < 1e-9:
+            break
+    return T
+
+
+def hat_batch(x: F64) -> F64:
+    """(N, 3, 3) skew matrices of vectors (N, 3) (``hat`` of each)."""
+    out = np.zeros((len(x), 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -x[:, 2], x[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = x[:, 2], -x[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -x[:, 1], x[:, 0]
+    return out
