@@ -137,7 +137,8 @@ def test_frame_depth_anchors_on_each_frames_depth(sequence_factory):
     res, stats = _run(AnchoredOdometry(AnchoredConfig(frame_depth=True)), frames, depth0)
     assert all(r.tracking_ok for r in res)
     assert stats[-1].n_candidates == 0  # every new corner had a depth
-    assert float(np.sqrt(np.mean(_err(res, poses) ** 2))) < 0.002
+    # The measured depths also enter the pose solve: well under the 0.4 mm of anchoring alone here.
+    assert float(np.sqrt(np.mean(_err(res, poses) ** 2))) < 0.00015
     # Off by default: the same frames (which carry depth) tracked monocularly give other poses.
     mono, _ = _run(AnchoredOdometry(), frames, depth0)
     assert not np.allclose(mono[-1].T_world_cam, res[-1].T_world_cam)

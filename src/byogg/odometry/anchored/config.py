@@ -78,6 +78,8 @@ class AnchoredConfig:
         surface_check_px: a new feature is kept only when the rays this many pixels left, right,
             above and below it meet the same smooth D0 surface (0 = no test).
         surface_depth_span: those rays are searched up to this relative depth behind the centre's.
+        depth_sigma_m: with ``frame_depth``, the standard deviation of a measured depth is this...
+        depth_sigma_per_m2: ...plus this times the depth squared (per square metre).
         prior_min_inliers: with fewer points than ``min_inliers`` (a plain surface filling the view),
             a pose from at least this many together with the constant-velocity prior is accepted
             (0 = never).
@@ -150,6 +152,8 @@ class AnchoredConfig:
     raymarch_max_gap_px: float = 8.0
     surface_check_px: int = 7
     surface_depth_span: float = 0.25
+    depth_sigma_m: float = 0.0005
+    depth_sigma_per_m2: float = 0.0015
     prior_min_inliers: int = 8
     prior_sigma_fraction: float = 0.5
     prior_sigma_min_m: float = 0.001
@@ -222,9 +226,10 @@ class AnchoredConfig:
             "prior_sigma_fraction",
             "prior_sigma_min_m",
             "prior_sigma_min_deg",
+            "depth_sigma_m",
         ):
             check_positive(_P + name, getattr(self, name))
-        for name in ("feature_min_eig", "point_sigma_m", "map_min_rotation_deg"):
+        for name in ("feature_min_eig", "point_sigma_m", "map_min_rotation_deg", "depth_sigma_per_m2"):
             check_positive(_P + name, getattr(self, name), allow_zero=True)
         check_range(_P + "min_isotropy", self.min_isotropy, 0.0, 1.0, hi_open=True)
         check_range(_P + "feature_quality", self.feature_quality, 0.0, 1.0, lo_open=True, hi_open=True)

@@ -23,7 +23,8 @@ Per frame:
    when the viewpoint is new; when the tracks thin out, the points of the map keyframe nearest in
    viewpoint are tracked again from its image, then new corners are anchored: on
    D0 by ray casting (:mod:`~byogg.odometry.anchored.keyframes`), on the frame's own depth with
-   ``frame_depth``, or kept as candidates.
+   ``frame_depth``, or kept as candidates. With ``frame_depth`` the tracked points' measured depths
+   also enter the final pose solve (:func:`~byogg.odometry.anchored.pose.refine_rgbd`).
 
 There is no motion prediction on the first try by default: at 30 fps the frame-to-frame motion at
 the end of an approach is dominated by tremor, and a constant-velocity prediction is further from
@@ -52,6 +53,7 @@ from byogg.odometry.anchored.pose import (
     project,
     ransac_pose,
     refine_pose,
+    refine_rgbd,
     refine_with_prior,
     residual_px,
     tolerance_px,
@@ -101,6 +103,7 @@ class AnchoredOdometry:
         self._n_after_keyframe = 0
         self._n_keyframes = 0
         self._keyframe_index = 0  # frame index of the last keyframe (F0's at the start)
+        self._depth_cur: NDArray[np.float32] | None = None  # this frame's own depth (frame_depth)
         self._frame_index = 0
         self.last_stats: AnchoredStats | None = None
 
@@ -193,6 +196,7 @@ class AnchoredOdometry:
         gray = cv2.cvtColor(frame.image_rgb_u8, cv2.COLOR_RGB2GRAY)
         self._frames_since_good += 1
         self._frame_index = frame.index
+        self._depth_cur = self._frame_depth(frame)
         failure = _Failure("too_few_tracks", 0)
         for n_try, (T_guess, init, T_prior) in enumerate(self._guesses(frame.timestamp_s, K)):
             out = self._track(gray, T_guess, init, K, T_prior)
@@ -275,6 +279,8 @@ class AnchoredOdometry:
                 return self._track_few(m.p1, m.good, T_prior, K, n_tracked, cand_uv, cand_ok)
             return _Failure("too_few_inliers", n_tracked, n_inl, **counts)
         T_new = refine_pose(self._X_world[m.inlier], m.p1[m.inlier], T_new, K)
+        if self._depth_cur is not None:  # frame_depth: the tracked points' measured depths join the solve
+            T_new = self._refine_with_depth(T_new, m.p1, m.inlier, K)
         err = residual_px(T_new, self._X_world, m.p1, K)
         tol = tolerance_px(T_new, self._X_world, K, cfg)
         inlier = m.good & (err < tol)
@@ -345,6 +351,16 @@ class AnchoredOdometry:
             T, p1[inlier], X[inlier], self._ids[inlier], n_tracked, rmse, 0, n_inl, n_followed,
             cand_uv, cand_ok, reason="ok_prior",
         )
+
+    def _refine_with_depth(self, T: F64, p1: NDArray[np.float32], inlier: NDArray[np.bool_], K: Intrinsics) -> F64:
+        """Gauss-Newton on the inliers' reprojection and depth errors (the frame's depth where smooth)."""
+        cfg = self.config
+        assert self._depth_cur is not None
+        sel = np.flatnonzero(inlier)
+        ok, Xc = anchor_on_depth(p1[sel], self._depth_cur, np.eye(4), K, cfg)
+        z = np.where(ok, Xc[:, 2], np.nan)
+        sigma_z = cfg.depth_sigma_m + cfg.depth_sigma_per_m2 * np.where(ok, z, 1.0) ** 2
+        return refine_rgbd(self._X_world[sel], p1[sel].astype(np.float64), z, T, K, cfg.ransac_reproj_px / 2, sigma_z)
 
     def _jumped(self, T_new: F64) -> bool:
         """Whether ``T_new`` is further from the last good pose than ``max_step_m`` per frame since."""
@@ -425,7 +441,7 @@ class AnchoredOdometry:
         if cfg.relocalise and self._map.wants(tr.T):
             self._map.add(frame.index, gray, self._pts_prev, self._X_world, self._ids, tr.T)
         n_added = (
-            self._keyframe(gray, self._frame_depth(frame))
+            self._keyframe(gray, self._depth_cur)
             if needs_keyframe(n_now, self._n_after_keyframe, cfg, frame.index - self._keyframe_index)
             else 0
         )

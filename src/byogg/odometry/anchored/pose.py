@@ -18,7 +18,9 @@ from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import inverse, se3_exp, se3_log
 from byogg.odometry.anchored.config import AnchoredConfig
 
-__all__ = ["in_view", "project", "ransac_pose", "refine_pose", "refine_with_prior", "residual_px", "tolerance_px"]
+__all__ = [
+    "in_view", "project", "ransac_pose", "refine_pose", "refine_rgbd", "refine_with_prior", "residual_px", "tolerance_px"
+]
 
 F64 = NDArray[np.float64]
 
@@ -176,6 +178,39 @@ def refine_with_prior(
         delta = -np.linalg.solve(H, g)
         T = T @ se3_exp(delta)
         if float(np.linalg.norm(delta)) < 1e-9:
+            break
+    return T
+
+
+def refine_rgbd(
+    obj: F64, img: F64, z_meas: F64, T_init: F64, K: Intrinsics, sigma_px: float, sigma_z: F64, iterations: int = 5
+) -> F64:
+    """``T_world_cam`` (4, 4) from world points ``obj`` (N, 3) seen at pixels ``img`` (N, 2) with measured
+    depths ``z_meas`` (N,) (NaN = none): Gauss-Newton on the reprojection errors (scale ``sigma_px``)
+    and the depth errors (scale ``sigma_z`` (N,), metres), Huber at one scale, from ``T_init``."""
+    T = np.array(T_init, dtype=np.float64)
+    has_z = np.isfinite(z_meas)
+    for _ in range(iterations):
+        R, t = T[:3, :3], T[:3, 3]
+        Xc = (obj - t) @ R
+        z = np.maximum(Xc[:, 2], 1e-6)
+        r_px = np.stack([K.fx * Xc[:, 0] / z + K.cx - img[:, 0], K.fy * Xc[:, 1] / z + K.cy - img[:, 1]], 1) / sigma_px
+        Jp = np.zeros((len(obj), 3, 3))
+        Jp[:, 0, 0] = K.fx / z / sigma_px
+        Jp[:, 0, 2] = -K.fx * Xc[:, 0] / z**2 / sigma_px
+        Jp[:, 1, 1] = K.fy / z / sigma_px
+        Jp[:, 1, 2] = -K.fy * Xc[:, 1] / z**2 / sigma_px
+        Jp[:, 2, 2] = np.where(has_z, 1.0 / sigma_z, 0.0)
+        r = np.concatenate([r_px, np.where(has_z, (Xc[:, 2] - z_meas) / sigma_z, 0.0)[:, None]], axis=1)  # (N, 3)
+        dX = np.concatenate([np.broadcast_to(-np.eye(3), (len(obj), 3, 3)), hat_batch(Xc)], axis=2)
+        J = np.einsum("nij,njk->nik", Jp, dX)  # (N, 3, 6)
+        a = np.abs(r)
+        w = np.where(a <= 1.0, 1.0, 1.0 / np.maximum(a, 1e-12))  # Huber per residual
+        H = np.einsum("ni,nik,nil->kl", w, J, J)
+        g = np.einsum("ni,nik,ni->k", w, J, r)
+        delta = -np.linalg.solve(H + 1e-9 * np.eye(6), g)
+        T = T @ se3_exp(delta)
+        if float(np.linalg.norm(delta)) < 1e-10:
             break
     return T
 
