@@ -102,9 +102,9 @@ class AnchoredOdometry:
         self._frames_since_good = 0
         self._n_after_keyframe = 0
         self._n_keyframes = 0
-        self._keyframe_index = 0  # frame index of the last keyframe (F0's at the start)
+        self._keyframe_index = 0  # update count at the last keyframe (0: F0)
         self._depth_cur: NDArray[np.float32] | None = None  # this frame's own depth (frame_depth)
-        self._frame_index = 0
+        self._frame_index = 0  # updates since start: frames given, not the camera's numbers (which skip drops)
         self.last_stats: AnchoredStats | None = None
 
     def start(self, frame0: RgbFrame, depth0: DepthMap) -> OdometryResult:
@@ -151,7 +151,7 @@ class AnchoredOdometry:
         self._n_f0 = self._next_id = len(X)
         self._n_after_keyframe = len(X)
         self._motion.reset(np.eye(4), frame0.timestamp_s)
-        self._keyframe_index = self._frame_index = frame0.index
+        self._keyframe_index = self._frame_index = 0
         if cfg.relocalise:
             self._map.add(frame0.index, gray, self._pts_prev, X, self._ids, np.eye(4))
         self._started = True
@@ -195,7 +195,7 @@ class AnchoredOdometry:
         cfg = self.config
         gray = cv2.cvtColor(frame.image_rgb_u8, cv2.COLOR_RGB2GRAY)
         self._frames_since_good += 1
-        self._frame_index = frame.index
+        self._frame_index += 1
         self._depth_cur = self._frame_depth(frame)
         failure = _Failure("too_few_tracks", 0)
         for n_try, (T_guess, init, T_prior) in enumerate(self._guesses(frame.timestamp_s, K)):
@@ -442,7 +442,7 @@ class AnchoredOdometry:
             self._map.add(frame.index, gray, self._pts_prev, self._X_world, self._ids, tr.T)
         n_added = (
             self._keyframe(gray, self._depth_cur)
-            if needs_keyframe(n_now, self._n_after_keyframe, cfg, frame.index - self._keyframe_index)
+            if needs_keyframe(n_now, self._n_after_keyframe, cfg, self._frame_index - self._keyframe_index)
             else 0
         )
         self.last_stats = AnchoredStats(
