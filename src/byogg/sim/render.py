@@ -23,6 +23,7 @@ from __future__ import annotations
 import atexit
 import logging
 import os
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,27 +79,33 @@ class RenderOutput:
     geom_ids: NDArray[np.int32] | None = None
 
 
-_GL = {"ctx": None, "size": (0, 0)}
+_GL = threading.local()  # .ctx: this thread's GL context
+_AT_EXIT = {"freed": False}  # the main thread's context was freed at exit: renderers no longer touch GL
 
 
 def _gl_context(width: int, height: int):
-    """One GL context per process, reused by every renderer (contexts are slow to make)."""
+    """One GL context per thread, reused by every renderer of that thread (contexts are slow to make).
+
+    A context can be current in one thread only: a renderer made in a session's thread while the main
+    thread holds its own context gets a context of its own (EGL would refuse to share one). A renderer is
+    used from the thread that made it (docs/live.md: the sim camera's calls come from one thread).
+    """
     # imported here: mujoco is the optional ``sim`` extra (this module imports without it)
     from mujoco.rendering.classic import gl_context
 
-    if _GL["ctx"] is None:
-        ctx = gl_context.GLContext(max(width, 64), max(height, 64))
-        _GL["ctx"] = ctx
-        _GL["size"] = (width, height)
-        atexit.register(_free_gl)
-    ctx = _GL["ctx"]
+    ctx = getattr(_GL, "ctx", None)
+    if ctx is None:
+        ctx = _GL.ctx = gl_context.GLContext(max(width, 64), max(height, 64))
+        if threading.current_thread() is threading.main_thread():
+            atexit.register(_free_gl)
     ctx.make_current()
     return ctx
 
 
 def _free_gl() -> None:
-    ctx = _GL["ctx"]
-    _GL["ctx"] = None
+    _AT_EXIT["freed"] = True
+    ctx = getattr(_GL, "ctx", None)
+    _GL.ctx = None
     if ctx is not None:
         try:
             ctx.free()
@@ -249,7 +256,7 @@ class SceneRenderer:
         return RenderOutput(rgb=out_rgb, depth_m=out_depth, labels=out_labels, geom_ids=out_geoms)
 
     def close(self) -> None:
-        """Free the MuJoCo render context (the process-wide GL context stays for the next renderer)."""
+        """Free the MuJoCo render context (the thread's GL context stays for the next renderer)."""
         if self._con is not None:
             self._ctx.make_current()
             self._con.free()
@@ -263,7 +270,7 @@ class SceneRenderer:
 
     def __del__(self) -> None:  # pragma: no cover - best effort
         try:
-            if getattr(self, "_con", None) is not None and _GL["ctx"] is not None:
+            if getattr(self, "_con", None) is not None and not _AT_EXIT["freed"]:
                 self.close()
         except Exception:
             pass
