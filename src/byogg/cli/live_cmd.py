@@ -13,11 +13,11 @@ from byogg.io.toml import toml_text
 from byogg.live.config import build_live_config, live_config_table
 from byogg.live.session import run_session
 
-_HEADER = """byogg live configuration, complete (every component's parameters resolved).
+CONFIG_HEADER = """byogg live configuration, complete (every component's parameters resolved).
 Run it again: byogg live --config FILE"""
 
 
-def _summary_lines(summary: dict[str, Any]) -> list[str]:
+def session_summary_lines(summary: dict[str, Any]) -> list[str]:
     """A few lines a person reads after the session."""
     f = summary.get("frames", {})
     lines = []
@@ -81,12 +81,12 @@ def live_cmd(config_path: Path | None, camera: str | None, emg: str | None, hand
                             grasps=grasps, odometry=odometry, seed=seed, max_attempts=max_attempts,
                             duration_s=duration_s, status=status, trials=trials, overrides=overrides)
     if print_config:
-        click.echo(toml_text(live_config_table(cfg), header=_HEADER), nl=False)
+        click.echo(toml_text(live_config_table(cfg), header=CONFIG_HEADER), nl=False)
         return
     if cfg.live.record is not None:
         check_out_dir(cfg.live.record, what="--record")
     outcome = run_session(cfg, status_stream=sys.stderr)
-    for line in _summary_lines(outcome.summary):
+    for line in session_summary_lines(outcome.summary):
         click.echo(line)
     if cfg.live.record is not None:
         click.echo(f"recorded: {cfg.live.record}/ (replay: byogg run {cfg.live.record} --out OUT)")

@@ -17,7 +17,7 @@ from typing import Any
 
 import click
 
-from byogg.cli.live_cmd import _HEADER, _summary_lines, live_cmd
+from byogg.cli.live_cmd import CONFIG_HEADER, live_cmd, session_summary_lines
 from byogg.components import registries
 from byogg.errors import ConfigError
 from byogg.io.outputs import check_out_dir
@@ -202,7 +202,7 @@ def _control(**kw: Any) -> None:
                     connect=tuple(given.get("connect", (_LOCAL,))), zenoh_config=given.get("zenoh_config", ""))
     cfg = build_live_config(config_path, **kw, overrides=overrides)
     if print_config:
-        click.echo(toml_text(live_config_table(cfg), header=_HEADER.replace("byogg live", "byogg node control")),
+        click.echo(toml_text(live_config_table(cfg), header=CONFIG_HEADER.replace("byogg live", "byogg node control")),
                    nl=False)
         return
     if cfg.live.record is not None:
@@ -217,7 +217,7 @@ def _control(**kw: Any) -> None:
         st = link.stats()
     finally:
         close_shared_links()
-    for line in _summary_lines(outcome.summary):
+    for line in session_summary_lines(outcome.summary):
         click.echo(line)
     click.echo("perception link: " + ", ".join(f"{k} {int(st.get(k, 0))}" for k in
                                                ("requests", "replies", "timeouts", "late", "lost"))
