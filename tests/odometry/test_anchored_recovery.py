@@ -192,3 +192,18 @@ def test_few_points_are_tracked_with_the_motion_prior(seq_qvga):
     assert _err(res, seq_qvga.poses).max() < 0.002
     off, _ = _run(AnchoredOdometry(replace(cfg, prior_min_inliers=0)), seq_qvga.frames, seq_qvga.depth0)
     assert sum(not r.tracking_ok for r in off) >= 8
+
+
+def test_a_long_loss_tries_the_map_every_third_frame(seq_qvga, monkeypatch):
+    """Each of the first five lost frames tries the map, then every third (a plain view can last seconds)."""
+    from byogg.odometry.anchored.relocalise import KeyframeMap
+
+    calls = []
+    real = KeyframeMap.relocalise
+    monkeypatch.setattr(KeyframeMap, "relocalise", lambda self, gray, K: calls.append(1) or real(self, gray, K))
+    K = seq_qvga.intrinsics
+    vo = AnchoredOdometry()
+    vo.start(seq_qvga.frames[0], seq_qvga.depth0)
+    for k in range(1, 13):  # 12 blank frames: lost 1..12 frames
+        vo.update(RgbFrame(image_rgb_u8=np.full((240, 320, 3), 128, np.uint8), intrinsics=K, timestamp_s=k / 30, index=k))
+    assert len(calls) == 5 + 3  # lost 1-5, then 6, 9, 12

@@ -204,7 +204,8 @@ class AnchoredOdometry:
                 return self._accept(frame, gray, out, out.reason if out.reason != "ok" else ("ok" if n_try == 0 else "ok_motion"))
             if n_try == 0:
                 failure = out
-        if cfg.relocalise:
+        # Each lost frame of a short loss tries the map; a long one (a plain surface filling the view) every 3rd.
+        if cfg.relocalise and (self._frames_since_good <= 5 or self._frames_since_good % 3 == 0):
             found = self._map.relocalise(gray, K)
             if found is not None:
                 out = self._checked_relocalisation(found, failure.n_tracked)
