@@ -207,3 +207,40 @@ def test_a_long_loss_tries_the_map_every_third_frame(seq_qvga, monkeypatch):
     for k in range(1, 13):  # 12 blank frames: lost 1..12 frames
         vo.update(RgbFrame(image_rgb_u8=np.full((240, 320, 3), 128, np.uint8), intrinsics=K, timestamp_s=k / 30, index=k))
     assert len(calls) == 5 + 3  # lost 1-5, then 6, 9, 12
+
+
+def test_icp_point_to_plane_recovers_a_small_motion():
+    from byogg.geometry.camera import Intrinsics
+    from byogg.odometry.anchored.icp import DepthGrid, icp_point_to_plane
+
+    K = Intrinsics(fx=300.0, fy=300.0, cx=159.5, cy=119.5, width_px=320, height_px=240)
+    v, u = np.mgrid[0:240, 0:320].astype(np.float64)
+    # A floor tilted away and two boxes in front of it whose faces turn left and up: three plane
+    # orientations, so no motion slides along all of them.
+    depth = 1.0 / (1.0 / 0.8 + 0.6 * (v - 120) / 300.0 / 0.8)
+    box = (u > 40) & (u < 140) & (v > 60) & (v < 160)
+    depth[box] = 0.5 + 0.002 * (u[box] - 40)
+    box2 = (u > 180) & (u < 290) & (v > 40) & (v < 150)
+    depth[box2] = 0.6 + 0.002 * (v[box2] - 40)
+    target = DepthGrid.from_depth(depth.astype(np.float32), K, 2, 0.05, 5.0)
+    T_true = se3_exp([0.006, -0.004, 0.01, 0.01, -0.008, 0.012])  # T_tgt_src
+    src = (target.points() - T_true[:3, 3]) @ T_true[:3, :3]  # seen from the moved camera: R^T (p_tgt - t)
+    T, n, rmse = icp_point_to_plane(src, target, K, np.eye(4), max_dist_m=0.05, iterations=30)
+    assert n > 0.8 * len(src) and rmse < 1e-3
+    np.testing.assert_allclose(T[:3, 3], T_true[:3, 3], atol=5e-4)
+    np.testing.assert_allclose(T[:3, :3], T_true[:3, :3], atol=2e-3)
+
+
+def test_frame_depth_tracks_through_blank_images_by_icp(sequence_factory):
+    """Frames with no image texture but with depth: ICP of the depth on the last good frame's holds the pose."""
+    frames, poses, depth0 = _sideways(sequence_factory)
+    blank = range(10, 16)
+    frames = [
+        replace(f, image_rgb_u8=np.full_like(f.image_rgb_u8, 128)) if k in blank else f for k, f in enumerate(frames)
+    ]
+    res, stats = _run(AnchoredOdometry(AnchoredConfig(frame_depth=True)), frames, depth0)
+    assert all(r.tracking_ok for r in res)
+    assert all(stats[k].reason == "ok_depth" for k in blank)
+    assert _err(res, poses).max() < 0.01  # about a millimetre per blank frame here
+    off, _ = _run(AnchoredOdometry(AnchoredConfig(frame_depth=True, icp_step_px=0)), frames, depth0)
+    assert not any(off[k].tracking_ok for k in blank)

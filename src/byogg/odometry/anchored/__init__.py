@@ -12,6 +12,7 @@ Its parts:
 - :mod:`~byogg.odometry.anchored.keyframes`: when to add features and which;
 - :mod:`~byogg.odometry.anchored.candidates`: corners without depth, triangulated once they show parallax;
 - :mod:`~byogg.odometry.anchored.motion`: the constant-velocity prior, in capture time;
+- :mod:`~byogg.odometry.anchored.icp`: with ``frame_depth``, point-to-plane ICP when the image gives no pose;
 - :mod:`~byogg.odometry.anchored.relocalise`: the keyframe map (ORB descriptors of anchored points):
   re-acquisition after a loss and re-observation of known points;
 - :mod:`~byogg.odometry.anchored.odometer`: :class:`AnchoredOdometry`, the per-frame steps.

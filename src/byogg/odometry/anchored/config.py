@@ -80,6 +80,10 @@ class AnchoredConfig:
         surface_depth_span: those rays are searched up to this relative depth behind the centre's.
         depth_sigma_m: with ``frame_depth``, the standard deviation of a measured depth is this...
         depth_sigma_per_m2: ...plus this times the depth squared (per square metre).
+        icp_step_px: with ``frame_depth``, when the image gives no pose, ICP of the frame's depth (every
+            this many pixels) on the last good frame's (:mod:`~byogg.odometry.anchored.icp`; 0 = never).
+        icp_max_dist_m: its largest distance of a point pair, metres.
+        icp_min_fraction: its pairs must cover at least this fraction of the frame's depth points.
         prior_min_inliers: with fewer points than ``min_inliers`` (a plain surface filling the view),
             a pose from at least this many together with the constant-velocity prior is accepted
             (0 = never).
@@ -154,6 +158,9 @@ class AnchoredConfig:
     surface_depth_span: float = 0.25
     depth_sigma_m: float = 0.0005
     depth_sigma_per_m2: float = 0.0015
+    icp_step_px: int = 4
+    icp_max_dist_m: float = 0.03
+    icp_min_fraction: float = 0.3
     prior_min_inliers: int = 8
     prior_sigma_fraction: float = 0.5
     prior_sigma_min_m: float = 0.001
@@ -189,6 +196,8 @@ class AnchoredConfig:
         check_int(_P + "map_keyframes", self.map_keyframes, min_value=1)
         check_int(_P + "reloc_features", self.reloc_features, min_value=8)
         check_int(_P + "max_candidates", self.max_candidates, min_value=0)
+        check_int(_P + "icp_step_px", self.icp_step_px, min_value=0)
+        check_range(_P + "icp_min_fraction", self.icp_min_fraction, 0.0, 1.0)
         if self.prior_min_inliers != 0:
             check_int(_P + "prior_min_inliers", self.prior_min_inliers, min_value=6)
         check_int(_P + "reloc_levels", self.reloc_levels, min_value=1, max_value=4)
@@ -227,6 +236,7 @@ class AnchoredConfig:
             "prior_sigma_min_m",
             "prior_sigma_min_deg",
             "depth_sigma_m",
+            "icp_max_dist_m",
         ):
             check_positive(_P + name, getattr(self, name))
         for name in ("feature_min_eig", "point_sigma_m", "map_min_rotation_deg", "depth_sigma_per_m2"):

@@ -15,7 +15,8 @@ Per frame:
    reprojection RMSE small, no implausible jump;
 6. if that fails, the same from the constant-velocity prediction at the frame's capture time
    (:mod:`~byogg.odometry.anchored.motion`: a dropped frame or a fast turn; with fewer points than
-   PnP-RANSAC needs, the pose from them and the prediction as a prior), then re-acquisition
+   PnP-RANSAC needs, the pose from them and the prediction as a prior), with ``frame_depth`` ICP of
+   the frame's depth on the last good frame's (:mod:`~byogg.odometry.anchored.icp`), then re-acquisition
    against the keyframe map (:mod:`~byogg.odometry.anchored.relocalise`); if all fail, the frame
    is reported with ``tracking_ok=False`` and the last good pose, and the next frame is tried again
    the same way (from the last good frame, the prediction, the map);
@@ -46,6 +47,7 @@ from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import se3_log
 from byogg.odometry.anchored.candidates import Candidates
 from byogg.odometry.anchored.config import AnchoredConfig
+from byogg.odometry.anchored.icp import depth_motion
 from byogg.odometry.anchored.keyframes import anchor_new, anchor_on_depth, needs_keyframe, new_corners
 from byogg.odometry.anchored.motion import ConstantVelocity
 from byogg.odometry.anchored.pose import (
@@ -104,6 +106,9 @@ class AnchoredOdometry:
         self._n_keyframes = 0
         self._keyframe_index = 0  # update count at the last keyframe (0: F0)
         self._depth_cur: NDArray[np.float32] | None = None  # this frame's own depth (frame_depth)
+        self._depth_prev: NDArray[np.float32] | None = None  # the last good frame's (frame_depth)
+        self._klt_last: tuple[NDArray[np.float32], NDArray[np.bool_]] | None = None  # this frame's first KLT
+        self._T_pred: F64 | None = None  # this frame's constant-velocity prediction
         self._frame_index = 0  # updates since start: frames given, not the camera's numbers (which skip drops)
         self.last_stats: AnchoredStats | None = None
 
@@ -197,13 +202,19 @@ class AnchoredOdometry:
         self._frames_since_good += 1
         self._frame_index += 1
         self._depth_cur = self._frame_depth(frame)
+        self._klt_last = None
+        self._T_pred = self._motion.predict(frame.timestamp_s)  # None: no velocity
         failure = _Failure("too_few_tracks", 0)
-        for n_try, (T_guess, init, T_prior) in enumerate(self._guesses(frame.timestamp_s, K)):
+        for n_try, (T_guess, init, T_prior) in enumerate(self._guesses(K)):
             out = self._track(gray, T_guess, init, K, T_prior)
             if isinstance(out, _Tracked):
                 return self._accept(frame, gray, out, out.reason if out.reason != "ok" else ("ok" if n_try == 0 else "ok_motion"))
             if n_try == 0:
                 failure = out
+        if self._depth_cur is not None and self._depth_prev is not None and cfg.icp_step_px > 0:
+            out = self._track_icp(K)
+            if isinstance(out, _Tracked):
+                return self._accept(frame, gray, out, "ok_depth")
         # Each lost frame of a short loss tries the map; a long one (a plain surface filling the view) every 3rd.
         if cfg.relocalise and (self._frames_since_good <= 5 or self._frames_since_good % 3 == 0):
             found = self._map.relocalise(gray, K)
@@ -228,18 +239,19 @@ class AnchoredOdometry:
             )
         return K
 
-    def _guesses(self, t_s: float, K: Intrinsics) -> list[tuple[F64, F64 | None, F64 | None]]:
+    def _guesses(self, K: Intrinsics) -> list[tuple[F64, F64 | None, F64 | None]]:
         """The tries of this frame: (pose to start from, the tracks' predicted pixels (N, 2) or None,
-        the motion prior for few points or None)."""
-        # The last good pose with the tracks where they were, and the constant-velocity prediction
+        the motion prior for few points or None).
 
-        # at the frame's time with the tracks where it puts them (and it as the prior of the few-points
-        # solve); predict_motion puts the prediction first, retry_with_motion adds the other as a second try.
+        The last good pose with the tracks where they were, and the constant-velocity prediction at the
+        frame's time with the tracks where it puts them (and it as the prior of the few-points solve);
+        ``predict_motion`` puts the prediction first, ``retry_with_motion`` adds the other as a second try.
+        """
         cfg = self.config
         if len(self._pts_prev) < cfg.min_inliers:
             return []
         still: tuple[F64, F64 | None, F64 | None] = (self._T_world_cam, None, None)
-        T_pred = self._motion.predict(t_s) if (cfg.predict_motion or cfg.retry_with_motion) else None
+        T_pred = self._T_pred if (cfg.predict_motion or cfg.retry_with_motion) else None
         if T_pred is None:
             return [still]
         moving = (T_pred, project(T_pred, self._X_world, K), T_pred)
@@ -260,6 +272,8 @@ class AnchoredOdometry:
         p1, good = track_klt(self._gray_prev, gray, p0, init, cfg.pyramid_levels, K, cfg)
         cand_uv, cand_ok = p1[n:], good[n:]
         p1, good = p1[:n], good[:n]
+        if self._klt_last is None:
+            self._klt_last = (p1.copy(), good.copy())
         n_tracked = int(good.sum())
         few = T_prior is not None and cfg.prior_min_inliers > 0
         if n_tracked < cfg.min_inliers:
@@ -363,6 +377,34 @@ class AnchoredOdometry:
         sigma_z = cfg.depth_sigma_m + cfg.depth_sigma_per_m2 * np.where(ok, z, 1.0) ** 2
         return refine_rgbd(self._X_world[sel], p1[sel].astype(np.float64), z, T, K, cfg.ransac_reproj_px / 2, sigma_z)
 
+    def _track_icp(self, K: Intrinsics) -> _Tracked | _Failure:
+        """``frame_depth``, too few image points: the pose by ICP of this frame's depth on the last good frame's.
+
+        The gates of :func:`~byogg.odometry.anchored.icp.depth_motion` and no jump; the KLT tracks that agree
+        with the pose carry on (the keyframe that follows anchors new corners on this frame's depth).
+        """
+        cfg = self.config
+        assert self._depth_cur is not None and self._depth_prev is not None
+        T_guess = self._T_world_cam if self._T_pred is None else self._T_pred
+        found = depth_motion(self._depth_cur, self._depth_prev, np.linalg.inv(self._T_world_cam) @ T_guess, K, cfg)
+        if isinstance(found, str):
+            return _Failure("icp", 0)
+        T_prev_cur, n_pairs, rmse = found
+        T = self._T_world_cam @ T_prev_cur
+        if self._jumped(T):
+            return _Failure("jump", 0, n_pairs, rmse)
+        n = len(self._pts_prev)
+        if self._klt_last is not None and len(self._klt_last[0]) == n and n:
+            p1, good = self._klt_last
+            inl = good & (residual_px(T, self._X_world, p1, K) < tolerance_px(T, self._X_world, K, cfg))
+        else:
+            p1, inl = self._pts_prev, np.zeros(n, bool)
+        c = len(self._cand)
+        return _Tracked(
+            T, p1[inl], self._X_world[inl], self._ids[inl], int(inl.sum()), rmse, 0, int(inl.sum()), n,
+            np.zeros((c, 2), np.float32), np.zeros(c, bool), reason="ok_depth",
+        )
+
     def _jumped(self, T_new: F64) -> bool:
         """Whether ``T_new`` is further from the last good pose than ``max_step_m`` per frame since."""
         step = float(np.linalg.norm(T_new[:3, 3] - self._T_world_cam[:3, 3]))
@@ -434,6 +476,7 @@ class AnchoredOdometry:
         self._T_world_cam = tr.T
         self._frames_since_good = 0
         self._gray_prev = gray
+        self._depth_prev = self._depth_cur
         self._pts_prev = np.ascontiguousarray(tr.pts, dtype=np.float32)
         self._X_world = tr.X
         self._ids = tr.ids

@@ -21,7 +21,8 @@ class AnchoredStats:
         index: frame index.
         tracking_ok: whether the pose was accepted.
         reason: ``"ok"``, ``"ok_motion"`` (tracked from the constant-velocity prediction),
-            ``"ok_prior"`` (few points, with the prediction as a prior),
+            ``"ok_prior"`` (few points, with the prediction as a prior), ``"ok_depth"`` (ICP of the
+            frame's depth, ``frame_depth``), ``"icp"`` (ICP failed its gates),
             ``"relocalised"`` (found by ORB matches to the keyframe map), ``"start"``, ``"too_few_tracks"``, ``"pnp_failed"``, ``"too_few_inliers"``,
             ``"weak_consensus"``, ``"reprojection"`` or ``"jump"``.
         n_tracked: points that survived the first KLT pass and the forward-backward check.
