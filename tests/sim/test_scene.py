@@ -13,9 +13,8 @@ from byogg.sim.scene import (
     CLASS_TABLE,
     SceneConfig,
     build_scene,
-    randomise_lights,
-    randomise_materials,
 )
+from byogg.sim.scene_randomise import randomise_lights, randomise_materials
 
 mujoco = pytest.importorskip("mujoco")
 

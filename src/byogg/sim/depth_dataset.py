@@ -44,7 +44,8 @@ from byogg.io.images import write_depth_png, write_rgb
 from byogg.sim.approach import look_rotation
 from byogg.sim.objects import object_names
 from byogg.sim.render import SceneRenderer
-from byogg.sim.scene import SceneConfig, build_scene, randomise_lights, randomise_materials
+from byogg.sim.scene import SceneConfig, build_scene
+from byogg.sim.scene_randomise import randomise_lights, randomise_materials
 from byogg.sim.sequences import resolve_intrinsics, run_parallel
 from byogg.validate import (
     check_int,

@@ -50,10 +50,10 @@ from byogg.validate import check_int, check_one_of, check_pair, check_positive, 
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-__all__ = ["SceneConfig", "SceneObject", "Scene", "build_scene", "randomise_lights", "randomise_materials",
+__all__ = ["SceneConfig", "SceneObject", "Scene", "build_scene",
            "GROUP_STRUCTURE", "GROUP_OBJECT", "GROUP_TARGET", "CLASS_NONE", "CLASS_TABLE", "CLASS_ROOM", "CLASS_OBJECT",
            # the building steps of build_scene, shared with the trial scene (byogg.sim.trial_scene)
-           "add_lights", "add_objects", "add_structure", "choose_objects", "label_objects", "lights_info", "new_spec",
+           "add_lights", "light_params", "add_objects", "add_structure", "choose_objects", "label_objects", "lights_info", "new_spec",
            "place_objects", "settle_objects"]
 
 log = logging.getLogger(__name__)
@@ -313,7 +313,7 @@ def _tint(rng: np.random.Generator) -> NDArray[np.float64]:
     return (1 - t) * warm + t * cool
 
 
-def _light_params(rng: np.random.Generator, centre: F64, n_lights: int) -> list[dict]:
+def light_params(rng: np.random.Generator, centre: F64, n_lights: int) -> list[dict]:
     """Random lights: a shadow-casting key spot light, fills without shadows."""
     out = []
     for k in range(n_lights):
@@ -411,7 +411,7 @@ def add_structure(spec, cfg: SceneConfig, rng: np.random.Generator, sx: float, s
 
 def add_lights(spec, rng: np.random.Generator, centre: F64) -> None:
     mj = load_mujoco()
-    for k, L in enumerate(_light_params(rng, centre, int(rng.integers(1, 4)))):
+    for k, L in enumerate(light_params(rng, centre, int(rng.integers(1, 4)))):
         li = spec.worldbody.add_light(name=f"light{k}", pos=L["pos"].tolist(), dir=L["dir"].tolist())
         li.type = mj.mjtLightType.mjLIGHT_SPOT
         li.castshadow = bool(L["castshadow"])
@@ -581,31 +581,3 @@ def lights_info(model) -> list[dict]:
     return [{"pos_mj": model.light_pos[i].tolist(), "dir_mj": model.light_dir[i].tolist(),
              "diffuse": model.light_diffuse[i].tolist(), "castshadow": bool(model.light_castshadow[i])}
             for i in range(model.nlight)]
-
-
-def randomise_lights(scene: Scene, rng: np.random.Generator) -> None:
-    """SynV2: new light directions, positions and intensities (same number of lights), in place."""
-    mj = load_mujoco()
-    m = scene.model
-    centre = np.array([0.0, scene.target.T_mj_obj[1, 3], scene.table_top_z_m])
-    params = _light_params(rng, centre, m.nlight)
-    for i, L in enumerate(params):
-        m.light_pos[i] = L["pos"]
-        m.light_dir[i] = L["dir"]
-        m.light_diffuse[i] = L["diffuse"]
-        m.light_specular[i] = L["specular"]
-        m.light_cutoff[i] = L["cutoff_deg"]
-        m.light_exponent[i] = L["exponent"]
-    amb = rng.uniform(0.2, 0.4)
-    m.vis.headlight.ambient[:] = amb
-    m.vis.headlight.diffuse[:] = 0.0
-    mj.mj_forward(m, scene.data)
-
-
-def randomise_materials(scene: Scene, rng: np.random.Generator, *, tint: float = 0.15) -> None:
-    """SynV2: jitter every material's colour tint, specular and shininess, in place."""
-    m = scene.model
-    n = m.nmat
-    m.mat_rgba[:, :3] = np.clip(1.0 + rng.uniform(-tint, tint, (n, 3)), 0.0, 1.0) * rng.uniform(0.85, 1.0, (n, 1))
-    m.mat_specular[:] = np.clip(m.mat_specular + rng.uniform(-0.15, 0.15, n), 0.0, 1.0)
-    m.mat_shininess[:] = np.clip(m.mat_shininess + rng.uniform(-0.15, 0.15, n), 0.0, 1.0)
