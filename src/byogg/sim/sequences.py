@@ -505,18 +505,26 @@ def generate_sequences(n: int, seed: int, out: str | Path, cfg: SequenceConfig |
     Returns:
         The sequence folders, in index order (existing ones included).
     """
+    return make_sequences(_sequence_task, cfg or SequenceConfig(), n, seed, out, workers=workers, progress=progress,
+                          start_index=start_index, desc="sequences")
+
+
+def make_sequences(task, cfg: Any, n: int, seed: int, out: str | Path, *, workers: int, progress: bool,
+                   start_index: int, desc: str) -> list[Path]:
+    """Sequences ``start_index ..`` of any world: ``task((cfg, seed, index, out))`` (a module-level function, so
+    spawned workers can run it) writes ``out/seq_<index>`` with the seed ``(seed, index)``; existing ones are
+    skipped. Returns the folders in index order."""
     check_int("n", n, min_value=0)
     check_int("workers", workers, min_value=1)
-    cfg = cfg or SequenceConfig()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     idx = list(range(start_index, start_index + n))
     todo = [i for i in idx if not (out / sequence_name(i)).is_dir()]
     if len(todo) < len(idx):
-        log.info("sequences: %d of %d exist, skipping them", len(idx) - len(todo), len(idx))
+        log.info("%s: %d of %d exist, skipping them", desc, len(idx) - len(todo), len(idx))
     tasks = [(cfg, int(seed), i, str(out)) for i in todo]
-    run_parallel(_sequence_task, tasks, workers=min(workers, max(1, len(tasks))), progress=progress,
-                 desc="sequences", total=n, done=n - len(todo), unit="seq")
+    run_parallel(task, tasks, workers=min(workers, max(1, len(tasks))), progress=progress,
+                 desc=desc, total=n, done=n - len(todo), unit="seq")
     return [out / sequence_name(i) for i in idx]
 
 

@@ -60,7 +60,7 @@ from byogg.sim.sequences import (
     camera_simulator,
     finish_sequence,
     json_default,
-    run_parallel,
+    make_sequences,
     seed_meta,
     seed_sequence,
     sequence_meta,
@@ -68,7 +68,6 @@ from byogg.sim.sequences import (
     trajectory_truth,
     write_frame,
 )
-from byogg.validate import check_int
 
 __all__ = ["GENERATOR", "generate_sequence", "generate_sequences", "describe"]
 
@@ -262,14 +261,5 @@ def generate_sequences(n: int, seed: int, out: str | Path, cfg: BulletSequenceCo
     Sequence ``i`` uses the seed ``(seed, i)``; existing sequence folders are skipped. Workers are spawned
     processes (a script calling this with ``workers > 1`` needs the ``if __name__ == "__main__":`` guard).
     """
-    check_int("n", n, min_value=0)
-    check_int("workers", workers, min_value=1)
-    cfg = cfg or BulletSequenceConfig()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    idx = list(range(start_index, start_index + n))
-    todo = [i for i in idx if not (out / sequence_name(i)).is_dir()]
-    tasks = [(cfg, int(seed), i, str(out)) for i in todo]
-    run_parallel(_sequence_task, tasks, workers=min(workers, max(1, len(tasks))), progress=progress,
-                 desc="sequences (pybullet)", total=n, done=n - len(todo), unit="seq")
-    return [out / sequence_name(i) for i in idx]
+    return make_sequences(_sequence_task, cfg or BulletSequenceConfig(), n, seed, out, workers=workers,
+                          progress=progress, start_index=start_index, desc="sequences (pybullet)")
