@@ -7,6 +7,8 @@ dependencies or weights. Messages follow "what, expected, got".
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 __all__ = [
@@ -21,6 +23,7 @@ __all__ = [
     "MissingDependencyError",
     "WeightsError",
     "DeviceNotConnectedError",
+    "check_weights_layout",
 ]
 
 
@@ -96,3 +99,25 @@ def require_package(module: str, extra: str) -> Any:
         raise MissingDependencyError(
             f"optional dependency '{module}' is not installed; install it with: pip install 'byogg[{extra}]'"
         ) from exc
+
+
+def check_weights_layout(shapes: Mapping[str, tuple[int, ...]], expected: Mapping[str, tuple[int, ...]], *,
+                         path: str | Path, what: str, hint: str = "") -> None:
+    """Raise one :class:`WeightsError` line unless a weights file's tensor ``shapes`` are exactly ``expected``.
+
+    The line names the file and the model, counts missing keys, unexpected keys and shape mismatches
+    (file vs model) and shows the first few of each; ``hint`` (e.g. the expected layout) ends it.
+    """
+    def first(keys: list[str]) -> str:
+        return ", ".join(keys[:3]) + (", ..." if len(keys) > 3 else "")
+
+    missing = [k for k in expected if k not in shapes]
+    unexpected = [k for k in shapes if k not in expected]
+    wrong = [f"{k} {tuple(shapes[k])} vs {tuple(expected[k])}"
+             for k in expected if k in shapes and tuple(shapes[k]) != tuple(expected[k])]
+    parts = [f"{len(v)} {label} ({first(v)})" for v, label in
+             ((missing, "missing keys"), (unexpected, "unexpected keys"), (wrong, "shape mismatches, file vs model"))
+             if v]
+    if parts:
+        raise WeightsError(f"{path}: does not fit {what}: {'; '.join(parts)}" + (f"; {hint}" if hint else ""))
+

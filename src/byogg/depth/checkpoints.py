@@ -23,7 +23,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from byogg.errors import WeightsError, require_package
+from byogg.errors import WeightsError, check_weights_layout, require_package
 
 __all__ = [
     "DINOV2_DPT_LAYOUT",
@@ -66,7 +66,6 @@ DINOV2_BACKBONE_LAYOUT = (
 )
 DINOV2_BACKBONE_SOURCE = "https://dl.fbaipublicfiles.com/dinov2/dinov2_vits14/dinov2_vits14_pretrain.pth (vitb14, vitl14, vitg14, *_reg4)"
 
-_N_SHOW = 3
 
 
 def _torch():
@@ -139,10 +138,6 @@ def unwrap_state_dict(obj: Any, *, path: str | Path, layout: str) -> dict[str, A
     raise WeightsError(f"{path}: expected a dict of tensors, got {type(obj).__name__}; expected {layout}")
 
 
-def _first(keys: list[str]) -> str:
-    return ", ".join(keys[:_N_SHOW]) + (", ..." if len(keys) > _N_SHOW else "")
-
-
 def load_strict(
     module: Any, state_dict: Mapping[str, Any], *, path: str | Path, layout: str, what: str
 ) -> None:
@@ -152,22 +147,8 @@ def load_strict(
         WeightsError: missing keys, unexpected keys or shape mismatches, with counts and the first keys.
     """
     own = module.state_dict()
-    missing = [k for k in own if k not in state_dict]
-    unexpected = [k for k in state_dict if k not in own]
-    shapes = [
-        f"{k} {tuple(state_dict[k].shape)} vs {tuple(own[k].shape)}"
-        for k in own
-        if k in state_dict and tuple(state_dict[k].shape) != tuple(own[k].shape)
-    ]
-    if missing or unexpected or shapes:
-        parts = []
-        if missing:
-            parts.append(f"{len(missing)} missing keys ({_first(missing)})")
-        if unexpected:
-            parts.append(f"{len(unexpected)} unexpected keys ({_first(unexpected)})")
-        if shapes:
-            parts.append(f"{len(shapes)} shape mismatches, file vs model ({_first(shapes)})")
-        raise WeightsError(f"{path}: does not fit {what}: {'; '.join(parts)}; expected {layout}")
+    check_weights_layout({k: tuple(v.shape) for k, v in state_dict.items()}, {k: tuple(v.shape) for k, v in own.items()},
+                         path=path, what=what, hint=f"expected {layout}")
     module.load_state_dict(state_dict, strict=True)
 
 

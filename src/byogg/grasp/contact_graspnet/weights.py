@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from byogg.errors import WeightsError, require_package
+from byogg.errors import WeightsError, check_weights_layout, require_package
 from byogg.grasp.contact_graspnet.config import CGN_WEIGHTS_SOURCE, CGNArchitecture
 
 __all__ = [
@@ -55,7 +55,6 @@ _PT_REFUSAL = (
     "feature-propagation MLPs, [skip, interpolated] order, BatchNorm eps 1e-5, random FPS start) whose "
     "weights do not map onto NVIDIA's; convert NVIDIA's TF checkpoint instead"
 )
-_N_SHOW = 3
 
 
 def _conv(out: dict[str, tuple[int, ...]], scope: str, cin: int, cout: int, *, conv1d: bool, bn: bool) -> None:
@@ -97,26 +96,11 @@ def expected_variables(arch: CGNArchitecture | None = None) -> dict[str, tuple[i
     return out
 
 
-def _first(keys: list[str]) -> str:
-    return ", ".join(keys[:_N_SHOW]) + (", ..." if len(keys) > _N_SHOW else "")
-
-
 def check_layout(
     shapes: Mapping[str, tuple[int, ...]], expected: Mapping[str, tuple[int, ...]], *, path: str | Path, what: str
 ) -> None:
     """Raise one :class:`WeightsError` line when ``shapes`` (names with ``/``) is not exactly ``expected``."""
-    missing = [k for k in expected if k not in shapes]
-    unexpected = [k for k in shapes if k not in expected]
-    wrong = [f"{k} {tuple(shapes[k])} vs {tuple(expected[k])}" for k in expected if k in shapes and tuple(shapes[k]) != tuple(expected[k])]
-    if missing or unexpected or wrong:
-        parts = []
-        if missing:
-            parts.append(f"{len(missing)} missing keys ({_first(missing)})")
-        if unexpected:
-            parts.append(f"{len(unexpected)} unexpected keys ({_first(unexpected)})")
-        if wrong:
-            parts.append(f"{len(wrong)} shape mismatches, file vs model ({_first(wrong)})")
-        raise WeightsError(f"{path}: does not fit {what}: {'; '.join(parts)}")
+    check_weights_layout(shapes, expected, path=path, what=what)
 
 
 def _refuse_torch(p: Path) -> None:
