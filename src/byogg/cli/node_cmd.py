@@ -29,7 +29,7 @@ from byogg.live.view_target import parse_view
 from byogg.net.link import PerceptionLink, close_shared_links, shared_link
 from byogg.net.remote import RemoteConfig
 from byogg.net.session import DEFAULT_PORT, NetConfig
-from byogg.nodes.control import StreamPublisher, remote_overrides
+from byogg.nodes.control import StreamPublisher, link_watchdog, remote_overrides
 from byogg.nodes.perception import PerceptionSettings, run_perception_node
 from byogg.nodes.view import run_view
 from byogg.run.config import override_components, stage_specs
@@ -213,7 +213,9 @@ def _control(**kw: Any) -> None:
                        "safe state", list(link.net.connect))
     try:
         observers = [StreamPublisher(link.session, link.net.hand, image_hz=image_hz)] if publish else []
-        outcome = run_session(cfg, observers=observers, status_stream=sys.stderr)
+        watchdog = link_watchdog(cfg, link) if remote else None  # a lost node or link mid-approach: safe state
+        outcome = run_session(cfg, observers=observers, status_stream=sys.stderr,
+                              watchdogs=[watchdog] if watchdog is not None else [])
         st = link.stats()
     finally:
         close_shared_links()

@@ -5,7 +5,8 @@ One tick (``docs/live.md`` has the timing and every fault's handling):
 1. send a hand command that waited for its slot (``command_hz``);
 2. ``camera.read(timeout)``: the newest frame (the source drops and counts older ones);
 3. ``emg.read()``: every sample since the last tick;
-4. the watchdogs: no frame for ``camera_stall_s``, no sample for ``emg_lost_s``;
+4. the watchdogs: no frame for ``camera_stall_s``, no sample for ``emg_lost_s``, then the session's own
+   (:class:`~byogg.live.safety.LoopWatchdog`: the control node's link to its perception node);
 5. the EMG samples up to the frame's capture time go to the controller's trigger detector (a replay feeds
    the samples up to each frame's time the same way, so the reference frame F0 is the first frame captured
    at or after the trigger);
@@ -38,7 +39,7 @@ from byogg.control import (
     Outcome,
     TriggerDetector,
 )
-from byogg.errors import ByoggError
+from byogg.errors import ByoggError, ConfigError
 from byogg.hw.base import Prosthesis
 from byogg.hw.sources import CameraSource, Clock, EmgSample, EmgSource
 from byogg.live.align import EmgAligner
@@ -55,7 +56,7 @@ from byogg.live.events import (
     SessionStarted,
     Transition,
 )
-from byogg.live.safety import CommandLimits, Exhaustible, HandGuard, Watchdog
+from byogg.live.safety import CommandLimits, Exhaustible, HandGuard, LoopWatchdog, Watchdog
 from byogg.live.session_summary import SessionSummary, percentiles_ms
 from byogg.live.worker import PerceptionWorker
 from byogg.pipeline import Pipeline
@@ -88,9 +89,12 @@ class LiveLoop(ApproachMixin):
         limits: the command ranges (default: the pipeline's hand model's).
         components: component names for :class:`SessionStarted`; ``config`` the resolved configuration.
         sleep: waits on the session clock (a test clock's own); used when a source returns at once.
+        watchdogs: checked every tick in their states (:class:`~byogg.live.safety.LoopWatchdog`); a trip is the
+            safe state with the watchdog's reason, and the session goes on.
 
     Raises:
-        ConfigError: the hand model reports no command limits and none are given.
+        ConfigError: the hand model reports no command limits and none are given, or a watchdog is not a
+            :class:`~byogg.live.safety.LoopWatchdog`.
     """
 
     def __init__(
@@ -111,7 +115,13 @@ class LiveLoop(ApproachMixin):
         components: dict[str, str] | None = None,
         config: dict[str, Any] | None = None,
         sleep: Callable[[float], None] = time.sleep,
+        watchdogs: Sequence[LoopWatchdog] = (),
     ) -> None:
+        for wd in watchdogs:
+            if not isinstance(wd, LoopWatchdog):
+                raise ConfigError(f"watchdogs: expected objects with reason, states and check(now_s), "
+                                  f"got {type(wd).__name__}")
+        self.watchdogs = tuple(watchdogs)
         self.camera, self.emg, self.settings = camera, emg, settings
         self._pipeline = pipeline  # the first worker's; a new worker builds its own (the same config)
         self._names, self._search_every = dict(pipeline.names), pipeline.search_every_frames
@@ -218,6 +228,7 @@ class LiveLoop(ApproachMixin):
         now = float(self.clock())
         samples = self._read_emg(now)
         self._watchdogs(frame, samples, now)
+        self._check_watchdogs(now)
         self._take(frame, now)
         self._apply_results()
         self._check_worker()
@@ -309,6 +320,23 @@ class LiveLoop(ApproachMixin):
         elif self._emg_wd.check(now):
             self._fault("emg_lost", f"no EMG sample for {now - self._emg_wd.last_s:.3f} s "
                         f"(emg_lost_s = {self.settings.emg_lost_s})", now, end=False)
+
+    def _check_watchdogs(self, now: float) -> None:
+        """The session's watchdogs, each in its states; the first that trips is the safe state (then none other
+        is in its states: the controller is out of the attempt)."""
+        for wd in self.watchdogs:
+            if self.ctl.state not in wd.states:
+                continue
+            try:
+                detail = wd.check(now)
+            except Exception as exc:  # a watchdog that fails is a bug: the safe state, then it propagates
+                if self.error is None:
+                    self.error = exc
+                self._fault(wd.reason, f"the watchdog failed: {type(exc).__name__}: {exc}", now, end=True)
+                return
+            if detail is not None:
+                self._fault(wd.reason, detail, now, end=False)
+                return
 
     def _camera_ended(self) -> None:
         """A recorded camera came to its end: no new attempt; an approach without frames cannot go on."""

@@ -26,7 +26,7 @@ from byogg.errors import ByoggError, ConfigError, InputError
 from byogg.hw.base import Prosthesis
 from byogg.hw.sources import Clock
 from byogg.live.events import CommandSent
-from byogg.types import HandCommand
+from byogg.types import ControllerState, HandCommand
 from byogg.validate import check_positive
 
 __all__ = [
@@ -35,6 +35,7 @@ __all__ = [
     "EXIT_CODES",
     "Exhaustible",
     "HandGuard",
+    "LoopWatchdog",
     "REASONS",
     "Watchdog",
 ]
@@ -51,6 +52,7 @@ REASONS: tuple[str, ...] = (
     "hand_error",  # the hand driver raised: the hand is not trusted
     "command_refused",  # a command outside the hand's limits reached the guard (never sent; goes on)
     "recording_error",  # the recorder failed (no session runs unrecorded once a recording was asked)
+    "perception_lost",  # the control node's link watchdog: the perception node died or the link dropped (goes on)
     "signal",  # SIGINT or SIGTERM
     "stopped",  # the session's end (max_attempts, duration_s, the camera's end)
 )
@@ -72,6 +74,25 @@ class Exhaustible(Protocol):
 
     @property
     def exhausted(self) -> bool: ...
+
+
+@runtime_checkable
+class LoopWatchdog(Protocol):
+    """A watchdog the loop checks once per tick while the controller is in one of its ``states``.
+
+    ``check(now_s)`` (``now_s`` on the session clock) returns why the hand must go to the safe state, once per
+    fault (the watchdog re-arms itself when its condition clears), or None; a detail is the fault ``reason`` in the
+    loop's safe state path, after which the session goes on. A ``check`` that raises is a bug: the safe state,
+    then the session ends (exit 1). The control node's link watchdog (``byogg.nodes.control.LinkWatchdog``) is one.
+    """
+
+    @property
+    def reason(self) -> str: ...
+
+    @property
+    def states(self) -> frozenset[ControllerState]: ...
+
+    def check(self, now_s: float) -> str | None: ...
 
 
 @runtime_checkable

@@ -35,7 +35,7 @@ from byogg.live.config import LiveConfig, live_config_table
 from byogg.live.events import SessionObserver
 from byogg.live.loop import LiveLoop
 from byogg.live.recorder import SessionRecorder
-from byogg.live.safety import EXIT_CODES, CommandLimits
+from byogg.live.safety import EXIT_CODES, CommandLimits, LoopWatchdog
 from byogg.live.status import StatusLine
 from byogg.live.view_rerun import RerunView
 from byogg.pipeline import Pipeline
@@ -176,6 +176,7 @@ def run_session(
     observers: Sequence[SessionObserver] = (),
     status_stream: Any = None,
     parts: SessionParts | None = None,
+    watchdogs: Sequence[LoopWatchdog] = (),
 ) -> SessionOutcome:
     """Run a live session to its end (the library form of ``byogg live``).
 
@@ -185,6 +186,7 @@ def run_session(
         observers: more observers.
         status_stream: where the status line goes (default stderr).
         parts: the parts already built by :func:`build_session` (default: built here from ``cfg``).
+        watchdogs: the loop's own watchdogs (:class:`~byogg.live.safety.LoopWatchdog`; the control node's link).
 
     Returns:
         The exit code and the loop's summary.
@@ -217,7 +219,7 @@ def run_session(
                 camera=p.camera, emg=p.emg, hand=p.hand, pipeline=p.pipeline, controller=cfg.run.controller,
                 trigger=p.trigger, settings=cfg.live, observers=p.observers, critical=p.critical, clock=clock,
                 pipeline_factory=lambda: Pipeline.from_config(cfg.run.pipeline), limits=p.limits,
-                components=p.components, config=p.table,
+                components=p.components, config=p.table, watchdogs=watchdogs,
             )
             code = loop.run()
             return SessionOutcome(code, loop.final_summary)

@@ -5,6 +5,10 @@
 
 * :func:`remote_overrides`: the ``--set`` overrides that give each ``remote`` component the node's endpoints,
   time budget and heartbeat timeout;
+* :class:`LinkWatchdog` (:func:`link_watchdog`): the live loop's watchdog on the perception node's heartbeat, so
+  that a perception node that dies or a link that drops during an approach ends it in the safe state
+  ``perception_lost`` within ``heartbeat_timeout_s`` plus one loop tick of the last heartbeat (at once, plus a
+  tick, when the node's process is gone and its connection closed);
 * :class:`StreamPublisher`: a session observer that publishes the streams (ROS 2 messages in CDR for the camera,
   its intrinsics, its pose in F0 and the grasps; byogg's own messages for the controller's state and the
   commands), on a background thread, so the loop never waits for the network (a frame beyond the queue's bound
@@ -12,7 +16,9 @@
 
 The control node's heartbeat and its watch of the perception node are the shared link's
 (:func:`byogg.net.link.shared_link`), opened before the session starts so the perception node is found before
-the first trigger. Losing it during a request is the safe state ``worker_error`` (:mod:`byogg.net.remote`).
+the first trigger. Losing it during a request is the safe state ``worker_error`` (:mod:`byogg.net.remote`);
+losing it during the rest of the approach is the link watchdog's ``perception_lost``. In GRASPING and RELEASE
+nothing uses perception: the attempt finishes as planned (no motion the user did not ask for).
 """
 
 from __future__ import annotations
@@ -22,10 +28,13 @@ import logging
 import queue
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from byogg.components import registries
+from byogg.live.config import LiveConfig
 from byogg.live.events import (
     CommandSent,
     FrameProcessed,
@@ -35,11 +44,14 @@ from byogg.live.events import (
     Transition,
 )
 from byogg.net import ros
+from byogg.net.heartbeat import PeerWatch
 from byogg.net.keys import CAMERA_IMAGE, CAMERA_INFO, COMMAND, GRASPS, POSE, STATE, key
+from byogg.net.link import PerceptionLink
 from byogg.net.messages import CommandMessage, StateMessage
 from byogg.types import ControllerState, GraspSet
+from byogg.validate import check_positive
 
-__all__ = ["StreamPublisher", "remote_overrides"]
+__all__ = ["LinkWatchdog", "StreamPublisher", "link_watchdog", "remote_overrides"]
 
 logger = logging.getLogger(__name__)
 
@@ -57,6 +69,65 @@ def remote_overrides(stages: dict[str, str], values: dict[str, Any]) -> list[str
                 continue
             out.append(f"pipeline.{stage}.params.{k}={json.dumps(list(v) if isinstance(v, tuple) else v)}")
     return out
+
+
+class LinkWatchdog:
+    """The live loop's watchdog on a perception node (a :class:`byogg.live.safety.LoopWatchdog`), in APPROACH.
+
+    It trips once per loss: when no heartbeat came for ``heartbeat_timeout_s`` (a hung node, a dropped link) or
+    the sender of the newest one withdrew its liveliness token (its process died); it re-arms when heartbeats
+    come again. A node never heard from trips it only after ``startup_s`` (a link that is still connecting).
+
+    Args:
+        watch: the link's watch of the perception node (:attr:`byogg.net.link.PerceptionLink.watch`).
+        heartbeat_timeout_s: the node is lost after this long without a heartbeat (the remote stages' own).
+        startup_s: how long a node never heard from may take to appear.
+        clock: the watch's clock (heartbeat receipt times); the loop's ``now_s`` is not used, so the watch and
+            the loop may run on different clocks.
+    """
+
+    reason = "perception_lost"
+    states = frozenset({ControllerState.APPROACH})
+
+    def __init__(self, watch: PeerWatch, heartbeat_timeout_s: float, *, startup_s: float = 3.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        check_positive("heartbeat_timeout_s", heartbeat_timeout_s)
+        self.watch, self.timeout_s, self.startup_s, self.clock = watch, float(heartbeat_timeout_s), startup_s, clock
+        self.opened_s = float(clock())
+        self.lost = False
+        self.trips = 0
+
+    def check(self, now_s: float) -> str | None:
+        """Why the approach must end (once per loss), or None while the node is alive."""
+        now = float(self.clock())
+        if self.watch.alive(self.timeout_s, now):
+            self.lost = False
+            return None
+        if self.lost or (self.watch.last_rx_s is None and now - self.opened_s < self.startup_s):
+            return None
+        self.lost = True
+        self.trips += 1
+        w = self.watch
+        if w.last_rx_s is None:
+            return f"no perception node heard from in {now - self.opened_s:.3f} s"
+        name = w.last.name if w.last is not None else "?"
+        if w.gone_s is not None and w.gone_s >= w.last_rx_s:
+            return (f"perception node {name}: gone (its liveliness token withdrew {now - w.gone_s:.3f} s ago; "
+                    f"last heartbeat {now - w.last_rx_s:.3f} s ago)")
+        return (f"perception node {name}: no heartbeat for {now - w.last_rx_s:.3f} s "
+                f"(heartbeat_timeout_s = {self.timeout_s:g})")
+
+
+def link_watchdog(cfg: LiveConfig, link: PerceptionLink) -> LinkWatchdog | None:
+    """The link watchdog of a control node's session: on ``link`` (the remote stages' shared link), with the
+    heartbeat timeout of the first ``remote`` stage (depth, then grasps); None when no stage is remote."""
+    regs = registries()
+    p = cfg.run.pipeline
+    for stage, spec in (("depth", p.depth), ("grasps", p.grasps)):
+        if spec.name == "remote":
+            timeout_s = regs[stage].make_config("remote", spec.params).heartbeat_timeout_s
+            return LinkWatchdog(link.watch, timeout_s)
+    return None
 
 
 _STOP = object()
