@@ -52,3 +52,13 @@ def test_exception():
         depth_metrics(np.ones((2, 3)), np.ones((3, 2)))
     with pytest.raises(ConfigError, match="band"):
         DepthBand(2.0, 1.0)
+
+
+def test_scale_ratio_is_the_median_gt_over_pred_and_aggregates_by_median():
+    gt = np.array([[1.0, 1.0, 1.5, 0.5]])
+    pred = np.array([[0.5, 0.8, 1.0, 0.5]])  # gt / pred: 2.0, 1.25, 1.5, 1.0 -> median 1.375
+    assert depth_metrics(pred, gt)["scale_ratio"] == pytest.approx(1.375)
+    rows = [depth_metrics(gt / s, gt) for s in (1.0, 1.1, 1.8)]  # each image's ratio exactly s
+    agg = aggregate_metrics(rows)
+    assert agg["scale_ratio"] == pytest.approx(1.1)  # the median of the images, not their mean (1.3)
+    assert agg["abs_rel"] == pytest.approx(np.mean([r["abs_rel"] for r in rows]))

@@ -15,7 +15,7 @@ from tqdm import tqdm
 from byogg.errors import ConfigError
 from byogg.grasp.contact_graspnet import ContactGraspNetConfig
 from byogg.grasp.contact_graspnet.weights import checkpoint_settings, convert_checkpoint
-from byogg.io.datasets import TUM_CAMERAS, convert_7scenes, convert_tum_pairs, convert_tum_rgbd
+from byogg.io.datasets import TUM_CAMERAS, convert_7scenes, convert_gqcnn, convert_tum_pairs, convert_tum_rgbd
 from byogg.io.outputs import check_out_dir
 
 
@@ -79,6 +79,17 @@ def tum_pairs_cmd(src: Path, out: Path, camera: str) -> None:
     check_out_dir(out)
     written = convert_tum_pairs(src, out, camera=camera)
     click.echo(f"written: {', '.join(str(p) for p in written)}")
+
+
+@convert_group.command("gqcnn")
+@click.argument("src", type=click.Path(path_type=Path))
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="The depth data set folder to write.")
+def gqcnn_cmd(src: Path, out: Path) -> None:
+    """The gqcnn example images (single_object/, clutter/ with color_i.png, depth_i.npy, segmask_i.png;
+    calib/primesense.intr) -> a depth data set folder for `byogg eval depth`."""
+    check_out_dir(out)
+    meta = convert_gqcnn(src, out)
+    click.echo(f"{out}: {meta['n_images']} images")
 
 
 @convert_group.command("contact-graspnet")

@@ -180,13 +180,15 @@ def eval_depth(
     }
     click.echo(
         f"{'Data':<40} {'Model':<12} {'d1 ^':>7} {'d2 ^':>7} {'d3 ^':>7} {'AbsRel v':>9} {'RMSE v':>8} {'log10 v':>8}"
+        f" {'gt/pred':>8}"
     )
     click.echo(
         f"{row_label:<40} {model:<12} {agg['delta1']:>7.3f} {agg['delta2']:>7.3f} {agg['delta3']:>7.3f} "
-        f"{agg['abs_rel']:>9.3f} {agg['rmse']:>8.3f} {agg['log10']:>8.3f}"
+        f"{agg['abs_rel']:>9.3f} {agg['rmse']:>8.3f} {agg['log10']:>8.3f} {agg['scale_ratio']:>8.3f}"
     )
     click.echo(
-        f"{agg['n_images']} images, {agg['n_pixels']} pixels with ground truth in {b.min_m:g}-{b.max_m:g} m; RMSE in metres"
+        f"{agg['n_images']} images, {agg['n_pixels']} pixels with ground truth in {b.min_m:g}-{b.max_m:g} m; RMSE in "
+        "metres; gt/pred: the median over the images of each image's median gt / pred (> 1: too near)"
     )
     if out is not None:
         with AtomicDir(out) as tmp:

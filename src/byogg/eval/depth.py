@@ -6,10 +6,12 @@ default, the paper's working range), with predictions clipped into the band:
 * ``delta1``, ``delta2``, ``delta3``: fraction with ``max(gt / pred, pred / gt) < 1.25 ** k``;
 * ``abs_rel``: mean ``|gt - pred| / gt``; ``sq_rel``: mean ``(gt - pred)^2 / gt``;
 * ``rmse``: ``sqrt(mean((gt - pred)^2))`` metres; ``rmse_log``: the same on natural logs;
-* ``log10``: mean ``|log10 gt - log10 pred|``.
+* ``log10``: mean ``|log10 gt - log10 pred|``;
+* ``scale_ratio``: the median of ``gt / pred`` (> 1: the prediction is too near; 1.25 = 25 % too near).
 
 Metrics are computed per image; the aggregate is their mean over images with at least one valid
-pixel (as the standard evaluation scripts do).
+pixel (as the standard evaluation scripts do), but for ``scale_ratio``, whose aggregate is the median over
+the images (a ratio: the mean would weigh too-far and too-near images unequally).
 """
 
 from __future__ import annotations
@@ -21,9 +23,10 @@ import numpy as np
 
 from byogg.errors import ConfigError, ShapeError
 
-__all__ = ["DepthBand", "METRICS", "depth_metrics", "aggregate_metrics"]
+__all__ = ["DepthBand", "METRICS", "MEDIAN_METRICS", "depth_metrics", "aggregate_metrics"]
 
-METRICS = ("delta1", "delta2", "delta3", "abs_rel", "sq_rel", "rmse", "rmse_log", "log10")
+METRICS = ("delta1", "delta2", "delta3", "abs_rel", "sq_rel", "rmse", "rmse_log", "log10", "scale_ratio")
+MEDIAN_METRICS = ("scale_ratio",)
 
 
 @dataclass(frozen=True)
@@ -81,15 +84,20 @@ def depth_metrics(pred_m: np.ndarray, gt_m: np.ndarray, band: DepthBand | None =
         "rmse": float(np.sqrt(np.mean(err**2))),
         "rmse_log": float(np.sqrt(np.mean((np.log(g) - np.log(p)) ** 2))),
         "log10": float(np.mean(np.abs(np.log10(g) - np.log10(p)))),
+        "scale_ratio": float(np.median(g / p)),
         "n_valid": n,
     }
 
 
 def aggregate_metrics(rows: Iterable[Mapping[str, float]]) -> dict[str, float]:
-    """Mean of each metric over the images with ``n_valid > 0``; adds ``n_images`` and ``n_pixels``."""
+    """Mean (median for :data:`MEDIAN_METRICS`) of each metric over the images with ``n_valid > 0``.
+
+    Adds ``n_images`` and ``n_pixels``.
+    """
     rows = [r for r in rows if r.get("n_valid", 0) > 0]
     out: dict[str, float] = {
-        k: (float(np.mean([r[k] for r in rows])) if rows else float("nan")) for k in METRICS
+        k: (float((np.median if k in MEDIAN_METRICS else np.mean)([r[k] for r in rows])) if rows else float("nan"))
+        for k in METRICS
     }
     out["n_images"] = len(rows)
     out["n_pixels"] = int(sum(r["n_valid"] for r in rows))
