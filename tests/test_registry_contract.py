@@ -62,7 +62,7 @@ PROTOCOLS = {
 EXPECTED = {
     "depth": ["depth_anything_v2", "dinov2_dpt", "remote", "sensor", "tiny"],
     "grasps": ["antipodal", "contact_graspnet", "file", "remote"],
-    "odometry": ["anchored"],
+    "odometry": ["anchored", "dpvo"],
     "hand": ["hannes"],
     "trigger": ["cocontraction", "double_peak", "manual", "open_hold"],
     "prosthesis": ["serial", "sim", "simulated"],
@@ -73,7 +73,7 @@ EXPECTED = {
 }
 CASES = [(stage, name) for stage, reg in REGISTRIES.items() for name in reg.names()]
 NEEDS_WEIGHTS = {("depth", "depth_anything_v2"), ("depth", "dinov2_dpt"),
-                 ("grasps", "contact_graspnet")}  # no default weights file
+                 ("grasps", "contact_graspnet"), ("odometry", "dpvo")}  # no default weights file
 FILE_GRASPS = ROOT / "tests" / "fixtures" / "cgn_file_grasps.npz"  # five grasps in the byogg format
 NEEDS_PARAMS = {("gaze_recorder", "tobii_glasses3"): {"host": "192.168.75.51"},  # no default device address
                 ("grasps", "file"): {"path": str(FILE_GRASPS)}}  # no default file
