@@ -190,18 +190,21 @@ def track_klt(
         )
     else:
         p1, st1, _ = cv2.calcOpticalFlowPyrLK(prev, cur, p0, None, **kw)
-    pb, st2, _ = cv2.calcOpticalFlowPyrLK(cur, prev, p1, p0.copy(), flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **kw)
     p1 = p1.reshape(-1, 2)
-    fb = np.linalg.norm(pb.reshape(-1, 2) - p0.reshape(-1, 2), axis=1)
     b = cfg.border_px
     w, h = K.width_px, K.height_px
     good = (
-        (st1.ravel() == 1)
-        & (st2.ravel() == 1)
-        & (fb < cfg.fb_max_px)
-        & (p1[:, 0] >= b)
-        & (p1[:, 0] <= w - 1 - b)
-        & (p1[:, 1] >= b)
-        & (p1[:, 1] <= h - 1 - b)
+        (st1.ravel() == 1) & (p1[:, 0] >= b) & (p1[:, 0] <= w - 1 - b) & (p1[:, 1] >= b) & (p1[:, 1] <= h - 1 - b)
     )
+    # The backward pass only for the forward tracks that count (each point is tracked on its own: the
+    # same result as checking all of them, at a fifth less KLT work on frames with camera effects).
+    sel = np.flatnonzero(good)
+    if sel.size:
+        p0s = p0[sel]
+        pb, st2, _ = cv2.calcOpticalFlowPyrLK(
+            cur, prev, np.ascontiguousarray(p1[sel].reshape(-1, 1, 2)), p0s.copy(),
+            flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **kw,
+        )
+        fb = np.linalg.norm(pb.reshape(-1, 2) - p0s.reshape(-1, 2), axis=1)
+        good[sel] = (st2.ravel() == 1) & (fb < cfg.fb_max_px)
     return p1, good
