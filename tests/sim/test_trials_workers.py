@@ -8,11 +8,10 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from tqdm import tqdm  # noqa: E402
-
 from byogg.geometry.camera import HANNES_640x480  # noqa: E402
+from byogg.parallel import ExecutorConfig, run_units  # noqa: E402
 from byogg.sim.trials import StudyConfig, StudySettings, TrialConfig, TrialSpec, run_study  # noqa: E402
-from byogg.sim.trials.study import _run_in_workers  # noqa: E402
+from byogg.sim.trials.study import trial_units  # noqa: E402
 
 
 def _rows(path) -> list[dict]:
@@ -52,6 +51,6 @@ def test_an_exception_in_a_worker_ends_the_study(tmp_path):
     cfg = StudyConfig(study=StudySettings(method="b-ssc", workers=2))
     bad = TrialSpec(trial=1, subject=0, session_index=0, object="baseball", seed=-1)
     good = TrialSpec(trial=2, subject=0, session_index=1, object="mug", seed=0)
-    with tqdm(disable=True) as bar, pytest.raises(ValueError) as info:
-        _run_in_workers(cfg, tmp_path, [(bad, None), (good, None)], 2, bar)
+    with pytest.raises(ValueError) as info:
+        run_units(trial_units(cfg, [bad, good]), tmp_path, ExecutorConfig(workers=2), progress=False)
     assert any("in trial 1, in a worker process" in n for n in info.value.__notes__)

@@ -41,12 +41,13 @@ from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import make_T, so3_exp
 from byogg.io.calibration import write_intrinsics
 from byogg.io.images import write_depth_png, write_rgb
+from byogg.parallel import ExecutorConfig, Unit, run_units
 from byogg.sim.approach import look_rotation
 from byogg.sim.objects import object_names
 from byogg.sim.render import SceneRenderer
 from byogg.sim.scene import SceneConfig, build_scene
 from byogg.sim.scene_randomise import randomise_lights, randomise_materials
-from byogg.sim.sequences import resolve_intrinsics, run_parallel
+from byogg.sim.sequences import resolve_intrinsics
 from byogg.validate import (
     check_int,
     check_one_of,
@@ -248,9 +249,16 @@ def _atomic_write(path: Path, writer, *args) -> None:
     os.replace(tmp, path)
 
 
+def _scene_unit(args: tuple, root: Path) -> int:
+    """A unit of :func:`generate_depth_dataset`: scene ``s`` under ``root`` (marker ``scenes/<s>.json``)."""
+    return _scene_task((*args, str(root)))
+
+
 def _scene_task(args: tuple) -> int:
     cfg, seed, s, first, count, out = args
     out = Path(out)
+    for sub in ("rgb", "depth", "scenes"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
     views = []
     scene = None
     for v, a, depth, T in render_scene_views(cfg, seed, s, count):
@@ -308,8 +316,11 @@ def generate_depth_dataset(
     split: str | None = None,
     workers: int = 2,
     progress: bool = True,
+    executor: ExecutorConfig | None = None,
 ) -> Path:
     """Make (or complete) a SynV2-style dataset of ``n`` RGB + depth pairs in ``out``.
+
+    One unit per scene (:mod:`byogg.parallel`); the files do not depend on the executor or the workers.
 
     Args:
         n: number of images.
@@ -317,14 +328,16 @@ def generate_depth_dataset(
         out: dataset folder (created).
         cfg: the dataset (default :class:`DepthDatasetConfig`).
         split: overrides ``cfg.split`` (``"known"``, ``"unknown"``, ``"all"``).
-        workers: processes (1 = in this process).
+        workers: processes (1 = in this process); used when ``executor`` is None.
         progress: show a tqdm progress bar (images).
+        executor: local processes or a Ray cluster (default: local with ``workers``).
 
     Returns:
         ``out``.
     """
     check_int("n", n, min_value=0)
     check_int("workers", workers, min_value=1)
+    executor = executor or ExecutorConfig(workers=workers)
     cfg = cfg or DepthDatasetConfig()
     if split is not None:
         cfg = replace(cfg, split=split)
@@ -333,25 +346,18 @@ def generate_depth_dataset(
         (out / sub).mkdir(parents=True, exist_ok=True)
     V = cfg.views_per_scene
     n_scenes = math.ceil(n / V)
-    tasks, done = [], 0
+    units, done = [], 0
     for s in range(n_scenes):
         first, count = s * V, min(V, n - s * V)
         if _scene_done(out, s, first, count, cfg.image_format):
             done += count
         else:
-            tasks.append((cfg, int(seed), s, first, count, str(out)))
+            units.append(Unit(key=f"scene {s}", fn=_scene_unit, args=(cfg, int(seed), s, first, count),
+                              marker=f"scenes/{s:06d}.json", size=count))
     K = cfg.intrinsics()
     write_intrinsics(out / "intrinsics.txt", K)
-    run_parallel(
-        _scene_task,
-        tasks,
-        workers=min(workers, max(1, len(tasks))),
-        progress=progress,
-        desc=f"depth dataset ({cfg.split})",
-        total=n,
-        done=done,
-        unit="img",
-    )
+    run_units(units, out, executor, progress=progress, desc=f"depth dataset ({cfg.split})", unit="img",
+              total=n, initial=done)
     meta = {
         "generator": "byogg.sim.depth_dataset",
         "seed": int(seed),

@@ -27,8 +27,9 @@ draw an earlier version kept makes a different sequence for that seed. meta.json
 counts the scenes and reaches drawn for the sequence and why reaches were rejected (by the
 planner or by the rendered-view checks).
 
-:func:`generate_sequences` makes many in parallel (one process per core, a progress bar)
-and skips sequences that already exist, so an interrupted run resumes where it stopped.
+:func:`generate_sequences` makes many in parallel (local processes or a Ray cluster,
+:mod:`byogg.parallel`; a progress bar) and skips sequences that already exist, so an interrupted
+run resumes where it stopped.
 Writers are atomic (``SequenceWriter``): a folder either is complete or does not exist.
 
 Options of the world, each off by default (a sequence made with them off is byte-identical to one made
@@ -46,11 +47,10 @@ from __future__ import annotations
 
 import json
 import logging
-import multiprocessing as mp
 import os
 import re
 from collections.abc import Sequence as Seq
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -58,13 +58,13 @@ from typing import Any
 import cv2
 import numpy as np
 from numpy.typing import NDArray
-from tqdm import tqdm
 
 from byogg.errors import ConfigError
 from byogg.geometry.camera import D435_640x480, HANNES_640x480, Intrinsics
 from byogg.geometry.se3 import inverse, make_T
 from byogg.io.calibration import read_intrinsics
 from byogg.io.sequence import SequenceWriter
+from byogg.parallel import ExecutorConfig, Unit, marker_exists, run_units
 from byogg.sim.approach import ApproachConfig, ApproachPlan, PlanStats, plan_approach
 from byogg.sim.camera_effects import CameraEffectsConfig, CameraSimulator
 from byogg.sim.hand_in_view import HAND_LABEL, HandInView, HandInViewConfig
@@ -452,9 +452,10 @@ def json_default(o: Any) -> Any:
 # ----------------------------------------------------------------------------------------------------------
 
 
-def _worker_init() -> None:
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    logging.getLogger("byogg").setLevel(logging.WARNING)
+def _sequence_unit(args: tuple, root: Path) -> int:
+    """A unit of :func:`make_sequences`: ``task((cfg, seed, index, root))`` writes ``root/seq_<index>``."""
+    task, cfg, seed, index = args
+    return task((cfg, seed, index, str(root)))
 
 
 def _sequence_task(args: tuple) -> int:
@@ -463,68 +464,52 @@ def _sequence_task(args: tuple) -> int:
     return 1
 
 
-def run_parallel(fn, tasks: list, *, workers: int, progress: bool, desc: str, total: int, done: int,
-                 unit: str = "it") -> None:
-    """Run ``fn`` over ``tasks`` in ``workers`` spawned processes (in this process when 1) with a tqdm bar.
-
-    ``fn`` returns the number of units it completed (the bar advances by it).
-    """
-    bar = tqdm(total=total, initial=done, desc=desc, unit=unit, disable=not progress, dynamic_ncols=True)
-    try:
-        if workers <= 1 or len(tasks) <= 1:
-            for t in tasks:
-                bar.update(fn(t))
-        else:
-            ctx = mp.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as ex:
-                futs = [ex.submit(fn, t) for t in tasks]
-                for f in as_completed(futs):
-                    bar.update(f.result())
-    finally:
-        bar.close()
-
-
 def generate_sequences(n: int, seed: int, out: str | Path, cfg: SequenceConfig | None = None, *, workers: int = 2,
-                       progress: bool = True, start_index: int = 0) -> list[Path]:
+                       progress: bool = True, start_index: int = 0,
+                       executor: ExecutorConfig | None = None) -> list[Path]:
     """Make sequences ``start_index .. start_index + n - 1`` under ``out`` (``out/seq_000000`` ...).
 
-    Sequence ``i`` uses the seed ``(seed, i)``, so results do not depend on ``n``, ``workers`` or the order in
-    which workers finish. Existing sequence folders are skipped (resume). Workers are *spawned* processes
-    (each makes its own EGL context), so a script calling this with ``workers > 1`` needs the usual
-    ``if __name__ == "__main__":`` guard.
+    Sequence ``i`` uses the seed ``(seed, i)``, so results do not depend on ``n``, the executor, the number
+    of workers or the order in which workers finish. Existing sequence folders are skipped (resume). Local
+    workers are *spawned* processes (each makes its own EGL context), so a script calling this with
+    ``workers > 1`` needs the usual ``if __name__ == "__main__":`` guard.
 
     Args:
         n: number of sequences.
         seed: base seed.
         out: output directory (created).
         cfg: what to make (default :class:`SequenceConfig`).
-        workers: processes (1 = in this process).
+        workers: processes (1 = in this process); used when ``executor`` is None.
         progress: show a tqdm progress bar.
         start_index: index of the first sequence.
+        executor: local processes or a Ray cluster (:class:`byogg.parallel.ExecutorConfig`; default: local
+            with ``workers``).
 
     Returns:
         The sequence folders, in index order (existing ones included).
     """
     return make_sequences(_sequence_task, cfg or SequenceConfig(), n, seed, out, workers=workers, progress=progress,
-                          start_index=start_index, desc="sequences")
+                          start_index=start_index, desc="sequences", executor=executor)
 
 
 def make_sequences(task, cfg: Any, n: int, seed: int, out: str | Path, *, workers: int, progress: bool,
-                   start_index: int, desc: str) -> list[Path]:
+                   start_index: int, desc: str, executor: ExecutorConfig | None = None) -> list[Path]:
     """Sequences ``start_index ..`` of any world: ``task((cfg, seed, index, out))`` (a module-level function, so
-    spawned workers can run it) writes ``out/seq_<index>`` with the seed ``(seed, index)``; existing ones are
-    skipped. Returns the folders in index order."""
+    workers can import it) writes ``out/seq_<index>`` with the seed ``(seed, index)``; existing ones are
+    skipped. ``executor`` (default: local with ``workers``) runs one unit per sequence. Returns the folders
+    in index order."""
     check_int("n", n, min_value=0)
     check_int("workers", workers, min_value=1)
+    executor = executor or ExecutorConfig(workers=workers)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     idx = list(range(start_index, start_index + n))
-    todo = [i for i in idx if not (out / sequence_name(i)).is_dir()]
+    units = [Unit(key=f"sequence {i}", fn=_sequence_unit, args=(task, cfg, int(seed), i), marker=sequence_name(i))
+             for i in idx]
+    todo = [u for u in units if not marker_exists(out, u)]
     if len(todo) < len(idx):
         log.info("%s: %d of %d exist, skipping them", desc, len(idx) - len(todo), len(idx))
-    tasks = [(cfg, int(seed), i, str(out)) for i in todo]
-    run_parallel(task, tasks, workers=min(workers, max(1, len(tasks))), progress=progress,
-                 desc=desc, total=n, done=n - len(todo), unit="seq")
+    run_units(todo, out, executor, progress=progress, desc=desc, unit="seq", total=n, initial=n - len(todo))
     return [out / sequence_name(i) for i in idx]
 
 

@@ -52,6 +52,7 @@ from byogg.errors import ConfigError
 from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import inverse, make_T
 from byogg.io.sequence import SequenceWriter
+from byogg.parallel import ExecutorConfig
 from byogg.sim.approach import ApproachPlan, PlanStats, plan_approach, target_surface_samples
 from byogg.sim.pybullet_world.config import BulletSequenceConfig
 from byogg.sim.pybullet_world.scene import BulletScene
@@ -255,11 +256,13 @@ def _sequence_task(args: tuple) -> int:
 
 
 def generate_sequences(n: int, seed: int, out: str | Path, cfg: BulletSequenceConfig | None = None, *,
-                       workers: int = 2, progress: bool = True, start_index: int = 0) -> list[Path]:
+                       workers: int = 2, progress: bool = True, start_index: int = 0,
+                       executor: ExecutorConfig | None = None) -> list[Path]:
     """Make sequences ``start_index .. start_index + n - 1`` under ``out`` (``out/seq_000000`` ...), resumable.
 
-    Sequence ``i`` uses the seed ``(seed, i)``; existing sequence folders are skipped. Workers are spawned
-    processes (a script calling this with ``workers > 1`` needs the ``if __name__ == "__main__":`` guard).
+    Sequence ``i`` uses the seed ``(seed, i)``; existing sequence folders are skipped. Local workers are spawned
+    processes (a script calling this with ``workers > 1`` needs the ``if __name__ == "__main__":`` guard);
+    ``executor`` runs them on a Ray cluster instead (:class:`byogg.parallel.ExecutorConfig`).
     """
     return make_sequences(_sequence_task, cfg or BulletSequenceConfig(), n, seed, out, workers=workers,
-                          progress=progress, start_index=start_index, desc="sequences (pybullet)")
+                          progress=progress, start_index=start_index, desc="sequences (pybullet)", executor=executor)

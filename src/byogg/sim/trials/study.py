@@ -4,39 +4,35 @@
 reproduces the rows), ``parts/trial_NNNNN.json`` (one row per trial, written as each ends: a study that was
 stopped resumes where it was, when its config is the same) and ``trials.csv`` (:mod:`byogg.io.trials_csv`).
 
-The rows depend only on the config, not on the number of workers: each trial's seeds are
-``(seed, subject, trial)`` and each worker owns one pipeline (:class:`TrialRunner`), which every attempt
-resets. Workers are *spawned* processes (each makes its own GL context), so a script calling
-:func:`run_study` with ``workers > 1`` needs the usual ``if __name__ == "__main__":`` guard.
+The rows depend only on the config, not on the executor or the number of workers: each trial's seeds
+are ``(seed, subject, trial)`` and each worker process owns one pipeline (:class:`TrialRunner`), which
+every attempt resets. A trial is a unit of :mod:`byogg.parallel` (local processes or Ray tasks; its
+part file is its marker). Local workers are *spawned* processes (each makes its own GL context), so a
+script calling :func:`run_study` with ``workers > 1`` needs the usual ``if __name__ == "__main__":`` guard.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import multiprocessing as mp
-import os
 import pickle
-import queue
-import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
-
-from tqdm import tqdm
 
 from byogg.errors import InputError
 from byogg.io.atomic import write_text_atomic
 from byogg.io.outputs import check_out_dir
 from byogg.io.toml import read_toml, write_toml
 from byogg.io.trials_csv import write_trials_csv
+from byogg.parallel import ExecutorConfig, Unit, run_units
 from byogg.pipeline import Pipeline
 from byogg.sim.trials.components import build_pipeline
 from byogg.sim.trials.config import StudyConfig, study_table
 from byogg.sim.trials.result import TrialResult, TrialSpec, plan_trials
 from byogg.sim.trials.trial import run_trial
 
-__all__ = ["TrialRunner", "run_study", "study_trials"]
+__all__ = ["TrialRunner", "run_study", "study_trials", "trial_units"]
 
 log = logging.getLogger(__name__)
 
@@ -92,12 +88,14 @@ def run_study(
     *,
     progress: bool = True,
     video_trials: Sequence[int] = (),
+    executor: ExecutorConfig | None = None,
 ) -> tuple[Path, list[TrialResult]]:
     """Run a study and write ``out/config.toml``, ``out/parts/`` and ``out/trials.csv``.
 
     Trials already in ``out/parts`` of the same study (``config.toml``, workers aside) are not run again;
     parts of another study, or of a folder without ``config.toml``, are removed. ``video_trials`` are run
-    again and recorded into ``out/videos``.
+    again and recorded into ``out/videos``. ``executor`` runs the trials (default: local processes, the
+    study's ``workers``); the rows do not depend on it.
 
     Returns:
         ``(path of trials.csv, the rows in trial order)``.
@@ -105,7 +103,8 @@ def run_study(
     Raises:
         InputError: ``out`` cannot be written, or a ``video_trials`` number is not a trial of the study.
         ByoggError: byogg's pipeline cannot be made.
-        Exception: anything else a trial raises (a bug) ends the study, whichever worker it was in.
+        Exception: anything else a trial raises (a bug) ends the study, whichever worker it was in (a note
+            names the trial and holds the worker's traceback).
     """
     out = check_out_dir(out)
     specs = study_trials(cfg)
@@ -121,88 +120,35 @@ def run_study(
             p.unlink()
     write_toml(cfg_file, table, header=_HEADER)
     todo = [s for s in specs if not _part(parts, s).exists() or s.trial in video_trials]
-    vdir = str(out / "videos")
-    tasks = [(s, vdir if s.trial in video_trials else None) for s in todo]
-    bar = tqdm(
-        total=len(specs),
-        initial=len(specs) - len(todo),
-        desc=f"trials {cfg.study.method}",
-        unit="trial",
-        disable=not progress,
-        dynamic_ncols=True,
-    )
+    executor = executor or ExecutorConfig(workers=cfg.study.workers)
     try:
-        workers = min(cfg.study.workers, max(1, len(tasks)))
-        if workers <= 1:
-            runner = TrialRunner(cfg)
-            for spec, video in tasks:
-                runner.run_to(parts, spec, video)
-                bar.update(1)
-        else:
-            _run_in_workers(cfg, parts, tasks, workers, bar)
+        run_units(trial_units(cfg, todo, video_trials), out, executor, progress=progress,
+                  desc=f"trials {cfg.study.method}", unit="trial", total=len(specs), initial=len(specs) - len(todo))
     finally:
-        bar.close()
+        _RUNNERS.clear()  # trials run in this process: its pipeline is not kept past the study
     results = [TrialResult(**json.loads(_part(parts, s).read_text())) for s in specs]
     return write_trials_csv(out / "trials.csv", [r.row() for r in results]), results
 
 
-def _worker_main(cfg: StudyConfig, parts: str, tasks: Any, done: Any) -> None:
-    """A worker process: runs trials from ``tasks`` until ``None``; reports each (or its exception) on ``done``."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    logging.getLogger("byogg").setLevel(logging.WARNING)
-    runner = TrialRunner(cfg)
-    trial = 0
-    try:
-        while (task := tasks.get()) is not None:
-            spec, video = task
-            trial = spec.trial
-            runner.run_to(Path(parts), spec, video)
-            done.put(("done", trial, None, ""))
-    except BaseException as exc:  # reported to the study, which raises it: nothing is recorded as a result
-        try:
-            pickle.dumps(exc)
-        except Exception:
-            exc = RuntimeError(f"{type(exc).__name__}: {exc}")
-        done.put(("error", trial, exc, traceback.format_exc()))
+_RUNNERS: dict[bytes, TrialRunner] = {}  # this process's runner of the study it runs (one at a time)
 
 
-def _run_in_workers(cfg: StudyConfig, parts: Path, tasks: list, workers: int, bar: tqdm) -> None:
-    """``tasks`` in ``workers`` spawned processes, each with its own :class:`TrialRunner`; the first exception
-    of any worker stops them all and is raised here (with the worker's traceback as a note)."""
-    ctx = mp.get_context("spawn")
-    q_tasks, q_done = ctx.Queue(), ctx.Queue()
-    for t in tasks:
-        q_tasks.put(t)
-    for _ in range(workers):
-        q_tasks.put(None)
-    procs = [
-        ctx.Process(target=_worker_main, args=(cfg, str(parts), q_tasks, q_done)) for _ in range(workers)
+def _trial_unit(args: tuple, root: Path) -> None:
+    """A unit of :func:`run_study`: one trial's row into ``root/parts`` (videos into ``root/videos``)."""
+    cfg, spec, video = args
+    key = pickle.dumps(cfg)
+    if key not in _RUNNERS:
+        _RUNNERS.clear()
+        _RUNNERS[key] = TrialRunner(cfg)
+    parts = root / "parts"
+    parts.mkdir(parents=True, exist_ok=True)
+    _RUNNERS[key].run_to(parts, spec, str(root / "videos") if video else None)
+
+
+def trial_units(cfg: StudyConfig, specs: Sequence[TrialSpec], video_trials: Sequence[int] = ()) -> list[Unit]:
+    """One :class:`byogg.parallel.Unit` per trial of ``specs`` (marker ``parts/trial_NNNNN.json``)."""
+    return [
+        Unit(key=f"trial {s.trial}", fn=_trial_unit, args=(cfg, s, s.trial in video_trials),
+             marker=f"parts/{_part(Path(), s).name}")
+        for s in specs
     ]
-    for p in procs:
-        p.start()
-    try:
-        remaining = len(tasks)
-        while remaining:
-            try:
-                kind, trial, exc, tb = q_done.get(timeout=1.0)
-            except queue.Empty:
-                ended = [p.exitcode for p in procs if p.exitcode is not None]
-                if len(ended) < len(procs) and not any(ended):
-                    continue  # still working
-                try:  # what an ended worker sent last is in the queue already
-                    kind, trial, exc, tb = q_done.get(timeout=2.0)
-                except queue.Empty:
-                    raise RuntimeError(
-                        f"sim trials: a worker process ended before its trials (exit codes {ended})"
-                    ) from None
-            if kind == "error":
-                exc.add_note(f"in trial {trial}, in a worker process:\n{tb}")
-                raise exc
-            remaining -= 1
-            bar.update(1)
-    finally:
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-        for p in procs:
-            p.join()
