@@ -6,6 +6,7 @@ Examples::
     byogg sim trials --method cc-ssc --subjects 5 --trials-per-object 6 --seed 0 --out runs/cc_ssc --workers 2
     byogg sim trials --method byogg --subjects 2 --trials-per-object 1 --set trial.retry.byogg=rewrap --out runs/rw
     byogg sim trials --config runs/byogg/config.toml --out runs/byogg_again
+    byogg sim trials --config runs/byogg/config.toml --out /shared/runs/byogg --executor ray --ray-address HEAD:6379
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import Any
 
 import click
 
+from byogg.cli.executor_opts import executor_config, executor_options
 from byogg.eval.trials import read_trials, summary_table
 from byogg.io.outputs import check_out_dir
 from byogg.io.toml import apply_overrides, read_toml
@@ -118,11 +120,13 @@ _SET_HELP = (
     "--workers",
     type=click.IntRange(min=1),
     default=None,
-    help="Processes (study.workers; default 2); the rows do not depend on it.",
+    help="Processes (study.workers; default 2; with --executor ray and no --ray-address, the CPUs of the local "
+    "cluster); the rows do not depend on it.",
 )
 @click.option(
     "--video", "videos", multiple=True, type=int, help="Trial number to record (mp4 + PNG strip); repeatable."
 )
+@executor_options
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def trials_cmd(
     config_path: Path | None,
@@ -138,6 +142,9 @@ def trials_cmd(
     out: Path,
     workers: int | None,
     videos: tuple[int, ...],
+    executor: str,
+    ray_address: str | None,
+    ray_data: str,
     no_progress: bool,
 ) -> None:
     """Run simulated user trials. OUT gets trials.csv (a row per trial: trial, subject, object, method,
@@ -183,10 +190,11 @@ def trials_cmd(
         if key not in study:
             raise click.UsageError(f"Missing option '{flag}' (or study.{key} in --config or --set).")
     cfg = study_config_from_table(table)
+    ex = executor_config(executor, ray_address, ray_data, workers=cfg.study.workers)
     if cfg.study.method == "byogg":
         build_pipeline(cfg)  # unknown names, bad parameters or weights fail here, before any trial
     path, _ = run_study(
-        cfg, out, progress=not no_progress and sys.stderr.isatty(), video_trials=tuple(videos)
+        cfg, out, progress=not no_progress and sys.stderr.isatty(), video_trials=tuple(videos), executor=ex
     )
     for r in summary_table(read_trials(path)):
         click.echo(

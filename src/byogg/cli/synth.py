@@ -5,6 +5,7 @@ Examples::
     byogg synth sequences --n 20 --seed 0 --out data/synth_seqs --camera hannes
     byogg synth sequences --n 5 --seed 1 --out data/mugs --objects mug,baseball --camera d435
     byogg synth depth-dataset --n 2000 --seed 0 --out data/synv2_known --split-objects known
+    byogg synth depth-dataset --n 200000 --seed 0 --out /shared/synv2 --executor ray --ray-address HEAD:6379
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from dataclasses import replace
 
 import click
 
+from byogg.cli.executor_opts import executor_config, executor_options
 from byogg.errors import ConfigError
 from byogg.sim.camera_effects import CAMERA_EFFECT_PRESETS, camera_effects_preset
 from byogg.sim.depth_dataset import VIEW_PRESETS, DepthDatasetConfig, generate_depth_dataset
@@ -61,12 +63,14 @@ def synth() -> None:
                    "objects, --objects from its catalogue or named/blobs/all; --camera-effects apply, --distractors "
                    "does not).")
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Processes.")
+@executor_options
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distractors: str, max_objects: int,
                   camera: str, size: tuple[int, int] | None, image_format: str, camera_effects: str, surfaces: str,
                   hand_in_view: bool, renderer: str,
-                  workers: int, no_progress: bool) -> None:
+                  workers: int, executor: str, ray_address: str | None, ray_data: str, no_progress: bool) -> None:
     """Eye-in-hand approach sequences (rgb, depth, poses, truth/) in the sequence contract."""
+    ex = executor_config(executor, ray_address, ray_data, workers=workers)
     if renderer == "pybullet":
         if surfaces != "textured" or hand_in_view:
             raise ConfigError("--surfaces, --hand-in-view: options of the MuJoCo world (--renderer mujoco)")
@@ -74,7 +78,7 @@ def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distrac
         bcfg = bullet_config(camera=camera, width_px=w, height_px=h, objects=_names(objects),
                              max_objects=max_objects, image_format=image_format,
                              camera_effects=camera_effects_preset(camera_effects))
-        paths = generate_bullet_sequences(n, seed, out, bcfg, workers=workers, progress=not no_progress)
+        paths = generate_bullet_sequences(n, seed, out, bcfg, workers=workers, progress=not no_progress, executor=ex)
         click.echo(f"{len(paths)} sequences in {out} (pybullet)")
         return
     names = _names(objects)
@@ -88,7 +92,7 @@ def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distrac
                   camera_effects=camera_effects_preset(camera_effects), surfaces=surface_preset(surfaces),
                   hand=HandInViewConfig() if hand_in_view else None)
     cfg.intrinsics()  # fail early on a bad camera
-    paths = generate_sequences(n, seed, out, cfg, workers=workers, progress=not no_progress)
+    paths = generate_sequences(n, seed, out, cfg, workers=workers, progress=not no_progress, executor=ex)
     click.echo(f"{len(paths)} sequences in {out}")
 
 
@@ -108,10 +112,13 @@ def sequences_cmd(n: int, seed: int, out: str, objects: tuple[str, ...], distrac
 @click.option("--max-objects", type=click.IntRange(1, 30), default=10, show_default=True)
 @click.option("--image-format", type=click.Choice(["png", "jpg"]), default="png", show_default=True)
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Processes.")
+@executor_options
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def depth_dataset_cmd(n: int, seed: int, out: str, split: str, camera: str, size: tuple[int, int] | None, views: str,
-                      views_per_scene: int, max_objects: int, image_format: str, workers: int, no_progress: bool) -> None:
+                      views_per_scene: int, max_objects: int, image_format: str, workers: int, executor: str,
+                      ray_address: str | None, ray_data: str, no_progress: bool) -> None:
     """SynV2-style RGB + metric depth pairs (random clutter, camera axis, lights, materials)."""
+    ex = executor_config(executor, ray_address, ray_data, workers=workers)
     base = DepthDatasetConfig(**VIEW_PRESETS[views])
     w, h = size if size else (None, None)
     cfg = replace(base, camera=camera, width_px=w, height_px=h, split=split, views_per_scene=views_per_scene,
@@ -119,5 +126,5 @@ def depth_dataset_cmd(n: int, seed: int, out: str, split: str, camera: str, size
                   scene=replace(base.scene, n_objects_max=max_objects, n_objects_min=min(base.scene.n_objects_min,
                                                                                           max_objects)))
     cfg.intrinsics()
-    generate_depth_dataset(n, seed, out, cfg, workers=workers, progress=not no_progress)
+    generate_depth_dataset(n, seed, out, cfg, workers=workers, progress=not no_progress, executor=ex)
     click.echo(f"{n} images in {out} (objects: {split})")
