@@ -14,13 +14,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from byogg.errors import WeightsError, check_weights_layout
 from byogg.odometry.dpvo.config import DPVO_LAYOUT, DPVO_WEIGHTS_SOURCE
 from byogg.odometry.dpvo.net import DPVONet
 
-__all__ = ["expected_layout", "official_state_dict", "strip_official", "load_network", "random_network"]
+__all__ = ["expected_layout", "official_state_dict", "strip_official", "load_network", "random_network",
+           "seeded_state_dict"]
 
 
 def expected_layout() -> dict[str, tuple[int, ...]]:
@@ -78,3 +80,22 @@ def random_network(seed: int) -> DPVONet:
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         return DPVONet().eval()
+
+
+def seeded_state_dict(seed: int, layout: Mapping[str, tuple[int, ...]] | None = None) -> dict[str, torch.Tensor]:
+    """Random float32 tensors for ``layout`` (default: the network's) drawn by numpy from ``seed``, in key order.
+
+    Weights ~ N(0, 1 / fan_in), biases ~ N(0, 0.1^2), LayerNorm gains 1 + N(0, 0.1^2): the same
+    numbers on every machine and torch version, so a fixture needs to hold only the seed.
+    """
+    rng = np.random.default_rng(seed)
+    out: dict[str, torch.Tensor] = {}
+    for k, shape in (layout or expected_layout()).items():
+        if len(shape) >= 2:
+            a = rng.standard_normal(shape) / np.sqrt(float(np.prod(shape[1:])))
+        elif k.endswith("weight"):  # LayerNorm gain
+            a = 1.0 + 0.1 * rng.standard_normal(shape)
+        else:
+            a = 0.1 * rng.standard_normal(shape)
+        out[k] = torch.from_numpy(a.astype(np.float32))
+    return out
