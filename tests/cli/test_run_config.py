@@ -7,7 +7,7 @@ import pytest
 import tomllib
 
 import byogg.cli.demo_cmd
-import byogg.cli.eval_cmd
+import byogg.cli.eval_units
 import byogg.cli.run_cmd
 import byogg.run.replay
 from byogg.cli.main import main
@@ -61,7 +61,7 @@ def _no_work(monkeypatch):
 
     monkeypatch.setattr(Pipeline, "from_config", work)
     monkeypatch.setattr(byogg.run.replay, "open_sequence", work)
-    for mod in (byogg.cli.run_cmd, byogg.cli.demo_cmd, byogg.cli.eval_cmd):
+    for mod in (byogg.cli.run_cmd, byogg.cli.demo_cmd, byogg.cli.eval_units):
         monkeypatch.setattr(mod, "run_to_dir", work)
     monkeypatch.setattr(byogg.cli.demo_cmd, "generate_sequence", work)
 

@@ -2,16 +2,11 @@
 
 from __future__ import annotations
 
-import os
-
 import pytest
 
 from byogg.cli.main import main
 
-pytest.importorskip("mujoco")
-# a cluster the command starts listens on 127.0.0.1 only when this is set before ray is imported
-os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+pytest.importorskip("mujoco")  # conftest.py sets the environment that keeps the cluster on 127.0.0.1
 
 
 def _files(root) -> dict[str, bytes]:
@@ -40,3 +35,21 @@ def test_ray_address_without_the_ray_executor_exits_2(tmp_path, capsys, command)
     assert main([*command, "--out", str(tmp_path / "o"), "--ray-address", "127.0.0.1:6379"]) == 2
     assert "only with the ray executor" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_eval_pipeline_resumes_runs_of_the_same_config(analytic_seq, tmp_path, monkeypatch):
+    import byogg.cli.eval_units as units
+
+    root, _, _ = analytic_seq
+    out = tmp_path / "ev"
+    assert main(["eval", "pipeline", str(root), "--out", str(out)]) == 0
+    report = (out / "report.json").read_text()
+
+    def no_run(*a, **k):
+        raise AssertionError("a run of the same configuration was made again")
+
+    monkeypatch.setattr(units, "run_to_dir", no_run)
+    assert main(["eval", "pipeline", str(root), "--out", str(out)]) == 0  # evaluated from the run folder
+    assert (out / "report.json").read_text() == report
+    with pytest.raises(AssertionError, match="made again"):  # another configuration runs again
+        main(["eval", "pipeline", str(root), "--out", str(out), "--set", "pipeline.seed=5"])

@@ -1,22 +1,14 @@
-"""The ray executor on a local loopback cluster (2 CPUs, no dashboard): the same rows and files as local workers.
-
-The cluster is started here, bound to 127.0.0.1 (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` before ``ray`` is
-imported: Ray on Linux advertises the machine's outward address otherwise), with usage statistics off.
-"""
+"""The ray executor on a local loopback cluster (conftest.py): the same rows and files as local workers."""
 
 from __future__ import annotations
 
 import csv
 import io
-import os
 import threading
 import time
 
 import pytest
 
-os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-ray = pytest.importorskip("ray")
 pytest.importorskip("mujoco")
 psutil = pytest.importorskip("psutil")
 
@@ -27,17 +19,6 @@ from byogg.sim.scene import SceneConfig  # noqa: E402
 from byogg.sim.trials import StudyConfig, StudySettings, TrialConfig, run_study  # noqa: E402
 
 RAY = ExecutorConfig(kind="ray", max_retries=3)
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1", configure_logging=False)
-    try:
-        assert ray.util.get_node_ip_address() == "127.0.0.1"
-        assert all(n["NodeManagerAddress"] == "127.0.0.1" for n in ray.nodes())
-        yield ray
-    finally:
-        ray.shutdown()
 
 
 def _study(workers: int = 2) -> StudyConfig:

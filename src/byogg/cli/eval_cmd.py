@@ -4,25 +4,30 @@ from __future__ import annotations
 
 import csv
 import sys
-import time
 from dataclasses import replace
 from pathlib import Path
 
 import click
-from tqdm import tqdm
 
 from byogg import __version__
-from byogg.cli.depth_cmd import make_estimator, model_weights_options
+from byogg.cli.depth_cmd import model_weights_options
+from byogg.cli.eval_units import (
+    depth_estimator,
+    depth_unit,
+    odometry_components,
+    odometry_unit,
+    pipeline_for,
+    pipeline_unit,
+)
+from byogg.cli.executor_opts import executor_config, executor_options
 from byogg.cli.run_cmd import build_run_config, stage_options
-from byogg.components import registries
 from byogg.errors import InputError
-from byogg.eval.depth import METRICS, DepthBand, aggregate_metrics, depth_metrics
+from byogg.eval.depth import METRICS, DepthBand, aggregate_metrics
 from byogg.eval.odometry import (
     check_ground_truth,
     evaluate_track,
     summarise_odometry,
     table_lines,
-    track_sequence,
     write_tum_pair,
 )
 from byogg.eval.odometry_plot import plot_odometry
@@ -30,10 +35,15 @@ from byogg.eval.pipeline import evaluate_run, summarise
 from byogg.io.outputs import AtomicDir, check_out_dir, write_json
 from byogg.io.sequence import open_depth_dataset, open_sequence
 from byogg.io.toml import write_toml
-from byogg.pipeline import Pipeline
+from byogg.parallel import Unit, marker_exists, run_units
 from byogg.run.config import run_config_table
-from byogg.run.replay import run_to_dir
-from byogg.types import RgbFrame
+
+_DEPTH_IMAGES_PER_UNIT = 16  # images of one eval depth unit (a Ray task loads its model once per process)
+
+_workers_option = click.option(
+    "--workers", type=click.IntRange(min=1), default=1, show_default=True,
+    help="Local processes (1: in this process); with --executor ray and no --ray-address, the local cluster's CPUs.",
+)
 
 
 @click.group("eval")
@@ -62,6 +72,8 @@ def _find_sequences(paths: tuple[Path, ...]) -> list[Path]:
     "--out", required=True, type=click.Path(path_type=Path), help="Folder for the runs and report.json."
 )
 @stage_options
+@_workers_option
+@executor_options
 def eval_pipeline(
     sequences: tuple[Path, ...],
     out: Path,
@@ -71,21 +83,29 @@ def eval_pipeline(
     config_path: Path | None,
     seed: int | None,
     overrides: tuple[str, ...],
+    workers: int,
+    executor: str,
+    ray_address: str | None,
+    ray_data: str,
 ) -> None:
     """Run every sequence (folders, or folders of sequences, with poses.txt and truth/) and report ATE,
-    contact-to-target distance, trigger rate and command limits; OUT/config.toml is the configuration."""
+    contact-to-target distance, trigger rate and command limits; OUT/config.toml is the configuration.
+    Run folders already in OUT of the same configuration are evaluated again, not run again (resume)."""
     check_out_dir(out)
+    ex = executor_config(executor, ray_address, ray_data, workers=workers)
     cfg = build_run_config(config_path, depth, grasps, odometry, seed, overrides=overrides)
     table = run_config_table(cfg)
     seqs = _find_sequences(sequences)
-    pipeline = Pipeline.from_config(cfg.pipeline)
+    pipeline_for(cfg)  # bad components or parameters fail here, before any run
     out.mkdir(parents=True, exist_ok=True)
+    old = (out / "config.toml").read_bytes() if (out / "config.toml").is_file() else None
     write_toml(out / "config.toml", table, header="byogg eval pipeline configuration (each run's folder holds it too)")
-    runs = []
-    for s in tqdm(seqs, desc="sequences", disable=not sys.stderr.isatty()):
-        run_dir = out / s.name
-        run_to_dir(s, run_dir, cfg, pipeline=pipeline)
-        runs.append(evaluate_run(s, run_dir))
+    same = old == (out / "config.toml").read_bytes()
+    units = [Unit(key=f"sequence {s.name}", fn=pipeline_unit, args=(cfg, str(s), s.name), marker=s.name) for s in seqs]
+    todo = [u for u in units if not (same and marker_exists(out, u) and (out / u.marker / "result.json").is_file())]
+    done = run_units(todo, out, ex, progress=sys.stderr.isatty(), desc="sequences", unit="seq", total=len(units),
+                     initial=len(units) - len(todo))
+    runs = [done[u.key] if u.key in done else evaluate_run(s, out / s.name) for u, s in zip(units, seqs, strict=True)]
     rep = summarise(runs)
     rep["components"] = {k: getattr(cfg.pipeline, k).name for k in ("depth", "grasps", "odometry", "hand")}
     write_json(out / "report.json", rep)
@@ -133,6 +153,10 @@ def eval_pipeline(
 @click.option(
     "--label", default=None, help="Row label of the table (default: the data folder's meta.json split)."
 )
+@_workers_option
+@executor_options
+@click.option("--gpus-per-task", type=click.FloatRange(min=0), default=0.0, show_default=True,
+              help="ray: GPUs each task reserves (e.g. 1: the model runs on a GPU node).")
 def eval_depth(
     model: str,
     weights: Path | None,
@@ -141,28 +165,27 @@ def eval_depth(
     band: tuple[float, float],
     limit: int,
     label: str | None,
+    workers: int,
+    executor: str,
+    ray_address: str | None,
+    ray_data: str,
+    gpus_per_task: float,
 ) -> None:
     """Depth metrics (delta1-3, AbsRel, RMSE, log10; Eigen et al.) of a model on a folder with ground truth."""
     if out is not None:
         check_out_dir(out)
+    ex = executor_config(executor, ray_address, ray_data, workers=workers, gpus_per_task=gpus_per_task)
     b = DepthBand(*band)
     seq = open_depth_dataset(data)
     n = min(len(seq), limit) if limit else len(seq)
-    K = seq.intrinsics
-    est = make_estimator(model, weights)
-    rows, times = [], []
-    for i in tqdm(range(n), desc=f"eval depth ({model})", unit="img", disable=not sys.stderr.isatty()):
-        img, gt = seq.read(i)  # depth/ is required; sizes checked, errors name the file
-        t0 = time.perf_counter()
-        pred = est.predict(RgbFrame(image_rgb_u8=img, intrinsics=K, timestamp_s=0.0, index=i))
-        times.append(time.perf_counter() - t0)
-        rows.append(
-            {
-                "image": seq.rgb_paths[i].name,
-                **depth_metrics(pred.depth_m, gt, b),
-                "pred_valid_fraction": pred.valid_fraction,
-            }
-        )
+    est = depth_estimator(model, str(weights) if weights else None)  # bad names or weights fail before any image
+    step = _DEPTH_IMAGES_PER_UNIT
+    units = [Unit(key=f"images {i}", fn=depth_unit, marker=None, size=min(step, n - i),
+                  args=(model, str(weights) if weights else None, str(data), (b.min_m, b.max_m), i, min(step, n - i)))
+             for i in range(0, n, step)]
+    done = run_units(units, data, ex, progress=sys.stderr.isatty(), desc=f"eval depth ({model})", unit="img")
+    rows = [r for u in units for r in done[u.key]]
+    times = [r.pop("predict_s") for r in rows]
     agg = aggregate_metrics(rows)
     meta = seq.meta
     row_label = label or (
@@ -223,6 +246,8 @@ def _sequence_names(seqs: list[Path]) -> list[str]:
               help="Folder for results.json, config.toml and per sequence estimate.tum, groundtruth.tum, plot.png.")
 @click.option("--rpe-delta-s", default=1.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
               help="RPE over frame pairs this many seconds apart.")
+@_workers_option
+@executor_options
 def eval_odometry(
     sequences: tuple[Path, ...],
     odometry: str,
@@ -231,11 +256,16 @@ def eval_odometry(
     overrides: tuple[str, ...],
     out: Path | None,
     rpe_delta_s: float,
+    workers: int,
+    executor: str,
+    ray_address: str | None,
+    ray_data: str,
 ) -> None:
     """Run an odometry over every frame of each sequence (folders, or folders of sequences, with poses.txt)
     from frame 0 and report ATE (no, SE(3), Sim(3) alignment), RPE per second, frames tracked and ms per frame."""
     if out is not None:
         check_out_dir(out)
+    ex = executor_config(executor, ray_address, ray_data, workers=workers)
     cfg = build_run_config(config_path, depth, None, odometry, None, overrides=overrides)
     table = run_config_table(cfg)  # every component's config checked before any work
     seqs = _find_sequences(sequences)
@@ -247,20 +277,14 @@ def eval_odometry(
         if cfg.pipeline.depth.name == "sensor" and not seq.has_depth:
             raise InputError(f"{path}: the 'sensor' depth needs depth/ for D0; choose another with --depth")
         opened.append(seq)
-    regs = registries()
     odo_spec, depth_spec = cfg.pipeline.odometry, cfg.pipeline.depth
-    odo = regs["odometry"].create(odo_spec.name, **dict(odo_spec.params))
-    depth_est = regs["depth"].create(depth_spec.name, **dict(depth_spec.params))
-    tracks, reports = [], []
-    for seq in tqdm(opened, desc="sequences", disable=not sys.stderr.isatty() or len(opened) < 2):
-        with tqdm(desc=seq.root.name, unit="fr", disable=not sys.stderr.isatty(), leave=False) as bar:
-            def progress(k: int, n: int, bar: tqdm = bar) -> None:
-                bar.total = n
-                bar.update(k - bar.n)
-
-            track = replace(track_sequence(seq, odo, depth_est, progress=progress), name=names[len(tracks)])
-        tracks.append(track)
-        reports.append(evaluate_track(track, rpe_delta_s=rpe_delta_s))
+    odometry_components(odo_spec, depth_spec)  # bad parameters fail before any work
+    units = [Unit(key=f"sequence {name}", fn=odometry_unit, args=(odo_spec, depth_spec, str(seq.root)), marker=None)
+             for name, seq in zip(names, opened, strict=True)]
+    done = run_units(units, out or Path("."), ex, progress=sys.stderr.isatty() and len(units) > 1, desc="sequences",
+                     unit="seq")
+    tracks = [replace(done[u.key], name=name) for u, name in zip(units, names, strict=True)]
+    reports = [evaluate_track(track, rpe_delta_s=rpe_delta_s) for track in tracks]
     overall = summarise_odometry(reports, [t.update_ms for t in tracks])
     for line in table_lines(reports, overall):
         click.echo(line)

@@ -38,20 +38,21 @@ class Unit:
         fn: a module-level function ``fn(args, root) -> value`` (workers import it by name); it writes its
             files under ``root`` (a :class:`pathlib.Path`) and creates the folders it needs.
         args: picklable arguments.
-        marker: path relative to the root that exists once the unit is complete (POSIX separators).
+        marker: path relative to the root that exists once the unit is complete (POSIX separators); None for a
+            unit that writes no files (its value is its result).
         size: how far the progress bar advances when it ends (trials, images).
     """
 
     key: str
     fn: Callable[[Any, Path], Any]
     args: Any
-    marker: str
+    marker: str | None
     size: int = 1
 
 
 def marker_exists(root: str | Path, unit: Unit) -> bool:
-    """Whether ``unit``'s marker exists under ``root`` (the unit is complete)."""
-    return (Path(root) / unit.marker).exists()
+    """Whether ``unit``'s marker exists under ``root`` (the unit is complete; False without a marker)."""
+    return unit.marker is not None and (Path(root) / unit.marker).exists()
 
 
 def execute(unit: Unit, root: str, mode: str) -> tuple[Any, dict[str, bytes] | None]:
@@ -77,7 +78,9 @@ def store(root: str | Path, unit: Unit, files: Mapping[str, bytes]) -> None:
     folder of that name is replaced); a marker file is written after every other file.
     """
     root = Path(root)
-    marker = unit.marker.strip("/")
+    marker = (unit.marker or "").strip("/")
+    if not marker and files:
+        raise ValueError(f"{unit.key}: a unit without a marker wrote files ({sorted(files)[:3]})")
     inside = {k: v for k, v in files.items() if k.startswith(marker + "/")}
     rest = {k: v for k, v in files.items() if k not in inside and k != marker}
     for rel, data in sorted(rest.items()):
