@@ -31,7 +31,7 @@ from byogg.hw.tobii_glasses import GAZE_RECORDER
 from byogg.odometry.base import ODOMETRY
 from byogg.registry import Registry
 
-__all__ = ["all_registries", "component_params", "registries"]
+__all__ = ["all_registries", "check_value_kind", "component_params", "registries"]
 
 _STAGE_PACKAGES = (  # imported for their registrations
     byogg.cogload,
@@ -72,16 +72,69 @@ def _field_default(f: dataclasses.Field) -> Any:
     return None
 
 
-def _from_toml(value: Any, default: Any) -> Any:
-    """A TOML value as a config takes it: arrays become tuples, a table ``default`` (a dataclass) with its keys set."""
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def check_value_kind(where: str, value: Any, default: Any, annotation: Any = None) -> None:
+    """Raise one :class:`ConfigError` line unless a TOML ``value`` is of the kind of its config field.
+
+    The field's ``annotation`` decides when it is plainly ``bool``, ``int``, ``float`` or ``str``;
+    otherwise (none given) the ``default``'s type does: a bool takes a bool, an int an integer, a float a
+    number, a string a string. A tuple default takes an array (of numbers, or strings, when the annotation
+    is ``tuple[float, ...]``, ``tuple[int, ...]`` or ``tuple[str, ...]``), a nested config a table; a ``None`` default, or one of another kind, takes any
+    value (its config checks it). Configs check ranges; this check keeps a string or an array from
+    reaching a comparison or a numpy call inside a config as a TypeError.
+
+    Example:
+        >>> check_value_kind("grasps.max_width_m", 0.09, 0.085)
+        >>> check_value_kind("grasps.max_width_m", "wide", 0.085)
+        Traceback (most recent call last):
+        ...
+        byogg.errors.ConfigError: grasps.max_width_m: expected a number, got 'wide'
+    """
+    def bad(kind: str) -> None:
+        raise ConfigError(f"{where}: expected {kind}, got {value!r}"[:240])
+
+    plain = {bool: "bool", int: "int", float: "float", str: "str"}
+    kind = annotation if annotation in plain.values() else plain.get(annotation)  # type: ignore[arg-type]
+    if kind is None and annotation is None and default is not None:
+        kind = plain.get(type(default))
+    if kind == "bool" and not isinstance(value, bool):
+        bad("true or false")
+    elif kind == "int" and (not isinstance(value, int) or isinstance(value, bool)):
+        bad("an integer")
+    elif kind == "float" and not _is_number(value):
+        bad("a number")
+    elif kind == "str" and not isinstance(value, str):
+        bad("a string")
+    elif kind is None and isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)):
+            bad("an array")
+        ann = str(annotation or "").replace(" ", "")
+        if ann.startswith(("tuple[float", "tuple[int")) and not all(_is_number(v) for v in value):
+            bad("an array of numbers")
+        if ann.startswith("tuple[str") and not all(isinstance(v, str) for v in value):
+            bad("an array of strings")
+    elif kind is None and dataclasses.is_dataclass(default) and not isinstance(default, type):
+        if not isinstance(value, Mapping):
+            bad("a table")
+
+
+def _from_toml(value: Any, default: Any, where: str = "", annotation: Any = None) -> Any:
+    """A TOML value as a config takes it (checked by :func:`check_value_kind`): arrays become tuples, a table
+    ``default`` (a dataclass) with its keys set."""
+    check_value_kind(where, value, default, annotation)
     if isinstance(value, list):
         return tuple(_from_toml(v, None) for v in value)
     if isinstance(value, dict) and dataclasses.is_dataclass(default) and not isinstance(default, type):
-        current = {f.name: getattr(default, f.name) for f in dataclasses.fields(default)}
+        fields = {f.name: f for f in dataclasses.fields(default)}
+        current = {k: getattr(default, k) for k in fields}
         unknown = sorted(set(value) - set(current))
         if unknown:
             raise ConfigError(f"{type(default).__name__}: unknown key(s) {unknown}; valid: {sorted(current)}")
-        return dataclasses.replace(default, **{k: _from_toml(v, current[k]) for k, v in value.items()})
+        return dataclasses.replace(
+            default, **{k: _from_toml(v, current[k], f"{where}.{k}", fields[k].type) for k, v in value.items()})
     return value
 
 
@@ -98,7 +151,8 @@ def component_params(registry: Registry, name: str, params: Mapping[str, Any]) -
         ConfigError: an unknown parameter, or a value the config rejects.
     """
     cls = registry.get_config_cls(name)
-    defaults = {f.name: _field_default(f) for f in dataclasses.fields(cls)} if cls is not None else {}
-    out = {k: _from_toml(v, defaults.get(k)) for k, v in params.items()}
+    fields = {f.name: f for f in dataclasses.fields(cls)} if cls is not None else {}
+    out = {k: _from_toml(v, _field_default(fields[k]) if k in fields else None, k,
+                         fields[k].type if k in fields else None) for k, v in params.items()}
     registry.make_config(name, out)
     return out

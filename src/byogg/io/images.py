@@ -1,17 +1,28 @@
-"""Image files: 8-bit RGB frames and uint16 millimetre depth PNGs."""
+"""Image files: 8-bit RGB frames and uint16 millimetre depth PNGs.
+
+A reader checks an image's size in its header before decoding it: a header claiming more than
+:data:`MAX_IMAGE_PIXELS` pixels (a damaged file, or a decompression bomb) is refused in one line,
+never allocated.
+"""
 
 from __future__ import annotations
 
+import os
+import struct
+import warnings
 from pathlib import Path
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+from PIL import Image
 
 from byogg.errors import InputError
 
 __all__ = [
     "IMAGE_SUFFIXES",
+    "MAX_IMAGE_PIXELS",
+    "image_size",
     "depth_from_mm_u16",
     "depth_to_mm_u16",
     "quantize_depth_mm",
@@ -22,17 +33,61 @@ __all__ = [
 ]
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+MAX_IMAGE_PIXELS = 100_000_000
+"""The most pixels (width x height) an image file may claim; 12 times a 4K frame."""
+
+_PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def image_size(path: str | Path) -> tuple[int, int]:
+    """(width, height) in pixels from an image file's header, without decoding the pixels.
+
+    A PNG's size is read from its IHDR chunk (24 bytes); other formats through Pillow's lazy open.
+
+    Raises:
+        InputError: not a readable image header, a zero size, or more than :data:`MAX_IMAGE_PIXELS` pixels.
+    """
+    path = Path(path)
+    try:
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            head = os.read(fd, 24)
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the image ({exc.strerror})") from None
+    if len(head) == 24 and head[:8] == _PNG_MAGIC and head[12:16] == b"IHDR":
+        w, h = struct.unpack(">II", head[16:24])
+    else:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                with Image.open(path) as im:
+                    w, h = im.size
+        except Image.DecompressionBombError:
+            raise InputError(f"{path}: image header claims more than {2 * Image.MAX_IMAGE_PIXELS} pixels; expected "
+                             f"at most {MAX_IMAGE_PIXELS} (a damaged file?)") from None
+        except Exception:  # Pillow's format plugins raise errors of many types on a damaged header
+            raise InputError(f"{path}: not a readable image (corrupt or unsupported format)") from None
+    if w <= 0 or h <= 0 or w * h > MAX_IMAGE_PIXELS:
+        raise InputError(
+            f"{path}: image header claims {w}x{h} pixels; expected a non-empty image of at most "
+            f"{MAX_IMAGE_PIXELS} pixels (a damaged file?)"
+        )
+    return int(w), int(h)
 
 
 def read_rgb(path: str | Path) -> NDArray[np.uint8]:
     """Read an 8-bit image as (H, W, 3) uint8 RGB.
 
     Raises:
-        InputError: if the file is missing, not an image, or not 8-bit.
+        InputError: if the file is missing, not an image, not 8-bit, or claims too many pixels
+            (:func:`image_size`).
     """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: image file not found")
+    image_size(path)
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise InputError(f"{path}: not a readable image (corrupt or unsupported format)")
@@ -62,11 +117,13 @@ def read_depth_png(path: str | Path) -> NDArray[np.float32]:
     """Read a uint16 millimetre depth PNG as (H, W) float32 metres (0 = no value).
 
     Raises:
-        InputError: if the file is missing, unreadable or not single-channel uint16.
+        InputError: if the file is missing, unreadable, not single-channel uint16, or claims too many
+            pixels (:func:`image_size`).
     """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: depth file not found")
+    image_size(path)
     d = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if d is None:
         raise InputError(f"{path}: not a readable depth image")

@@ -28,12 +28,11 @@ from typing import Any
 import cv2
 import numpy as np
 from numpy.typing import NDArray
-from PIL import Image, UnidentifiedImageError
 
 from byogg.errors import InputError, SequenceError
 from byogg.geometry.camera import Intrinsics
 from byogg.io.calibration import read_intrinsics, write_intrinsics
-from byogg.io.images import IMAGE_SUFFIXES, read_depth_png, read_rgb, write_depth_png, write_rgb
+from byogg.io.images import IMAGE_SUFFIXES, image_size, read_depth_png, read_rgb, write_depth_png, write_rgb
 from byogg.io.trajectory import read_tum, write_tum
 from byogg.types import RgbFrame
 
@@ -54,10 +53,9 @@ DEFAULT_FPS = 30.0
 
 def _image_size(path: Path) -> tuple[int, int]:
     try:
-        with Image.open(path) as im:
-            return im.size
-    except (UnidentifiedImageError, OSError):
-        raise SequenceError(f"{path}: not a readable image (corrupt or unsupported format)") from None
+        return image_size(path)
+    except InputError as exc:
+        raise SequenceError(str(exc)) from None
 
 
 def read_emg_csv(path: str | Path) -> NDArray[np.float64]:
@@ -209,6 +207,8 @@ def _meta_timestamps(meta: dict[str, Any], n_frames: int, where: Path) -> NDArra
     ts = meta["timestamps"]
     if not isinstance(ts, list) or not all(isinstance(t, (int, float)) and not isinstance(t, bool) for t in ts):
         raise SequenceError(f"{where}: field 'timestamps' must be a list of numbers (seconds, one per frame)")
+    if any(abs(t) > 1e12 for t in ts):
+        raise SequenceError(f"{where}: field 'timestamps' must be times in seconds, got a value beyond 1e12")
     arr = np.asarray(ts, dtype=np.float64)
     if len(arr) != n_frames:
         raise SequenceError(f"{where}: field 'timestamps' must have one time per frame ({n_frames}), got {len(arr)}")
@@ -217,8 +217,38 @@ def _meta_timestamps(meta: dict[str, Any], n_frames: int, where: Path) -> NDArra
     return arr
 
 
+def _read_meta(path: Path) -> dict[str, Any]:
+    """meta.json as a dict ({} when there is none); a damaged file is a one-line :class:`SequenceError`."""
+    if not path.is_file():
+        return {}
+    try:
+        meta = json.loads(path.read_bytes())
+    except json.JSONDecodeError as exc:
+        raise SequenceError(f"{path}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
+    except UnicodeDecodeError:
+        raise SequenceError(f"{path}: not UTF-8 text (expected a JSON object)") from None
+    except RecursionError:
+        raise SequenceError(f"{path}: JSON nested too deeply (expected a JSON object of fields)") from None
+    if not isinstance(meta, dict):
+        raise SequenceError(f"{path}: expected a JSON object")
+    return meta
+
+
+def _meta_fps(meta: dict[str, Any], where: Path) -> float:
+    """meta.json's ``fps`` (default 30): a finite positive number."""
+    v = meta.get("fps", DEFAULT_FPS)
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 1e9 and np.isfinite(v)
+    if not ok:
+        raise SequenceError(f"{where}: field 'fps' must be a positive number, got {v!r}"[:200])
+    return float(v)
+
+
 def _list_images(folder: Path) -> list[Path]:
-    return sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
+    """The image files of ``folder`` sorted by name (one directory scan: no stat per file where the file
+    system gives the entry's type)."""
+    with os.scandir(folder) as it:
+        names = sorted(e.name for e in it if os.path.splitext(e.name)[1].lower() in IMAGE_SUFFIXES and e.is_file())
+    return [folder / n for n in names]
 
 
 def _read_frame_files(
@@ -324,19 +354,8 @@ def open_sequence(
     kpath = Path(intrinsics_path) if intrinsics_path else path / "intrinsics.txt"
     ddir = path / "depth"
     rgb, depth_paths, K = _read_frame_files(rgb_dir, kpath, ddir if ddir.is_dir() else None)
-    meta: dict[str, Any] = {}
-    if (path / "meta.json").is_file():
-        try:
-            meta = json.loads((path / "meta.json").read_text())
-        except json.JSONDecodeError as exc:
-            raise SequenceError(
-                f"{path / 'meta.json'}: invalid JSON ({exc.msg} at line {exc.lineno})"
-            ) from None
-        if not isinstance(meta, dict):
-            raise SequenceError(f"{path / 'meta.json'}: expected a JSON object")
-    fps_val = float(fps if fps is not None else meta.get("fps", DEFAULT_FPS))
-    if not np.isfinite(fps_val) or fps_val <= 0:
-        raise SequenceError(f"{path / 'meta.json'}: field 'fps' must be a positive number, got {fps_val}")
+    meta = _read_meta(path / "meta.json")
+    fps_val = float(fps) if fps is not None else _meta_fps(meta, path / "meta.json")
     poses = None
     if (path / "poses.txt").is_file():
         try:

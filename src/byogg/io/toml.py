@@ -23,7 +23,8 @@ from typing import Any
 import tomli_w
 import tomllib
 
-from byogg.errors import ConfigError
+from byogg.components import check_value_kind
+from byogg.errors import ByoggError, ConfigError
 from byogg.io.atomic import write_text_atomic
 
 __all__ = [
@@ -42,7 +43,8 @@ def dataclass_from_table(cls: type, data: Any, where: str) -> Any:
     """Build dataclass ``cls`` from a TOML table (lists become tuples); unknown keys name the valid ones.
 
     Raises:
-        ConfigError: not a table, unknown keys, or values ``cls`` rejects.
+        ConfigError: not a table, unknown keys, a value of the wrong kind (:func:`byogg.components.check_value_kind`),
+            or values ``cls`` rejects.
     """
     if not isinstance(data, dict):
         raise ConfigError(f"[{where}]: expected a table, got {type(data).__name__}")
@@ -50,6 +52,11 @@ def dataclass_from_table(cls: type, data: Any, where: str) -> Any:
     unknown = sorted(set(data) - names)
     if unknown:
         raise ConfigError(f"[{where}]: unknown key(s) {unknown}; valid: {sorted(names)}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for k, v in data.items():
+        f = fields[k]
+        default = f.default if f.default is not dataclasses.MISSING else None
+        check_value_kind(f"[{where}] {k}", v, default, f.type)
     try:
         return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items()})
     except TypeError as exc:
@@ -62,7 +69,9 @@ def read_toml(path: str | Path, *, error: type[Exception] = ConfigError) -> dict
     if not path.is_file():
         raise error(f"{path}: config file not found")
     try:
-        return tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte {exc.start}); a TOML file is UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: not valid TOML ({exc})") from None
 
@@ -110,17 +119,18 @@ def parse_with_overrides(
     parse: Callable[[dict[str, Any]], Any],
     config_path: str | Path | None = None,
 ) -> Any:
-    """``parse`` of the document ``data`` with ``overrides`` applied; a ConfigError names where it came from
-    (the file, ``--set``, or both)."""
+    """``parse`` of the document ``data`` with ``overrides`` applied; a ByoggError (ConfigError,
+    UnknownComponentError, ...) names where it came from (the file, ``--set``, or both)."""
     overrides = list(overrides)
     doc = apply_overrides(data, overrides)
     try:
         return parse(doc)
-    except ConfigError as exc:
+    except ByoggError as exc:  # ConfigError, UnknownComponentError, CalibrationError of a config value, ...
         if config_path is None and not overrides:
             raise
         where = f"{config_path} with --set" if config_path is not None and overrides else str(config_path or "--set")
-        raise ConfigError(f"{where}: {exc}") from None
+        one_line = str(exc).replace("\r", "\\r").replace("\n", "\\n")  # a TOML key may hold a line break
+        raise type(exc)(f"{where}: {one_line}") from None
 
 
 def _copy_tables(data: Mapping[str, Any]) -> dict[str, Any]:

@@ -49,8 +49,9 @@ def read_tum(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.float64]
             v = [float(x) for x in line.split()]
         except ValueError:
             raise InputError(f"{path}:{i}: expected 't tx ty tz qx qy qz qw', got {line!r}") from None
-        if len(v) != 8 or not np.all(np.isfinite(v)) or np.linalg.norm(v[4:]) < 1e-9:
+        q = np.asarray(v[4:] if len(v) == 8 else [0.0], dtype=np.float64)
+        if len(v) != 8 or not np.all(np.isfinite(v)) or np.abs(q).max() < 1e-9:
             raise InputError(f"{path}:{i}: expected 8 finite numbers 't tx ty tz qx qy qz qw' with a non-zero quaternion")
         ts.append(v[0])
-        Ts.append(make_T(matrix_from_quat_xyzw(v[4:]), v[1:4]))
+        Ts.append(make_T(matrix_from_quat_xyzw(q / np.abs(q).max()), v[1:4]))  # scaled: |q|^2 cannot overflow
     return np.asarray(ts), np.asarray(Ts).reshape(-1, 4, 4)

@@ -28,6 +28,7 @@ __all__ = [
     "EXTRA_COLUMNS",
     "TRIALS_CSV_COLUMNS",
     "format_value",
+    "parse_csv_rows",
     "read_csv_table",
     "write_trials_csv",
 ]
@@ -100,14 +101,31 @@ def read_csv_table(path: str | Path) -> tuple[list[str], list[list[str]]]:
     """The header row (as written) and the data rows of a trials CSV (a BOM is skipped).
 
     Raises:
-        InputError: the file cannot be read or is empty.
+        InputError: the file cannot be read, is not UTF-8 text, is empty, or has a field over the CSV
+            field limit (:func:`parse_csv_rows`).
     """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    rows = list(csv.reader(text.splitlines()))
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text (byte {exc.start}); expected a CSV table") from None
+    rows = parse_csv_rows(text, path)
     if not rows:
         raise InputError(f"{path}: empty file")
     return rows[0], rows[1:]
+
+
+def parse_csv_rows(text: str, path: str | Path, *, delimiter: str = ",") -> list[list[str]]:
+    """The rows of CSV ``text`` (of the file ``path``, for the messages).
+
+    Raises:
+        InputError: a field over the ``csv`` module's field limit (128 KiB) or another CSV format error,
+            naming the file and the line.
+    """
+    reader = csv.reader(io.StringIO(text), delimiter=delimiter)
+    try:
+        return list(reader)
+    except csv.Error as exc:
+        raise InputError(f"{path}:{reader.line_num}: not a CSV row ({exc})") from None

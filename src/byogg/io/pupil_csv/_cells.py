@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from pathlib import Path
 from typing import Any
@@ -11,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from byogg.errors import InputError
+from byogg.io.trials_csv import parse_csv_rows
 
 MISSING = {"", "nan", "na", "n/a", "none", "null", "-"}
 """Cells that mean "no value" (compared in lower case)."""
@@ -34,7 +33,7 @@ def read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     text = path.read_bytes().decode("utf-8-sig", errors="replace")
     if not text.strip():
         raise InputError(f"{path}: empty file")
-    rows = list(csv.reader(io.StringIO(text), delimiter=_sniff(text)))
+    rows = parse_csv_rows(text, path, delimiter=_sniff(text))
     header = [h.strip() for h in rows[0]]
     body = [(i, r) for i, r in enumerate(rows[1:], 2) if r and any(x.strip() for x in r)]
     return header, body

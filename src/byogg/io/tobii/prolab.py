@@ -9,9 +9,7 @@ recordings is addressed as ``export.tsv#Recording name``). Decimal commas are ac
 
 from __future__ import annotations
 
-import csv
 import functools
-import io
 import logging
 import math
 from collections.abc import Sequence
@@ -23,6 +21,7 @@ import numpy as np
 from byogg.cogload.recording import GazeEvent, GazeRecording
 from byogg.errors import InputError
 from byogg.io.tobii._tally import Counter
+from byogg.io.trials_csv import parse_csv_rows
 
 __all__ = ["read_prolab_tsv", "write_prolab_tsv"]
 
@@ -53,9 +52,9 @@ def _tsv_num(s: str | None) -> float:
 def _tsv_rows(path: str, mtime_ns: int, size: int) -> tuple[list[str] | None, tuple[list[str], ...]]:
     """Header and non-empty rows of a TSV (cached: a multi-recording export is parsed once)."""
     text = Path(path).read_bytes().decode("utf-8-sig", errors="replace")
-    reader = csv.reader(io.StringIO(text), delimiter="\t")
-    header = next(reader, None)
-    return header, tuple(r for r in reader if r and any(x.strip() for x in r))
+    rows = parse_csv_rows(text, path, delimiter="\t")
+    header = rows[0] if rows else None
+    return header, tuple(r for r in rows[1:] if r and any(x.strip() for x in r))
 
 
 @dataclass(frozen=True, slots=True)
@@ -276,7 +275,7 @@ def read_prolab_tsv(path: str | Path, *, recording_name: str | None = None) -> G
         dr_a = dr_a / np.linalg.norm(dr_a, axis=1, keepdims=True)
         comb = g3_a / np.linalg.norm(g3_a, axis=1, keepdims=True)
     empty = ~np.isfinite(pl_a) & ~np.isfinite(pr_a) & ~np.isfinite(dl_a).all(1) & ~np.isfinite(dr_a).all(1)
-    rep = c.report(len(ta), pl_a, pr_a, dl_a, dr_a, empty)
+    rep = c.report(int(keep.sum()), pl_a, pr_a, dl_a, dr_a, empty)  # the samples kept
     for m in rep.messages:
         logger.info("%s", m)
     src = str(path) + (f"#{recording_name}" if recording_name else "")

@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from byogg.components import component_params, registries
+from byogg.components import check_value_kind, component_params, registries
 from byogg.control.emg import CoContractionConfig
 from byogg.errors import ConfigError
 from byogg.geometry.camera import HANNES_640x480, Intrinsics
@@ -427,8 +427,10 @@ def _merged(current: Any, table: Any, where: str) -> Any:
     if unknown:
         raise ConfigError(f"{name}: unknown key(s) {unknown}; valid: {names}")
     kw: dict[str, Any] = {}
+    types = {f.name: f.type for f in dataclasses.fields(current)}
     for key, value in table.items():
         now = getattr(current, key)
+        check_value_kind(f"{where}.{key}" if where else key, value, now, types[key])
         if dataclasses.is_dataclass(now):
             kw[key] = _merged(now, value, f"{where}.{key}" if where else key)
         else:
