@@ -42,6 +42,10 @@ def problem():
     # coordinates over and beyond the map (partly outside windows), some exactly integer
     co = torch.rand(E, 2, 3, 3, generator=gen, dtype=torch.float64) * torch.tensor([W + 6.0, H + 6.0]).view(1, 2, 1, 1) - 3
     co[0] = co[0].floor()
+    # edges 5..8: a reprojected 3x3 patch (spacing about 1 px; the shared-window path), one partly off the map
+    grid = torch.stack(torch.meshgrid(torch.arange(-1.0, 2.0), torch.arange(-1.0, 2.0), indexing="xy"), dim=0)
+    centres = torch.tensor([[3.3, 4.7], [7.9, 2.2], [0.4, 8.6], [10.6, 0.1]], dtype=torch.float64)
+    co[5:] = centres[:, :, None, None] + grid[None].to(torch.float64) * torch.tensor([0.9, 1.2, 1.0, 1.6]).view(4, 1, 1, 1)
     kk = torch.randint(0, K, (E,), generator=gen)
     jj = torch.randint(0, F, (E,), generator=gen)
     return g, f, co, kk, jj
@@ -49,6 +53,10 @@ def problem():
 
 def test_correlation_matches_brute_force(problem):
     g, f, co, kk, jj = problem
+    x0 = co[:, 0].floor()
+    y0 = co[:, 1].floor()
+    shared = ((x0 - x0[:, 1:2, 1:2]).abs().amax((1, 2)) <= 2) & ((y0 - y0[:, 1:2, 1:2]).abs().amax((1, 2)) <= 2)
+    assert 0 < int(shared.sum()) < len(kk)  # both paths
     torch.testing.assert_close(correlation(g, f, co, kk, jj), _brute_corr(g, f, co, kk, jj), atol=1e-12, rtol=0)
 
 
