@@ -109,6 +109,10 @@ class AugmentConfig:
         noise_std: Gaussian pixel noise (0-255 units).
         p_zoom: probability of a zoom crop (changes the focal length: teaches the focal rescaling).
         max_zoom: largest zoom factor (crop of 1 / zoom of the image, resized back).
+        p_blur: probability of a Gaussian blur (defocus, a soft lens), at the training size.
+        max_blur_px: the blur's largest standard deviation, pixels of the training size (drawn uniformly).
+        gamma: the tone curve ``x ** g`` with ``log g`` uniform in [-gamma, +gamma] (another camera's
+            transfer curve or exposure; 0 = off).
     """
 
     p_flip: float = 0.5
@@ -119,18 +123,26 @@ class AugmentConfig:
     noise_std: float = 3.0
     p_zoom: float = 0.3
     max_zoom: float = 1.25
+    p_blur: float = 0.0
+    max_blur_px: float = 1.0
+    gamma: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("p_flip", "p_zoom", "brightness", "contrast", "saturation", "channel_gain"):
+        for name in ("p_flip", "p_zoom", "brightness", "contrast", "saturation", "channel_gain", "p_blur"):
             check_unit_interval(f"augment.{name}", getattr(self, name))
         check_positive("augment.noise_std", self.noise_std, allow_zero=True)
+        check_positive("augment.max_blur_px", self.max_blur_px)
+        check_range("augment.gamma", self.gamma, 0.0, 1.0)
         check_range("augment.max_zoom", self.max_zoom, 1.0)
 
 
 def augment(
     rgb: np.ndarray, depth_m: np.ndarray, K: np.ndarray, cfg: AugmentConfig, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One augmented copy of a sample (same sizes): zoom crop, flip, colour jitter, noise.
+    """One augmented copy of a sample (same sizes): zoom crop, flip, blur, colour jitter, tone curve, noise.
+
+    Blur and the tone curve draw random numbers only when they are enabled, so a config without them keeps
+    the random stream of the other augmentations unchanged.
 
     Args:
         rgb: (h, w, 3) uint8; depth_m: (h, w) float32 metres; K: (4,) ``fx fy cx cy`` of that image.
@@ -163,6 +175,8 @@ def augment(
         depth_m = depth_m[:, ::-1]
         K[2] = (w - 1) - K[2]
     x = rgb.astype(np.float32)
+    if cfg.p_blur and rng.random() < cfg.p_blur:
+        x = cv2.GaussianBlur(x, (0, 0), float(rng.uniform(0.3, max(0.3, cfg.max_blur_px))))
     if cfg.brightness:
         x *= rng.uniform(1 - cfg.brightness, 1 + cfg.brightness)
     if cfg.contrast:
@@ -173,6 +187,9 @@ def augment(
         x = (x - grey) * rng.uniform(1 - cfg.saturation, 1 + cfg.saturation) + grey
     if cfg.channel_gain:
         x *= rng.uniform(1 - cfg.channel_gain, 1 + cfg.channel_gain, size=3).astype(np.float32)
+    if cfg.gamma:
+        g = np.float32(np.exp(rng.uniform(-cfg.gamma, cfg.gamma)))
+        x = 255.0 * (np.clip(x, 0, 255) * np.float32(1 / 255)) ** g
     if cfg.noise_std:
         x += np.float32(cfg.noise_std) * rng.standard_normal(size=x.shape, dtype=np.float32)
     x = np.clip(x, 0, 255) * np.float32(1 / 255)
