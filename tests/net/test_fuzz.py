@@ -5,6 +5,7 @@ goes on serving, and no grasp that passes the checks leads to a hand command out
 from __future__ import annotations
 
 import json
+import os
 import struct
 import threading
 import time
@@ -34,6 +35,7 @@ from byogg.types import DepthMap, GraspSet, PointCloud, RgbFrame
 
 K = Intrinsics(fx=100.0, fy=100.0, cx=16.0, cy=12.0, width_px=32, height_px=24)
 LIMITS = Limits(max_bytes=2**20, max_points=5000, max_grasps=200)
+FUZZ_N = int(os.environ.get("BYOGG_FUZZ_EXAMPLES", "0"))  # the measurement of scripts/fuzz_readers.py (0: the CI's)
 RNG = rng_state(np.random.default_rng(0))
 
 
@@ -105,7 +107,7 @@ def mutated(draw):
     return cls, data
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=FUZZ_N or 80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated())
 def test_a_damaged_message_is_refused_with_a_reason_or_is_a_valid_message(case):
     cls, data = case
@@ -158,7 +160,7 @@ def server():
     s.close()
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+@settings(max_examples=FUZZ_N or 60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                   HealthCheck.function_scoped_fixture])
 @given(mutated())
 def test_the_perception_node_drops_and_counts_bad_requests_and_goes_on_serving(server, case):
@@ -179,7 +181,7 @@ class _Reply:
         self.ok = type("Sample", (), {"payload": type("P", (), {"to_bytes": lambda s: data})()})()
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=FUZZ_N or 60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated())
 def test_the_control_side_drops_and_counts_bad_replies(case):
     pytest.importorskip("zenoh")
@@ -194,7 +196,7 @@ def test_the_control_side_drops_and_counts_bad_replies(case):
         assert link.drops.total == 1
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=FUZZ_N or 60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 20), scale=st.sampled_from([0.05, 0.5, 5.0, 99.0]))
 def test_no_grasp_a_reply_may_carry_moves_the_hand_outside_its_limits(seed, n, scale):
     """Any grasp set that passes the checks (anywhere within 100 m, any orientation, any width), seen from any
