@@ -63,13 +63,14 @@ def make_frame(i: int, t_s: float) -> RgbFrame:
 class FakeCamera:
     """Frame ``i`` is captured at ``origin + i / fps``; none in the ``stalls`` windows ``(from_s, to_s)``
     (session times); ``read`` raises ``error`` once the clock reaches ``raise_at_s``; after ``n_frames`` it is
-    exhausted when ``ends`` (else it stalls)."""
+    exhausted when ``ends`` (else it stalls). ``intrinsics`` are the frames' (``frame_fn``'s)."""
 
     def __init__(self, clock: TestClock, *, fps: float = 30.0, n_frames: int = 10_000,
                  stalls: tuple[tuple[float, float], ...] = (), raise_at_s: float | None = None,
                  error: Exception | None = None, ends: bool = False,
-                 frame_fn: Callable[[int, float], RgbFrame] = make_frame) -> None:
+                 frame_fn: Callable[[int, float], RgbFrame] = make_frame, intrinsics: Intrinsics = K_SMALL) -> None:
         self.clock, self._fps, self.n_frames = clock, float(fps), n_frames
+        self._intrinsics = intrinsics  # the frames' (frame_fn's): the loop leaves out a frame of another size
         self.stalls, self.raise_at_s, self.ends, self.frame_fn = stalls, raise_at_s, ends, frame_fn
         self.error = error or DeviceNotConnectedError("camera: the device was unplugged")
         self.origin = 0.0
@@ -80,7 +81,7 @@ class FakeCamera:
 
     @property
     def intrinsics(self) -> Intrinsics:
-        return K_SMALL
+        return self._intrinsics
 
     @property
     def fps(self) -> float:

@@ -39,7 +39,7 @@ def _live(root, t_trigger_rel: float, *, hold_reference: bool, emg_lag_s: float 
     def frame_fn(i: int, t: float):
         return dataclasses.replace(seq.frame(i), timestamp_s=t)
 
-    camera = FakeCamera(clock, n_frames=len(seq), ends=True, frame_fn=frame_fn)
+    camera = FakeCamera(clock, n_frames=len(seq), ends=True, frame_fn=frame_fn, intrinsics=seq.intrinsics)
     emg = FakeEmg(clock, cocontraction_at(t0 + t_trigger_rel), lag_s=emg_lag_s)
     pipe = Pipeline.from_config(PipelineConfig())
     slow = None

@@ -33,6 +33,10 @@ __all__ = ["EmgAligner"]
 logger = logging.getLogger(__name__)
 
 
+FUTURE_TOLERANCE_S = 0.1
+"""A sample may be stamped at most this long after its receipt (the session clock); later is implausible."""
+
+
 class EmgAligner:
     """The EMG samples not yet given to the controller, and the frames waiting for theirs.
 
@@ -46,6 +50,26 @@ class EmgAligner:
         self._frames: deque[tuple[Any, float, float]] = deque()  # (frame, capture_s, received_s)
         self.last_sample_s = -math.inf
         self.out_of_order = 0
+        self.rejected = 0  # samples stamped after their receipt, or with a negative envelope
+
+    def plausible(self, samples: Iterable[EmgSample], now_s: float) -> list[EmgSample]:
+        """The samples that can be true, in order; the others are dropped and counted (:attr:`rejected`): one
+        stamped more than ``FUTURE_TOLERANCE_S`` after ``now_s`` (its receipt: a source's clock mapping gone
+        wrong; kept, it would make every later sample look out of order) or with a negative envelope (a
+        rectified envelope is >= 0)."""
+        out, bad = [], 0
+        for s in samples:
+            if s.t_s > now_s + FUTURE_TOLERANCE_S or s.open < 0.0 or s.close < 0.0:
+                bad += 1
+                continue
+            out.append(s)
+        if bad:
+            first = self.rejected == 0
+            self.rejected += bad
+            if first or self.rejected % 100 < bad:
+                logger.warning("EMG: %d implausible samples dropped so far (stamped in the future or negative)",
+                               self.rejected)
+        return out
 
     def add(self, samples: Iterable[EmgSample]) -> None:
         """New samples (a sample older than the previous one is dropped and counted: detectors need order)."""

@@ -97,6 +97,8 @@ class LiveSettings:
             its capture time (the EMG stream's delivery lag), so that F0 is the first frame at or after the
             trigger, as in a replay.
         worker_timeout_s: the longest perception job.
+        hand_timeout_s: the longest hand driver call; a driver that has not returned by then failed
+            (``hand_error``; the session ends). Longer than the driver's own time-outs (the serial hand's 0.25 s).
         max_lag_frames: when more approach frames than this wait for the worker (after a slow reference), it
             tracks every second one until it has caught up (the others are dropped and counted).
         max_pending_frames: approach frames allowed to wait for the worker (more are dropped and counted).
@@ -116,6 +118,7 @@ class LiveSettings:
     emg_lost_s: float = 0.5
     emg_wait_s: float = 0.1
     worker_timeout_s: float = 5.0
+    hand_timeout_s: float = 1.0
     max_lag_frames: int = 2
     max_pending_frames: int = 90
     status: bool = True
@@ -125,7 +128,7 @@ class LiveSettings:
     duration_s: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("command_hz", "camera_stall_s", "worker_timeout_s"):
+        for name in ("command_hz", "camera_stall_s", "worker_timeout_s", "hand_timeout_s"):
             check_positive(f"live.{name}", getattr(self, name))  # finite and > 0
         check_positive("live.emg_lost_s", self.emg_lost_s, allow_zero=True)
         check_positive("live.emg_wait_s", self.emg_wait_s, allow_zero=True)

@@ -129,7 +129,8 @@ class LiveLoop(ApproachMixin):
         self.components, self.config = dict(components or {}), dict(config or {})
         self.broadcast = Broadcaster(observers, critical)
         limits = limits or CommandLimits.of_hand_model(pipeline.hand, pipeline.names.get("hand", ""))
-        self.guard = HandGuard(hand, limits, clock, self._on_command, command_hz=settings.command_hz)
+        self.guard = HandGuard(hand, limits, clock, self._on_command, command_hz=settings.command_hz,
+                               call_timeout_s=settings.hand_timeout_s, sleep=None if sleep is time.sleep else sleep)
         self.ctl = Controller(self.guard, controller, trigger=trigger, on_action=self._on_action)
         self.worker: PerceptionWorker | None = None
         self.attempt: Attempt | None = None
@@ -147,6 +148,8 @@ class LiveLoop(ApproachMixin):
         self._tr_seen = 0
         self._skipped = 0
         self._out_of_order = 0  # frames left out because they were not captured after the previous one
+        self._wrong_sized = 0  # frames left out because their size is not the camera's
+        self._size_wh = tuple(camera.intrinsics.size_wh)
         self._tick_ms: list[float] = []
         self._hand_fault_handled = False
         self._camera_wd = self._emg_wd = Watchdog(0.0, t0_s=0.0)
@@ -208,6 +211,7 @@ class LiveLoop(ApproachMixin):
         try:
             self._safe_state(reason, detail, detected, final=True)
         finally:
+            self.guard.calls.close()
             if self.worker is not None:
                 self.worker.stop(timeout_s=1.0)
         self.final_summary = summary = self._loop_summary(reason, detail)
@@ -222,6 +226,10 @@ class LiveLoop(ApproachMixin):
         self._guarded(self.guard.flush)
         self._await_results()
         frame = self._read_camera()
+        if self._stop_request is not None:  # a signal during the read (its longest wait): the safe state now
+            return False
+        if frame is not None and frame.size_wh != self._size_wh:
+            frame = self._wrong_size(frame)
         if frame is not None and not frame.timestamp_s > self._latest_capture_s:
             frame = self._not_after(frame)
         t_work = time.perf_counter()
@@ -274,9 +282,18 @@ class LiveLoop(ApproachMixin):
             logger.warning("camera: frame %d captured at %.6f s, not after the previous frame (%.6f s): left out "
                            "(%d so far)", frame.index, frame.timestamp_s, self._latest_capture_s, self._out_of_order)
 
+    def _wrong_size(self, frame: RgbFrame) -> None:
+        """A frame whose size is not the camera's (its intrinsics say another) is left out and counted: the
+        pipeline, the odometry's reference and the recording assume the camera's size. Frames that keep coming
+        the wrong size are a camera stall (``camera_stall_s``)."""
+        self._wrong_sized += 1
+        if self._wrong_sized == 1 or self._wrong_sized % 100 == 0:
+            logger.warning("camera: frame %d is %dx%d, the camera's size is %dx%d: left out (%d so far)", frame.index,
+                           *frame.size_wh, *self._size_wh, self._wrong_sized)
+
     def _read_emg(self, now: float) -> list[EmgSample]:
         try:
-            samples = list(self.emg.read())
+            samples = self._align.plausible(self.emg.read(), now)
         except Exception as exc:
             self._source_failed("emg_error", exc)
             return []
@@ -403,7 +420,8 @@ class LiveLoop(ApproachMixin):
                 T_world_cam: Any = None) -> None:
         self._emit(frame_event(frame, received_s=received_s, processed_s=float(self.clock()), state=self.ctl.state,
                                attempt=att.number if att is not None else None, step=step, T_world_cam=T_world_cam,
-                               dropped_total=int(self.camera.dropped) + self._skipped + self._out_of_order))
+                               dropped_total=int(self.camera.dropped) + self._skipped + self._out_of_order
+                               + self._wrong_sized))
 
     # -- the worker's results --------------------------------------------------------------------
     def _check_worker(self) -> None:
@@ -533,6 +551,9 @@ class LiveLoop(ApproachMixin):
             "tick_ms": percentiles_ms(self._tick_ms),
             "frames_skipped": self._skipped,
             "frames_out_of_order": self._out_of_order,
+            "frames_wrong_size": self._wrong_sized,
+            "emg_samples_rejected": self._align.rejected,
+            "emg_samples_out_of_order": self._align.out_of_order,
             "attempts_started": self.attempts_started,
             "end": {"reason": reason, "detail": detail, "exit_code": self.exit_code},
         })

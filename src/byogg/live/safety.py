@@ -10,14 +10,18 @@ lists each fault and what follows it).
 hand model's limits (:class:`CommandLimits`): a command outside them is refused, never sent, and the
 controller aborts the attempt. It spaces commands by ``1 / command_hz`` (``go_home`` never waits), emits a
 :class:`~byogg.live.events.CommandSent` for every command the driver accepted, and catches a driver that
-raises: from then on the driver is not trusted, the guard drops every command and the loop tries
-:meth:`HandGuard.home_once` once. The driver itself checks its limits again (``byogg.hw``).
+raises or does not return within ``call_timeout_s`` (each call runs on the guard's driver thread, so a hung
+driver cannot hang the loop): from then on the driver is not trusted, the guard drops every command and the
+loop tries :meth:`HandGuard.home_once` once (bounded too). The driver itself checks its limits again
+(``byogg.hw``).
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import queue
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -31,6 +35,7 @@ from byogg.validate import check_positive
 
 __all__ = [
     "CommandLimits",
+    "DriverCalls",
     "ENDS_SESSION",
     "EXIT_CODES",
     "Exhaustible",
@@ -215,6 +220,82 @@ class Watchdog:
         return True
 
 
+_REAL_GRACE_S = 0.5
+
+
+class DriverCalls:
+    """Calls on a hand driver from one thread of their own, each waited for at most ``timeout_s``.
+
+    A thread handoff per call (tens of microseconds; a session sends a few commands per attempt) buys a loop
+    that a hung driver cannot stop. After a time-out the thread is left to its call (a thread cannot be killed)
+    and :meth:`call` refuses further calls; a new :class:`DriverCalls` is a new thread.
+
+    Args:
+        timeout_s: the longest wait for one call.
+        name: the thread's name.
+        clock, sleep: a test clock and its wait (virtual time): a call that has not returned after 0.5 s of
+            real time is then timed on the test clock, polled 1 ms at a time; None (the default) waits in real
+            time.
+    """
+
+    def __init__(self, timeout_s: float, *, name: str = "byogg-hand", clock: Clock | None = None,
+                 sleep: Callable[[float], None] | None = None) -> None:
+        check_positive("hand call timeout_s", timeout_s)
+        self.timeout_s, self.name, self.clock, self.sleep = float(timeout_s), name, clock, sleep
+        self.hung: str | None = None  # the call that did not return
+        self._q: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._thread: threading.Thread | None = None
+
+    def _run(self) -> None:
+        while True:
+            item = self._q.get()
+            if item is None:
+                return
+            fn, args, box = item
+            try:
+                box["value"] = fn(*args)
+            except BaseException as exc:  # noqa: BLE001  (handed to the caller, which decides)
+                box["error"] = exc
+            box["done"].set()
+
+    def call(self, what: str, fn: Callable[..., Any], *args: Any) -> Any:
+        """``fn(*args)`` on the driver thread; its value, or its exception raised here.
+
+        Raises:
+            TimeoutError: it did not return within ``timeout_s`` (or an earlier call had not).
+        """
+        if self.hung is not None:
+            raise TimeoutError(f"the hand driver is still in {self.hung}")
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
+            self._thread.start()
+        box: dict[str, Any] = {"done": threading.Event()}
+        self._q.put((fn, args, box))
+        if not self._wait(box["done"]):
+            self.hung = what
+            raise TimeoutError(f"the hand driver did not return from {what} within {self.timeout_s:g} s")
+        if "error" in box:
+            raise box["error"]
+        return box.get("value")
+
+    def _wait(self, done: threading.Event) -> bool:
+        if self.sleep is None or self.clock is None:
+            return done.wait(self.timeout_s)
+        if done.wait(_REAL_GRACE_S):  # a call that returns is never timed on the test clock (a loaded machine)
+            return True
+        start = float(self.clock())
+        while not done.wait(0.001):
+            if float(self.clock()) - start >= self.timeout_s:
+                return False
+            self.sleep(0.001)
+        return True
+
+    def close(self) -> None:
+        """Stop the thread (after its current call)."""
+        if self._thread is not None and self.hung is None:
+            self._q.put(None)
+
+
 class HandGuard:
     """The controller's hand: checks, spaces, logs and emits every command; catches the driver's faults.
 
@@ -225,6 +306,8 @@ class HandGuard:
         emit: receives each :class:`CommandSent` (the loop's observers).
         command_hz: the most commands per second (a wrist or finger command due sooner waits for
             :meth:`flush`; ``go_home`` never waits and drops a waiting command).
+        call_timeout_s: the longest driver call (a driver that has not returned by then failed).
+        sleep: a test clock's wait (:class:`DriverCalls`); None: real time.
     """
 
     def __init__(
@@ -235,9 +318,12 @@ class HandGuard:
         emit: Callable[[CommandSent], None],
         *,
         command_hz: float = 30.0,
+        call_timeout_s: float = 1.0,
+        sleep: Callable[[float], None] | None = None,
     ) -> None:
         check_positive("command_hz", command_hz)
         self.driver, self.limits, self.clock, self.emit = driver, limits, clock, emit
+        self.calls = DriverCalls(call_timeout_s, clock=clock, sleep=sleep)
         self.min_interval_s = 1.0 / float(command_hz)
         self.capture_s: float | None = None  # set by the loop: the capture time of the frame being applied
         self.fault: BaseException | None = None  # the driver's failure (the driver is no longer trusted)
@@ -312,8 +398,10 @@ class HandGuard:
         if self._home_tried:
             return False
         self._home_tried = True
+        calls = self.calls if self.calls.hung is None else DriverCalls(  # the first thread is stuck in its call
+            self.calls.timeout_s, name="byogg-hand-home", clock=self.calls.clock, sleep=self.calls.sleep)
         try:
-            self.driver.go_home()
+            calls.call("go_home", self.driver.go_home)
         except Exception as exc:  # the driver already failed; nothing else can be done from here
             logger.error("hand guard: go_home after the driver's failure failed too: %s", exc)
             return False
@@ -341,13 +429,14 @@ class HandGuard:
             self._pending = (op, req, a, b, self.capture_s)
 
     def _call(self, op: str, req: dict[str, Any], a: Any, b: Any, capture_s: float | None) -> None:
+        d = self.driver
         try:
             if op == "send":
-                self.driver.send(a)
+                self.calls.call(op, d.send, a)
             elif op == "close_fingers":
-                self.driver.close_fingers(a, thumb=b)
+                self.calls.call(op, lambda: d.close_fingers(a, thumb=b))
             else:
-                self.driver.go_home()
+                self.calls.call(op, d.go_home)
         except Exception as exc:  # any failure: the driver is no longer trusted (the loop decides)
             self.fault = exc
             self._record(op, req, refused=True)

@@ -12,7 +12,8 @@
 4. :meth:`byogg.live.loop.LiveLoop.run` until the session ends;
 5. teardown, whatever happened: the hand driver closes (it sends the hand home first), the EMG source and the
    camera close, then the observers (the recorder writes ``session.json`` last). Each step's failure is
-   logged and the others still run.
+   logged and the others still run. The hand's first home and its close are bounded by ``hand_timeout_s``
+   (a driver that hangs there is a failure, logged, and the session still ends).
 """
 
 from __future__ import annotations
@@ -29,13 +30,14 @@ from typing import Any, Protocol, runtime_checkable
 import byogg.live.sim  # noqa: F401  (registers the sim camera, EMG source and hand)
 import byogg.live.sources  # noqa: F401  (registers the folder camera and the csv EMG source)
 from byogg.control import TRIGGER, TriggerDetector
+from byogg.errors import DeviceNotConnectedError
 from byogg.hw.base import PROSTHESIS, Prosthesis
 from byogg.hw.sources import CAMERA, EMG, CameraSource, Clock, EmgSource
 from byogg.live.config import LiveConfig, live_config_table
 from byogg.live.events import SessionObserver
 from byogg.live.loop import LiveLoop
 from byogg.live.recorder import SessionRecorder
-from byogg.live.safety import EXIT_CODES, CommandLimits, LoopWatchdog
+from byogg.live.safety import EXIT_CODES, CommandLimits, DriverCalls, LoopWatchdog
 from byogg.live.status import StatusLine
 from byogg.live.view_rerun import RerunView
 from byogg.pipeline import Pipeline
@@ -150,6 +152,14 @@ def _signals(loop: Callable[[], LiveLoop | None]) -> Iterator[None]:
             signal.signal(sig, old)
 
 
+def _close_hand(hand: Prosthesis, calls: DriverCalls) -> None:
+    """The hand's close (it sends the hand home first), bounded by the calls' time-out; then their thread ends."""
+    try:
+        calls.call("close", hand.close)
+    finally:
+        calls.close()
+
+
 def _teardown(steps: list[tuple[str, Callable[[], None], bool]]) -> None:
     """Run every step (``(what, fn, essential)``); a failing step is logged and the others still run. An interrupt
     (a signal during the teardown) skips the steps that are not essential (the observers' flush) and is raised
@@ -209,8 +219,12 @@ def run_session(
             p.emg.open(clock)
             teardown.insert(0, ("closing the EMG source", p.emg.close, True))
             p.hand.connect()
-            teardown.insert(0, ("closing the hand (home first)", p.hand.close, True))
-            p.hand.go_home()
+            hand_calls = DriverCalls(cfg.live.hand_timeout_s, name="byogg-hand-session")
+            teardown.insert(0, ("closing the hand (home first)", lambda: _close_hand(p.hand, hand_calls), True))
+            try:
+                hand_calls.call("go_home", p.hand.go_home)
+            except TimeoutError as exc:
+                raise DeviceNotConnectedError(f"hand {cfg.live.hand.name}: {exc}") from exc
             for comp in (p.camera, p.emg, p.hand):  # components that follow the session (one observer at most)
                 obs = comp.observer if isinstance(comp, ObservedComponent) else None
                 if obs is not None and all(o is not obs for o in (*p.critical, *p.observers)):
