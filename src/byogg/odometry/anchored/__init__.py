@@ -15,6 +15,7 @@ Its parts:
 - :mod:`~byogg.odometry.anchored.icp`: with ``frame_depth``, point-to-plane ICP when the image gives no pose;
 - :mod:`~byogg.odometry.anchored.relocalise`: the keyframe map (ORB descriptors of anchored points):
   re-acquisition after a loss and re-observation of known points;
+- :mod:`~byogg.odometry.anchored.budget`: the per-frame time budget (which upkeep waits for a later frame);
 - :mod:`~byogg.odometry.anchored.odometer`: :class:`AnchoredOdometry`, the per-frame steps.
 
 Frames: world = camera frame of F0 (``T_world_cam`` of F0 is the identity); poses are

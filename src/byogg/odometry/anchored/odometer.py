@@ -25,7 +25,8 @@ Per frame:
    viewpoint are tracked again from its image, then new corners are anchored: on
    D0 by ray casting (:mod:`~byogg.odometry.anchored.keyframes`), on the frame's own depth with
    ``frame_depth``, or kept as candidates. With ``frame_depth`` the tracked points' measured depths
-   also enter the final pose solve (:func:`~byogg.odometry.anchored.pose.refine_rgbd`).
+   also enter the final pose solve (:func:`~byogg.odometry.anchored.pose.refine_rgbd`). Within a time
+   budget (:meth:`AnchoredOdometry.update_by`) the upkeep that does not fit waits for a later frame.
 
 There is no motion prediction on the first try by default: at 30 fps the frame-to-frame motion at
 the end of an approach is dominated by tremor, and a constant-velocity prediction is further from
@@ -45,6 +46,7 @@ from numpy.typing import NDArray
 from byogg.errors import InputError, ShapeError
 from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import se3_log
+from byogg.odometry.anchored.budget import StepBudget
 from byogg.odometry.anchored.candidates import Candidates
 from byogg.odometry.anchored.config import AnchoredConfig
 from byogg.odometry.anchored.icp import depth_motion
@@ -60,7 +62,7 @@ from byogg.odometry.anchored.pose import (
     residual_px,
     tolerance_px,
 )
-from byogg.odometry.anchored.relocalise import KeyframeMap, Relocalisation
+from byogg.odometry.anchored.relocalise import KeyframeMap, checked_relocalisation
 from byogg.odometry.anchored.results import AnchoredStats, _Failure, _Matches, _Tracked
 from byogg.odometry.anchored.surface import D0Surface
 from byogg.odometry.anchored.tracking import detect_corners, mask_border, track_klt
@@ -110,6 +112,7 @@ class AnchoredOdometry:
         self._klt_last: tuple[NDArray[np.float32], NDArray[np.bool_]] | None = None  # this frame's first KLT
         self._T_pred: F64 | None = None  # this frame's constant-velocity prediction
         self._frame_index = 0  # updates since start: frames given, not the camera's numbers (which skip drops)
+        self._budget = StepBudget()
         self.last_stats: AnchoredStats | None = None
 
     def start(self, frame0: RgbFrame, depth0: DepthMap) -> OdometryResult:
@@ -182,6 +185,21 @@ class AnchoredOdometry:
             n_tracked=n,
         )
 
+    @property
+    def deferred_counts(self) -> dict[str, int]:
+        """Upkeep steps deferred by :meth:`update_by` since :meth:`start`, by name (``budget.DEFERRABLE``)."""
+        return dict(self._budget.counts)
+
+    def update_by(self, frame: RgbFrame, deadline_s: float) -> OdometryResult:
+        """:meth:`update` within a time budget (:class:`byogg.pipeline.DeadlineOdometry`).
+
+        The pose is solved as always; a keyframe's new corners, a map keyframe or a relocalisation attempt
+        whose recent cost exceeds the time left before ``deadline_s`` (``time.perf_counter`` seconds) waits
+        for a later frame (:mod:`~byogg.odometry.anchored.budget`); ``last_stats.deferred`` names them.
+        """
+        self._budget.begin(deadline_s)
+        return self._update(frame)
+
     def update(self, frame: RgbFrame) -> OdometryResult:
         """Track the next frame.
 
@@ -196,6 +214,10 @@ class AnchoredOdometry:
             InputError: if :meth:`start` was not called.
             ShapeError: if the frame size differs from F0's.
         """
+        self._budget.begin(None)
+        return self._update(frame)
+
+    def _update(self, frame: RgbFrame) -> OdometryResult:
         K = self._checked_intrinsics(frame)
         cfg = self.config
         gray = cv2.cvtColor(frame.image_rgb_u8, cv2.COLOR_RGB2GRAY)
@@ -216,11 +238,13 @@ class AnchoredOdometry:
             if isinstance(out, _Tracked):
                 return self._accept(frame, gray, out, "ok_depth")
         # Each lost frame of a short loss tries the map; a long one (a plain surface filling the view) every 3rd.
-        if cfg.relocalise and (self._frames_since_good <= 5 or self._frames_since_good % 3 == 0):
-            found = self._map.relocalise(gray, K)
+        reloc = cfg.relocalise and (self._frames_since_good <= 5 or self._frames_since_good % 3 == 0)
+        if reloc and self._budget.allows("relocalise"):
+            with self._budget.timed("relocalise"):
+                found = self._map.relocalise(gray, K)
             if found is not None:
-                out = self._checked_relocalisation(found, failure.n_tracked)
-                if isinstance(out, _Tracked):
+                out = checked_relocalisation(found, K, cfg, failure.n_tracked, len(self._cand))
+                if isinstance(out, _Tracked) and not self._jumped(out.T):
                     return self._accept(frame, gray, out, "relocalised")
         return self._fail(frame, failure)
 
@@ -410,29 +434,6 @@ class AnchoredOdometry:
         step = float(np.linalg.norm(T_new[:3, 3] - self._T_world_cam[:3, 3]))
         return step > self.config.max_step_m * self._frames_since_good
 
-    def _checked_relocalisation(self, found: Relocalisation, n_tracked: int) -> _Tracked | _Failure:
-        """The relocalised pose as a tracked result: LM on the matches within the tracking tolerance, then
-        the tracking's own gates (``reloc_min_inliers`` of them, reprojection RMSE, jump)."""
-        cfg = self.config
-        K = self._intrinsics
-        assert K is not None
-        T = found.T_world_cam
-        inl = residual_px(T, found.X_world, found.uv, K) < tolerance_px(T, found.X_world, K, cfg)
-        n = int(inl.sum())
-        if n < cfg.reloc_min_inliers:
-            return _Failure("too_few_inliers", n_tracked, n)
-        uv, X, ids = found.uv[inl], found.X_world[inl], found.ids[inl]
-        T = refine_pose(X, uv, T, K)
-        err = residual_px(T, X, uv, K)
-        tol = tolerance_px(T, X, K, cfg)
-        rmse = float(np.sqrt(np.mean((err * (cfg.ransac_reproj_px / tol)) ** 2)))  # as in _track
-        if rmse > cfg.max_rmse_px:
-            return _Failure("reprojection", n_tracked, n, rmse)
-        if self._jumped(T):
-            return _Failure("jump", n_tracked, n, rmse)
-        c = len(self._cand)  # the candidates are not followed across a loss
-        return _Tracked(T, uv, X, ids, n, rmse, 0, n, n, np.zeros((c, 2), np.float32), np.zeros(c, bool))
-
     def _match(
         self, gray: NDArray[np.uint8], T_new: F64, p1: NDArray[np.float32], good: NDArray[np.bool_]
     ) -> _Matches:
@@ -482,13 +483,14 @@ class AnchoredOdometry:
         self._ids = tr.ids
         n_promoted = self._promote(tr)
         n_now = len(self._pts_prev)
-        if cfg.relocalise and self._map.wants(tr.T):
-            self._map.add(frame.index, gray, self._pts_prev, self._X_world, self._ids, tr.T)
-        n_added = (
-            self._keyframe(gray, self._depth_cur)
-            if needs_keyframe(n_now, self._n_after_keyframe, cfg, self._frame_index - self._keyframe_index)
-            else 0
-        )
+        if cfg.relocalise and self._map.wants(tr.T) and self._budget.allows("map_keyframe"):
+            with self._budget.timed("map_keyframe"):
+                self._map.add(frame.index, gray, self._pts_prev, self._X_world, self._ids, tr.T)
+        n_added = 0
+        if needs_keyframe(n_now, self._n_after_keyframe, cfg, self._frame_index - self._keyframe_index):
+            if self._budget.allows("keyframe"):
+                with self._budget.timed("keyframe"):
+                    n_added = self._keyframe(gray, self._depth_cur)
         self.last_stats = AnchoredStats(
             index=frame.index,
             tracking_ok=True,
@@ -505,6 +507,7 @@ class AnchoredOdometry:
             n_map_keyframes=len(self._map.keyframes),
             n_promoted=n_promoted,
             n_candidates=len(self._cand),
+            deferred=tuple(self._budget.deferred),
         )
         return OdometryResult(
             T_world_cam=tr.T.copy(),
@@ -586,6 +589,7 @@ class AnchoredOdometry:
             n_support=f.n_support,
             n_followed=f.n_followed,
             n_map_keyframes=len(self._map.keyframes),
+            deferred=tuple(self._budget.deferred),
         )
         return OdometryResult(
             T_world_cam=self._T_world_cam.copy(),

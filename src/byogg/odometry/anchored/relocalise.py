@@ -41,9 +41,11 @@ from numpy.typing import NDArray
 from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import so3_log
 from byogg.odometry.anchored.config import AnchoredConfig
+from byogg.odometry.anchored.pose import refine_pose, residual_px, tolerance_px
+from byogg.odometry.anchored.results import _Failure, _Tracked
 from byogg.odometry.anchored.tracking import detect_corners, mask_border, track_klt
 
-__all__ = ["KeyframeMap", "MapKeyframe", "Relocalisation", "hamming", "ic_angles"]
+__all__ = ["KeyframeMap", "MapKeyframe", "Relocalisation", "checked_relocalisation", "hamming", "ic_angles"]
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -357,3 +359,28 @@ def _best_unique(q: I64, pid: I64, dist: I64, ratio: float) -> tuple[I64, I64]:
     bq, bp = bq[first], bp[first]
     order = np.argsort(bq, kind="stable")
     return bq[order], bp[order]
+
+
+def checked_relocalisation(
+    found: Relocalisation, K: Intrinsics, cfg: AnchoredConfig, n_tracked: int, n_candidates: int
+) -> _Tracked | _Failure:
+    """A relocalised pose as a tracked result: LM on the matches within the tracking tolerance, then the
+    tracking's own gates (``reloc_min_inliers`` of them, reprojection RMSE; the odometer adds the jump test).
+
+    ``n_tracked`` is the frame's first-pass track count (reported on failure); the ``n_candidates``
+    corners waiting for depth are not followed across a loss.
+    """
+    T = found.T_world_cam
+    inl = residual_px(T, found.X_world, found.uv, K) < tolerance_px(T, found.X_world, K, cfg)
+    n = int(inl.sum())
+    if n < cfg.reloc_min_inliers:
+        return _Failure("too_few_inliers", n_tracked, n)
+    uv, X, ids = found.uv[inl], found.X_world[inl], found.ids[inl]
+    T = refine_pose(X, uv, T, K)
+    err = residual_px(T, X, uv, K)
+    tol = tolerance_px(T, X, K, cfg)
+    rmse = float(np.sqrt(np.mean((err * (cfg.ransac_reproj_px / tol)) ** 2)))  # as the odometer's tries
+    if rmse > cfg.max_rmse_px:
+        return _Failure("reprojection", n_tracked, n, rmse)
+    c = n_candidates
+    return _Tracked(T, uv, X, ids, n, rmse, 0, n, n, np.zeros((c, 2), np.float32), np.zeros(c, bool))

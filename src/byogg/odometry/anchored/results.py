@@ -39,6 +39,8 @@ class AnchoredStats:
         n_map_keyframes: keyframes in the relocalisation map.
         n_promoted: candidates triangulated at this frame (they are among the inliers of the next).
         n_candidates: corners without depth being tracked until they can be triangulated.
+        deferred: upkeep steps this frame left for a later one to stay within its time budget
+            (:meth:`~byogg.odometry.anchored.odometer.AnchoredOdometry.update_by`).
     """
 
     index: int
@@ -56,6 +58,7 @@ class AnchoredStats:
     n_map_keyframes: int = 0
     n_promoted: int = 0
     n_candidates: int = 0
+    deferred: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
