@@ -98,7 +98,8 @@ def write_trials_csv(path: str | Path, rows: Iterable[Mapping[str, Any]]) -> Pat
 
 
 def read_csv_table(path: str | Path) -> tuple[list[str], list[list[str]]]:
-    """The header row (as written) and the data rows of a trials CSV (a BOM is skipped).
+    """The header row (as written; a line break inside a quoted header cell as the two characters ``\\n``) and
+    the data rows of a trials CSV (a BOM is skipped).
 
     Raises:
         InputError: the file cannot be read, is not UTF-8 text, is empty, or has a field over the CSV
@@ -114,7 +115,7 @@ def read_csv_table(path: str | Path) -> tuple[list[str], list[list[str]]]:
     rows = parse_csv_rows(text, path)
     if not rows:
         raise InputError(f"{path}: empty file")
-    return rows[0], rows[1:]
+    return [h.replace("\r", "\\r").replace("\n", "\\n") for h in rows[0]], rows[1:]
 
 
 def parse_csv_rows(text: str, path: str | Path, *, delimiter: str = ",") -> list[list[str]]:

@@ -27,14 +27,17 @@ def _sniff(text: str) -> str:
 
 
 def read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
-    """(header, [(line number, cells)] of the non-empty rows) of a ``,``, ``;`` or tab separated file."""
+    """(header, [(line number, cells)] of the non-empty rows) of a ``,``, ``;`` or tab separated file.
+
+    A line break inside a quoted header cell is kept as the two characters ``\\n`` (a header names columns;
+    the messages that show it stay one line)."""
     if not path.is_file():
         raise InputError(f"{path}: file not found")
     text = path.read_bytes().decode("utf-8-sig", errors="replace")
     if not text.strip():
         raise InputError(f"{path}: empty file")
     rows = parse_csv_rows(text, path, delimiter=_sniff(text))
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip().replace("\r", "\\r").replace("\n", "\\n") for h in rows[0]]  # one line in messages
     body = [(i, r) for i, r in enumerate(rows[1:], 2) if r and any(x.strip() for x in r)]
     return header, body
 

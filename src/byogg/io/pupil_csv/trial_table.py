@@ -109,6 +109,8 @@ def _row_problem(
         return "empty trial"
     if not recording:
         return "empty recording"
+    if "\0" in recording:
+        return "recording path holds a NUL byte"
     if start is not None and stop is not None and not stop > start:
         return f"stop_s ({stop:g}) is not after start_s ({start:g})"
     return ""
@@ -184,7 +186,7 @@ def read_trial_table(
             subject=subject,
             method=meth,
             trial=trial,
-            recording=_resolve(rec_raw, base) if rec_raw else "",
+            recording=_resolve(rec_raw, base) if rec_raw and "\0" not in rec_raw else rec_raw,
             start_s=start,
             stop_s=stop,
             extra=extra,
