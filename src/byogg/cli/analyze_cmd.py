@@ -40,7 +40,7 @@ from byogg.cogload.stats import (
 )
 from byogg.errors import InputError
 from byogg.eval.trials import analyze_trials
-from byogg.io.outputs import check_out_dir, write_json
+from byogg.io.outputs import AtomicDir, check_out_dir, write_json
 from byogg.io.pupil_csv import dataclass_rows, read_trial_table, write_pupil_trials_csv, write_rows_csv
 from byogg.io.tobii import load_recordings
 from byogg.viz.pupil import write_pupil_figure
@@ -98,12 +98,18 @@ def run_pupil_study(
 
     Outputs: ``pupil_trials.csv`` (one row per trial-table row), ``pupil_summary.csv`` (per
     subject, method and eye), ``pupil_stats.csv`` (method vs method per subject and eye),
-    ``pupil_report.json`` (settings, counts, skipped trials, messages) and ``pupil_dilation.png``.
+    ``pupil_report.json`` (settings, counts, skipped trials, messages) and ``pupil_dilation.png``. They are
+    written into a temporary sibling folder that replaces ``out`` when complete (``AtomicDir``).
 
     Raises:
-        InputError: ``out`` cannot be made (checked first), or a trial table cannot be read at all.
+        InputError: ``out`` cannot be made or holds files other than a pupil analysis' (checked first), or
+            a trial table cannot be read at all.
     """
     out = check_out_dir(out)
+    foreign = sorted(p.name for p in out.iterdir() if p.name not in _PUPIL_FILES) if out.is_dir() else []
+    if foreign:  # the analysis replaces the whole folder (atomically): never a folder holding other data
+        raise InputError(f"--out {out}: holds files other than a pupil analysis' ({', '.join(foreign[:3])}); "
+                         f"give a new or empty folder, or a previous analysis' folder")
     cfg = cfg or PupilConfig()
     specs, table_skipped, messages = [], [], []
     for tbl in trial_tables:
@@ -123,42 +129,47 @@ def run_pupil_study(
     comp = compare_methods(res.trials, baseline, skipped=all_skipped)
     warn = condition_warnings(summ)
 
-    out.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {}
-    files["trials"] = write_pupil_trials_csv(out / "pupil_trials.csv", res.trials, table_skipped + list(res.skipped),
-                                             res.baselines)
-    files["summary"] = write_rows_csv(out / "pupil_summary.csv", [f.name for f in dataclasses.fields(MethodSummary)],
-                                      dataclass_rows(summ))
-    files["stats"] = write_rows_csv(out / "pupil_stats.csv", [f.name for f in dataclasses.fields(MethodComparison)],
-                                    dataclass_rows(comp))
-    if plot:
-        files["figure"] = write_pupil_figure(out / "pupil_dilation.png", res.trials, baseline=baseline,
-                                             include_baseline=include_baseline_in_plot,
-                                             trials_in_table={(s.subject, s.method): s.n_trials_in_table
-                                                              for s in summ})
-    report: dict[str, Any] = {
-        "version": __version__,
-        "baseline": baseline,
-        "trial_tables": [str(t) for t in trial_tables],
-        "config": dataclasses.asdict(cfg),
-        "edge_trim": dataclasses.asdict(res.edge_trim) if res.edge_trim else None,
-        "counts": {**res.counts(), "table_rows_unusable": len(table_skipped),
-                   "trials_in_table": res.counts()["trials_in_table"] + len(table_skipped),
-                   "trials_skipped": len(all_skipped), "recordings_not_loaded": len(errors)},
-        "baselines": {k: dataclasses.asdict(v) for k, v in res.baselines.items()},
-        "skipped": [{"subject": s.spec.subject, "method": s.spec.method, "trial": s.spec.trial,
-                     "recording": s.spec.recording, "origin": s.spec.origin, "reason": s.reason} for s in all_skipped],
-        "messages": messages,
-        "condition_warnings": warn,
-        "recordings": res.recordings,
-        "files": {k: str(v) for k, v in files.items()},
-        "effect_size": "rank-biserial r = 2 U_a / (n_a n_b) - 1 (positive: method_a larger); "
-                       "two-sided Mann-Whitney U (scipy.stats.mannwhitneyu); p_holm: Holm over a subject's pairs",
-    }
-    files["report"] = out / "pupil_report.json"
-    write_json(files["report"], report)
+    with AtomicDir(out) as tmp:  # OUT is the previous complete analysis or this one, even after a kill -9
+        files["trials"] = write_pupil_trials_csv(tmp / "pupil_trials.csv", res.trials, table_skipped + list(res.skipped),
+                                                 res.baselines)
+        files["summary"] = write_rows_csv(tmp / "pupil_summary.csv", [f.name for f in dataclasses.fields(MethodSummary)],
+                                          dataclass_rows(summ))
+        files["stats"] = write_rows_csv(tmp / "pupil_stats.csv", [f.name for f in dataclasses.fields(MethodComparison)],
+                                        dataclass_rows(comp))
+        if plot:
+            files["figure"] = write_pupil_figure(tmp / "pupil_dilation.png", res.trials, baseline=baseline,
+                                                 include_baseline=include_baseline_in_plot,
+                                                 trials_in_table={(s.subject, s.method): s.n_trials_in_table
+                                                                  for s in summ})
+        report: dict[str, Any] = {
+            "version": __version__,
+            "baseline": baseline,
+            "trial_tables": [str(t) for t in trial_tables],
+            "config": dataclasses.asdict(cfg),
+            "edge_trim": dataclasses.asdict(res.edge_trim) if res.edge_trim else None,
+            "counts": {**res.counts(), "table_rows_unusable": len(table_skipped),
+                       "trials_in_table": res.counts()["trials_in_table"] + len(table_skipped),
+                       "trials_skipped": len(all_skipped), "recordings_not_loaded": len(errors)},
+            "baselines": {k: dataclasses.asdict(v) for k, v in res.baselines.items()},
+            "skipped": [{"subject": s.spec.subject, "method": s.spec.method, "trial": s.spec.trial,
+                         "recording": s.spec.recording, "origin": s.spec.origin, "reason": s.reason} for s in all_skipped],
+            "messages": messages,
+            "condition_warnings": warn,
+            "recordings": res.recordings,
+            "files": {k: str(v) for k, v in files.items()},
+            "effect_size": "rank-biserial r = 2 U_a / (n_a n_b) - 1 (positive: method_a larger); "
+                           "two-sided Mann-Whitney U (scipy.stats.mannwhitneyu); p_holm: Holm over a subject's pairs",
+        }
+        files["report"] = tmp / "pupil_report.json"
+        files = {k: out / v.name for k, v in files.items()}  # where they are once the folder is in place
+        report["files"] = {k: str(v) for k, v in files.items()}
+        write_json(tmp / "pupil_report.json", report)
     return PupilStudyResult(analysis=res, table_skipped=tuple(table_skipped), messages=tuple(messages), files=files,
                             summaries=tuple(summ), condition_warnings=tuple(warn))
+
+
+_PUPIL_FILES = ("pupil_trials.csv", "pupil_summary.csv", "pupil_stats.csv", "pupil_dilation.png", "pupil_report.json")
 
 
 def _edge_trim(value: str) -> float | None:

@@ -18,6 +18,7 @@ its real capture times there), and ``fps`` is the nominal rate.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import shutil
 from collections.abc import Iterator
@@ -47,6 +48,8 @@ __all__ = [
     "VIDEO_SUFFIXES",
 ]
 
+log = logging.getLogger(__name__)
+
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm")
 DEFAULT_FPS = 30.0
 
@@ -61,28 +64,42 @@ def _image_size(path: Path) -> tuple[int, int]:
 def read_emg_csv(path: str | Path) -> NDArray[np.float64]:
     """Read ``emg.csv`` (header ``t_s,open,close``) -> (N, 3) float64 [t_s, open, close].
 
+    A last line without its line break that is not three numbers is an append a crash cut off: it is
+    left out (logged), the rows before it are read.
+
     Raises:
         SequenceError: wrong header, non-numeric or non-finite values, or times not increasing.
     """
     path = Path(path)
     if not path.is_file():
         raise SequenceError(f"{path}: EMG file not found")
-    lines = [ln.strip() for ln in path.read_text(errors="replace").splitlines() if ln.strip()]
+    text = path.read_text(errors="replace")
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
     if not lines or [h.strip() for h in lines[0].split(",")] != ["t_s", "open", "close"]:
         raise SequenceError(f"{path}: expected the header 't_s,open,close'")
+    torn = len(lines) > 1 and not text.endswith("\n") and _emg_row(lines[-1]) is None
+    if torn:  # an append cut off by a crash (the writers end every line with a line break)
+        log.warning("%s: its last line %r is cut off (an interrupted append); left out", path, lines[-1][:40])
+        lines = lines[:-1]
     rows = []
     for i, ln in enumerate(lines[1:], 2):
-        try:
-            v = [float(x) for x in ln.split(",")]
-        except ValueError:
-            raise SequenceError(f"{path}:{i}: expected three numbers 't_s,open,close', got {ln!r}") from None
-        if len(v) != 3 or not np.all(np.isfinite(v)):
-            raise SequenceError(f"{path}:{i}: expected three finite numbers 't_s,open,close', got {ln!r}")
+        v = _emg_row(ln)
+        if v is None:
+            raise SequenceError(f"{path}:{i}: expected three finite numbers 't_s,open,close', got {ln[:80]!r}")
         rows.append(v)
     arr = np.asarray(rows, dtype=np.float64).reshape(-1, 3)
     if len(arr) > 1 and np.any(np.diff(arr[:, 0]) <= 0):
         raise SequenceError(f"{path}: t_s must be strictly increasing")
     return arr
+
+
+def _emg_row(line: str) -> list[float] | None:
+    """``t_s,open,close`` of one line, or None when it is not three finite numbers."""
+    try:
+        v = [float(x) for x in line.split(",")]
+    except ValueError:
+        return None
+    return v if len(v) == 3 and all(np.isfinite(v)) else None
 
 
 def write_emg_csv(path: str | Path, emg: NDArray[np.float64]) -> None:
@@ -215,6 +232,20 @@ def _meta_timestamps(meta: dict[str, Any], n_frames: int, where: Path) -> NDArra
     if not np.all(np.isfinite(arr)) or np.any(np.diff(arr) <= 0):
         raise SequenceError(f"{where}: field 'timestamps' must be finite and strictly increasing")
     return arr
+
+
+def _indexed_frames(
+    meta: dict[str, Any], rgb: list[Path], depth: list[Path] | None, where: Path
+) -> tuple[list[Path], list[Path] | None]:
+    """The frames meta.json indexes: all of them, or, for a recording whose writer stopped between two
+    meta.json checkpoints (``n_frames`` equal to the number of ``timestamps``, fewer than the frame files),
+    the first ``n_frames`` (the later ones have no capture time; they are left out and logged)."""
+    n, ts = meta.get("n_frames"), meta.get("timestamps")
+    if isinstance(n, int) and not isinstance(n, bool) and isinstance(ts, list) and 0 < n == len(ts) < len(rgb):
+        log.warning("%s: indexes %d of the %d frames (the recording stopped after its last checkpoint); "
+                    "the %d later frames are left out", where, n, len(rgb), len(rgb) - n)
+        return rgb[:n], None if depth is None else depth[:n]
+    return rgb, depth
 
 
 def _read_meta(path: Path) -> dict[str, Any]:
@@ -356,6 +387,7 @@ def open_sequence(
     rgb, depth_paths, K = _read_frame_files(rgb_dir, kpath, ddir if ddir.is_dir() else None)
     meta = _read_meta(path / "meta.json")
     fps_val = float(fps) if fps is not None else _meta_fps(meta, path / "meta.json")
+    rgb, depth_paths = _indexed_frames(meta, rgb, depth_paths, path / "meta.json")
     poses = None
     if (path / "poses.txt").is_file():
         try:

@@ -29,7 +29,7 @@ from tqdm import tqdm
 from byogg.depth.learned_common import resolve_device
 from byogg.errors import ConfigError, InputError
 from byogg.eval.depth import DepthBand, aggregate_metrics, depth_metrics
-from byogg.io.atomic import atomic_path
+from byogg.io.atomic import atomic_path, write_text_atomic
 from byogg.io.toml import write_toml
 from byogg.training.config import TrainConfig, train_config_table
 from byogg.training.data import DepthFolder, augment
@@ -160,7 +160,7 @@ def train_depth(
         model.to(memory_format=torch.channels_last)
     doc = _config_doc(cfg, desc, cfg.data.train)
     saved = _saved_state(out, doc)
-    (out / "config.json").write_text(json.dumps(doc, indent=1) + "\n")
+    write_text_atomic(out / "config.json", json.dumps(doc, indent=1) + "\n")
     write_toml(out / "config.toml", train_config_table(cfg), header=_CONFIG_HEADER)
 
     train = DepthFolder(
