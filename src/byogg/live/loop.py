@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import logging
 import time
+from array import array
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -150,7 +151,7 @@ class LiveLoop(ApproachMixin):
         self._out_of_order = 0  # frames left out because they were not captured after the previous one
         self._wrong_sized = 0  # frames left out because their size is not the camera's
         self._size_wh = tuple(camera.intrinsics.size_wh)
-        self._tick_ms: list[float] = []
+        self._tick_ms = array("d")  # every tick's time, 8 bytes each
         self._hand_fault_handled = False
         self._camera_wd = self._emg_wd = Watchdog(0.0, t0_s=0.0)
 

@@ -24,6 +24,7 @@ is 3 and ``p99`` is ``4 + 0.96 * (10 - 4) = 9.76``; with no value both are None.
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -65,13 +66,13 @@ class SessionSummary:
         self.components: dict[str, str] = {}
         self.config: dict[str, Any] = {}
         self.fps: float | None = None
-        self.loop_ms: list[float] = []
-        self.capture_to_command_ms: list[float] = []
+        self.loop_ms = array("d")  # 8 bytes a value: a long session's figures stay small
+        self.capture_to_command_ms = array("d")
         self.processed = 0
         self.dropped = 0
         self.commands: dict[str, int] = {}
         self.safe_states: list[dict[str, Any]] = []
-        self._attempts: list[AttemptEnded] = []
+        self._attempts: list[dict[str, Any]] = []  # each attempt's entry (the event holds its frames: not kept)
         self.ended = False
         self.loop_summary: dict[str, Any] = {}
 
@@ -105,7 +106,16 @@ class SessionSummary:
                 "reaction_ms": None if event.detected_s is None else 1000.0 * (event.t_s - event.detected_s),
             })
         elif isinstance(event, AttemptEnded):
-            self._attempts.append(event)
+            r = event.result
+            self._attempts.append({
+                "attempt": event.attempt,
+                "t_s": self._rel(event.t_s),
+                "status": r.status,
+                "trigger_frame": r.trigger_frame,
+                "grasp_frame": r.grasp_frame,
+                "selected": r.selected,
+                "n_grasps": len(r.reference.grasps) if r.reference is not None else 0,
+            })
         elif isinstance(event, SessionEnded):
             self.ended = True
             self.loop_summary = dict(event.summary)
@@ -113,19 +123,7 @@ class SessionSummary:
     def attempts(self, frame_index: Callable[[int], int | None] | None = None) -> list[dict[str, Any]]:
         """One entry per attempt; ``frame_index`` maps the camera's frame numbers to the recording's (see
         :meth:`result`)."""
-        out = []
-        for a in self._attempts:
-            r = a.result
-            entry: dict[str, Any] = {
-                "attempt": a.attempt,
-                "t_s": self._rel(a.t_s),
-                "status": r.status,
-                "trigger_frame": r.trigger_frame,
-                "grasp_frame": r.grasp_frame,
-                "selected": r.selected,
-                "n_grasps": len(r.reference.grasps) if r.reference is not None else 0,
-            }
-            out.append(entry)
+        out = [dict(a) for a in self._attempts]
         return out if frame_index is None else recorded_numbers(out, frame_index)
 
     def result(self, frame_index: Callable[[int], int | None] | None = None) -> dict[str, Any]:
