@@ -7,10 +7,11 @@ the task's ``runtime_env``, so each worker process makes its own EGL context. At
 cluster's task slots are in flight, so the driver's memory holds few returned parts.
 
 Connecting: a process that already called ``ray.init`` uses that cluster. Else ``ray_address`` names a
-running one; without it a local cluster is started for the run, bound to 127.0.0.1 only (Ray on Linux
-advertises the machine's outward address unless ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` is set before
-``ray`` is imported, which this module does for that case), with no dashboard and no usage statistics,
-and stopped at the end.
+running one; without it a local cluster is started for the run, bound to 127.0.0.1 only, with no
+dashboard and no usage statistics, and stopped at the end. Ray on Linux replaces 127.0.0.1 by the
+machine's outward address (to listen on and to connect to) unless ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``
+is set before ``ray`` is imported; this module sets it for a local cluster and for a loopback
+``ray_address``, never for another address (the driver must then be reachable from the nodes).
 """
 
 from __future__ import annotations
@@ -39,6 +40,12 @@ def _is_loopback(host: str) -> bool:
         return host == "localhost"
 
 
+def _host(address: str) -> str:
+    """The host of ``HOST:PORT`` or ``ray://HOST:PORT`` (``auto``: itself)."""
+    rest = address.split("://", 1)[-1]
+    return rest.rsplit(":", 1)[0].strip("[]") if ":" in rest else rest
+
+
 @contextmanager
 def connect(cfg: ExecutorConfig):
     """The ``ray`` module, connected to the cluster ``cfg`` names (started for the run when it names none).
@@ -48,7 +55,7 @@ def connect(cfg: ExecutorConfig):
         ConfigError: a local cluster that would listen beyond loopback.
     """
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    if cfg.ray_address is None:
+    if cfg.ray_address is None or _is_loopback(_host(cfg.ray_address)):
         os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
     ray = require_package("ray", "cluster")
     if ray.is_initialized():
