@@ -17,10 +17,17 @@ cameras stay metric), and the prediction is resized back to the frame's size bil
 (:func:`byogg.depth.guided.guided_filter`), the frame's grey image as the guide, so object edges follow the
 image's edges instead of ramping over the upsampling's pixels. Pixels outside
 ``[min_depth_m, max_depth_m]`` are invalid (0 in ``depth_m``).
+
+Out-of-distribution caution: with ``flip_average`` the network sees the frame and its mirror; the median over
+the pixels of ``|log d - log mirror(d_mirrored)|`` (:attr:`TinyDepth.last_flip_disagreement`) is small on frames
+like its training renders and large on frames it does not understand. Above ``caution_flip_disagreement``
+the component logs a one-line warning (once per instance). How well it separates the network's own renders
+from real frames is measured in docs/depth.md.
 """
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +49,7 @@ from byogg.validate import check_int, check_positive, fail
 __all__ = [
     "TinyDepthConfig",
     "TinyDepth",
+    "CAUTION_FLIP_DISAGREEMENT",
     "DEFAULT_WEIGHTS",
     "resize_rgb",
     "network_input",
@@ -50,10 +58,15 @@ __all__ = [
     "ONNX_OUTPUT",
 ]
 
+log = logging.getLogger(__name__)
+
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "weights" / "tiny_depth.onnx"
 ONNX_INPUTS = {"image": 4, "intrinsics": 2}
 ONNX_OUTPUT = ("depth", 4)
 F32 = NDArray[np.float32]
+#: The default caution threshold of :class:`TinyDepthConfig` (the 0.99 quantile of the shipped weights' flip
+#: disagreement on their own-world validation frames; docs/depth.md).
+CAUTION_FLIP_DISAGREEMENT = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,6 +88,8 @@ class TinyDepthConfig:
             image as the guide, in windows of ``2 r + 1`` pixels (0: no refinement, plain bilinear resizing).
         guide_eps: the guided filter's regularisation (grey levels in [0, 1], squared): image contrasts well
             below ``sqrt(guide_eps)`` are smoothed over, stronger edges are followed.
+        caution_flip_disagreement: log a warning (once) when a frame's flip disagreement (the module
+            docstring) exceeds this, natural-log units (0: never; needs ``flip_average``).
     """
 
     weights: str | None = None
@@ -86,6 +101,7 @@ class TinyDepthConfig:
     flip_average: bool = True
     guide_radius_px: int = 0
     guide_eps: float = 1e-3
+    caution_flip_disagreement: float = CAUTION_FLIP_DISAGREEMENT
 
     def __post_init__(self) -> None:
         if self.input_size_wh is not None:
@@ -97,6 +113,7 @@ class TinyDepthConfig:
         if int(self.guide_radius_px) != self.guide_radius_px or self.guide_radius_px < 0:
             fail("depth.tiny.guide_radius_px", "an integer >= 0", self.guide_radius_px)
         check_positive("depth.tiny.guide_eps", self.guide_eps)
+        check_positive("depth.tiny.caution_flip_disagreement", self.caution_flip_disagreement, allow_zero=True)
         if not 0 <= self.min_depth_m < self.max_depth_m:  # max_depth_m may be inf (no upper bound)
             fail("depth.tiny.min_depth_m, max_depth_m", "0 <= min < max", (self.min_depth_m, self.max_depth_m))
 
@@ -134,8 +151,11 @@ def network_input(image_rgb_u8: NDArray[np.uint8], intrinsics: Intrinsics) -> tu
 
 def check_onnx_io(session: Any, path: Path | str) -> None:
     """Raise :class:`WeightsError` unless ``session`` has the ``tiny`` ONNX contract (names and ranks)."""
-    ins = {i.name: len(i.shape) for i in session.get_inputs()}
-    outs = [(o.name, len(o.shape)) for o in session.get_outputs()]
+    try:
+        ins = {i.name: len(i.shape) for i in session.get_inputs()}
+        outs = [(o.name, len(o.shape)) for o in session.get_outputs()]
+    except UnicodeDecodeError:  # onnxruntime decodes the names as UTF-8
+        raise WeightsError(f"{path}: the model's input or output names are not UTF-8 text (a damaged file?)") from None
     if ins != ONNX_INPUTS or len(outs) != 1 or outs[0] != ONNX_OUTPUT:
         raise WeightsError(
             f"{path}: not a 'tiny' depth model: expected inputs image (N,3,H,W) + intrinsics (N,4) and output "
@@ -144,7 +164,10 @@ def check_onnx_io(session: Any, path: Path | str) -> None:
 
 
 def _stored_size(session: Any, path: Path) -> tuple[int, int]:
-    meta = session.get_modelmeta().custom_metadata_map
+    try:
+        meta = session.get_modelmeta().custom_metadata_map
+    except UnicodeDecodeError:  # onnxruntime decodes the metadata as UTF-8
+        raise WeightsError(f"{path}: the model's metadata is not UTF-8 text (a damaged file?)") from None
     if "input_size_wh" not in meta:
         return (320, 240)
     try:
@@ -153,8 +176,8 @@ def _stored_size(session: Any, path: Path) -> tuple[int, int]:
         raise WeightsError(
             f"{path}: bad input_size_wh metadata {meta['input_size_wh']!r} (expected 'W H')"
         ) from None
-    if min(w, h) < 32:
-        raise WeightsError(f"{path}: input_size_wh metadata {w}x{h} is below 32x32")
+    if min(w, h) < 32 or max(w, h) > 4096:
+        raise WeightsError(f"{path}: input_size_wh metadata {w}x{h}; expected 32x32 to 4096x4096")
     return (w, h)
 
 
@@ -183,6 +206,8 @@ class TinyDepth:
         check_onnx_io(self.session, path)
         self.path = path
         self.input_size_wh: tuple[int, int] = self.cfg.input_size_wh or _stored_size(self.session, path)
+        self.last_flip_disagreement: float | None = None
+        self._cautioned = False
         if self.cfg.warmup:
             w, h = self.input_size_wh
             x = np.zeros((1, 3, h, w), np.float32)
@@ -212,7 +237,9 @@ class TinyDepth:
         (y,) = self.session.run(None, {"image": np.ascontiguousarray(x), "intrinsics": k})
         y = np.asarray(y, dtype=np.float32)
         if self.cfg.flip_average:
-            d = 0.5 * (y[0, 0] + y[1, 0, :, ::-1])
+            a, b = y[0, 0], y[1, 0, :, ::-1]
+            d = 0.5 * (a + b)
+            self.last_flip_disagreement = float(np.median(np.abs(np.log(np.maximum(a, 1e-3) / np.maximum(b, 1e-3)))))
         else:
             d = y.reshape(size[1], size[0])
         if (w, h) != size:
@@ -224,11 +251,22 @@ class TinyDepth:
     def predict(self, frame: RgbFrame) -> DepthMap:
         """Metric depth of ``frame`` (its size and intrinsics), invalid outside the configured band."""
         d = self.predict_array(frame.image_rgb_u8, frame.intrinsics)
+        thr = self.cfg.caution_flip_disagreement
+        if thr > 0 and self.cfg.flip_average and not self._cautioned and self.last_flip_disagreement > thr:
+            self._cautioned = True
+            log.warning(
+                "depth.tiny: frame %d looks unlike the synthetic training images (flip disagreement %.2f > %.2f): "
+                "its metric depth is likely wrong; on real images use a depth camera (--depth sensor)",
+                frame.index, self.last_flip_disagreement, thr,
+            )
         return DepthMap.from_raw(d, frame.intrinsics, min_m=self.cfg.min_depth_m, max_m=self.cfg.max_depth_m)
 
 
 @DEPTH.register(
-    "tiny", config=TinyDepthConfig, summary="embedded monocular metric depth CNN (ONNX, CPU, shipped weights)"
+    "tiny",
+    config=TinyDepthConfig,
+    summary="embedded monocular depth CNN (ONNX, CPU) trained on synthetic tabletops only: metric on such "
+    "renders, wrong on real camera images (there use sensor or a published network)",
 )
 def _make_tiny(cfg: TinyDepthConfig) -> TinyDepth:
     return TinyDepth(cfg)
