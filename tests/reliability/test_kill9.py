@@ -1,0 +1,237 @@
+"""kill -9 at random moments of real writes: ``byogg run``, ``byogg sim trials``, ``byogg train depth`` and
+``byogg analyze pupil``, each a subprocess killed (SIGKILL, seeded moments) while it writes its output.
+
+After every kill the output holds the old complete state or the new complete one (what the readers of
+that output accept), never a mix or a half-written file; running the command again completes it, to the
+same result as a run never interrupted.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from byogg.cogload.synthetic import SyntheticGazeConfig, make_synthetic_study
+from byogg.geometry.camera import Intrinsics
+from byogg.io.calibration import write_intrinsics
+from byogg.io.images import write_depth_png, write_rgb
+from byogg.io.tobii import write_synthetic_study
+from byogg.io.trajectory import read_tum
+
+ROOT = Path(__file__).resolve().parents[2]
+RNG = np.random.default_rng(2412)
+pytestmark = pytest.mark.slow
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]),
+            "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "MPLBACKEND": "Agg"}
+
+
+def byogg(*argv: str, kill_after_s: float | None = None) -> tuple[int, float]:
+    """Run ``byogg argv`` in a subprocess; SIGKILL it after ``kill_after_s``. Returns (exit code, seconds)."""
+    t0 = time.monotonic()
+    p = subprocess.Popen([sys.executable, "-m", "byogg.cli.main", *argv], env=_env(), cwd=ROOT,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        if kill_after_s is None:
+            _, err = p.communicate(timeout=300)
+            assert p.returncode == 0, err.decode()[-2000:]
+        else:
+            try:
+                p.wait(timeout=kill_after_s)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    return p.returncode, time.monotonic() - t0
+
+
+def moments(total_s: float, n: int) -> list[float]:
+    """``n`` seeded kill moments over a run of ``total_s`` (past the interpreter's start, before its end)."""
+    return sorted(RNG.uniform(0.25 * total_s, 0.98 * total_s, n))
+
+
+def _sequence(root: Path) -> Path:
+    """A three-frame sequence folder with depth (16 x 12 px)."""
+    rng = np.random.default_rng(0)
+    (root / "rgb").mkdir(parents=True)
+    (root / "depth").mkdir()
+    for i in range(3):
+        write_rgb(root / "rgb" / f"{i:06d}.png", rng.integers(0, 256, (12, 16, 3), dtype=np.uint8))
+        write_depth_png(root / "depth" / f"{i:06d}.png", rng.uniform(0.3, 3.0, (12, 16)))
+    write_intrinsics(root / "intrinsics.txt", Intrinsics(fx=12.5, fy=12.5, cx=8, cy=6, width_px=16, height_px=12))
+    return root
+
+
+def _hidden(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.parent.iterdir() if p.name.startswith(f".{folder.name}."))
+
+
+# --------------------------------------------------------------------------------------------------
+# byogg run: OUT is replaced by an AtomicDir
+
+
+def _run_state(out: Path) -> str:
+    """``"old"`` (the marked previous run), ``"new"`` (a complete new run); fails on anything else."""
+    names = {p.name for p in out.iterdir()}
+    assert {"result.json", "grasps.json", "trajectory.txt", "depth0.png", "config.toml", "summary.png"} <= names
+    json.loads((out / "result.json").read_text())
+    json.loads((out / "grasps.json").read_text())
+    read_tum(out / "trajectory.txt")
+    return "old" if "old-run.txt" in names else "new"
+
+
+def _without_timings(out: Path) -> dict:
+    r = json.loads((out / "result.json").read_text())
+    r.pop("timings_ms", None)
+    return r
+
+
+def test_byogg_run_killed_at_random_leaves_the_old_or_the_new_output_and_a_rerun_completes_it(tmp_path):
+    seq, out = _sequence(tmp_path / "seq"), tmp_path / "out"
+    args = ("run", str(seq), "--out", str(out), "--depth", "sensor")
+    _, total = byogg(*args)
+    reference = _without_timings(out)
+    (out / "old-run.txt").write_text("the previous complete run\n")
+    states = []
+    for t in moments(total, 3):
+        byogg(*args, kill_after_s=t)
+        states.append(_run_state(out))
+    byogg(*args)  # the rerun: completes, and clears what the killed runs left
+    assert _run_state(out) == "new" and _without_timings(out) == reference
+    assert _hidden(out) == [], states
+
+
+# --------------------------------------------------------------------------------------------------
+# byogg sim trials: one atomic part per trial, resumed
+
+
+def _trials_rows(path: Path) -> list[dict]:
+    with path.open() as f:
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)]
+
+
+def test_byogg_sim_trials_killed_at_random_keeps_whole_parts_and_resumes_to_the_same_table(tmp_path):
+    pytest.importorskip("mujoco")
+    args = ["sim", "trials", "--method", "b-ssc", "--set", "study.subjects=1", "--set", "study.trials_per_object=2",
+            "--set", 'study.objects=["small_box"]', "--set", "study.workers=1", "--no-progress", "--out"]
+    _, total = byogg(*args, str(tmp_path / "ref"))
+    reference = _trials_rows(tmp_path / "ref" / "trials.csv")
+    out = tmp_path / "out"
+    for t in moments(total, 2):
+        byogg(*args, str(out), kill_after_s=t)
+        for part in (out / "parts").glob("trial_*.json") if (out / "parts").is_dir() else []:
+            json.loads(part.read_text())  # every part whole
+        if (out / "trials.csv").exists():
+            assert len(_trials_rows(out / "trials.csv")) == len(reference)
+    byogg(*args, str(out))
+    assert _trials_rows(out / "trials.csv") == reference
+
+
+# --------------------------------------------------------------------------------------------------
+# byogg train depth: last.pt / best.pt / metrics.csv atomic, resumed from last.pt
+
+
+def _planes(root: Path) -> Path:
+    w, h = 64, 48
+    rng = np.random.default_rng(0)
+    (root / "rgb").mkdir(parents=True)
+    (root / "depth").mkdir()
+    v, u = np.mgrid[0:h, 0:w]
+    for i in range(6):
+        d = rng.uniform(0.4, 1.2) + rng.uniform(-0.004, 0.004) * (u - w / 2)
+        rgb = (127 + 100 * np.sin(u / rng.uniform(2, 6) / d)[..., None] * np.array([1.0, 0.6, 0.3])).astype(np.uint8)
+        write_rgb(root / "rgb" / f"{i:06d}.png", np.ascontiguousarray(rgb))
+        write_depth_png(root / "depth" / f"{i:06d}.png", d)
+    write_intrinsics(root / "intrinsics.txt", Intrinsics(fx=60.0, fy=60.0, cx=31.5, cy=23.5, width_px=w, height_px=h))
+    return root
+
+
+TRAIN_TOML = """
+[model]
+name = "tiny"
+[model.params]
+encoder_channels = [4, 8, 8, 12, 16]
+encoder_blocks = [0, 1, 1, 1, 1]
+decoder_channels = [4, 8, 8, 12]
+[data]
+input_size_wh = [64, 48]
+limit_train = 4
+[train]
+epochs = 2
+batch_size = 2
+lr = 1e-3
+warmup_steps = 1
+seed = 3
+device = "cpu"
+num_threads = 1
+checkpoint_every_steps = 1
+"""
+
+
+def _checkpoint(path: Path):
+    return pytest.importorskip("torch").load(path, map_location="cpu", weights_only=False)
+
+
+def test_byogg_train_killed_at_random_keeps_loadable_checkpoints_and_resumes_to_the_same_weights(tmp_path):
+    torch = pytest.importorskip("torch")
+    data = _planes(tmp_path / "data")
+    (tmp_path / "train.toml").write_text(TRAIN_TOML)
+    args = ["train", "depth", "--config", str(tmp_path / "train.toml"), "--data", str(data), "--val", str(data),
+            "--no-progress", "--out"]
+    _, total = byogg(*args, str(tmp_path / "ref"))
+    ref = _checkpoint(tmp_path / "ref" / "last.pt")
+    out = tmp_path / "out"
+    for t in moments(total, 2):
+        byogg(*args, str(out), kill_after_s=t)
+        for name in ("last.pt", "best.pt"):
+            if (out / name).exists():
+                assert "model" in _checkpoint(out / name)  # loads whole
+        if (out / "metrics.csv").exists():
+            rows = list(csv.reader((out / "metrics.csv").read_text().splitlines()))
+            assert rows and all(len(r) == len(rows[0]) for r in rows)  # whole rows under the header
+    byogg(*args, str(out))
+    got = _checkpoint(out / "last.pt")
+    assert got["epoch"] == ref["epoch"]
+    for k, v in ref["model"].items():
+        torch.testing.assert_close(got["model"][k], v, rtol=1e-5, atol=1e-6)
+
+
+# --------------------------------------------------------------------------------------------------
+# byogg analyze pupil: the output folder through an AtomicDir
+
+
+def _pupil_study(root: Path) -> Path:
+    trials = make_synthetic_study(np.random.default_rng(1), subjects=("S1",), n_trials=2,
+                                  base=SyntheticGazeConfig(duration_s=3.0))
+    return write_synthetic_study(root, trials, fmt="csv")
+
+
+def test_byogg_analyze_pupil_killed_at_random_leaves_the_old_or_the_new_folder(tmp_path):
+    table = _pupil_study(tmp_path / "study")
+    out = tmp_path / "out"
+    args = ("analyze", "pupil", "--trials", str(table), "--out", str(out))
+    _, total = byogg(*args)
+    reference = (out / "pupil_trials.csv").read_text()
+    (out / "pupil_report.json").write_text(json.dumps({"marker": "old"}))  # the old state, told apart
+    for t in moments(total, 2):
+        byogg(*args, kill_after_s=t)
+        names = sorted(p.name for p in out.iterdir())
+        report = json.loads((out / "pupil_report.json").read_text())
+        assert "pupil_trials.csv" in names and "pupil_summary.csv" in names
+        assert report.get("marker") == "old" or report["files"]["trials"] == str(out / "pupil_trials.csv")
+    byogg(*args)
+    assert (out / "pupil_trials.csv").read_text() == reference and _hidden(out) == []
