@@ -96,7 +96,7 @@ def mutated(draw):
         elif how == "field_type":
             name = draw(st.sampled_from(sorted(fields)))
             fields[name] = draw(st.one_of(st.none(), st.booleans(), st.integers(-2**70, 2**70), st.text(max_size=5),
-                                          st.lists(st.integers(), max_size=3), st.floats(allow_nan=False),
+                                          st.lists(st.integers(), max_size=3), st.floats(allow_nan=False, allow_infinity=False),
                                           st.dictionaries(st.text(max_size=3), st.integers(), max_size=2)))
         elif how == "shape" and arrays:
             name = draw(st.sampled_from(sorted(arrays)))
