@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 from test_fuzz_gaze import VALID as GAZE
 from test_fuzz_sequence import valid_files
+from test_fuzz_weights import onnx_model
 
 from byogg.cogload.pupil.results import TrialSpec
-from byogg.errors import ConfigError, InputError, SequenceError, UnknownComponentError
+from byogg.depth.tiny import TinyDepth, TinyDepthConfig
+from byogg.errors import ConfigError, InputError, SequenceError, UnknownComponentError, WeightsError
 from byogg.eval.trials import read_trials
 from byogg.io.pupil_csv import read_pupil_csv, read_trial_table, write_trial_table
 from byogg.io.sequence import open_sequence
@@ -121,3 +123,13 @@ def test_a_trial_table_row_whose_recording_holds_a_nul_byte_is_skipped_with_its_
 
 def test_the_g3_sample_file_is_gzip(tmp_path):  # the gaze fuzz damages the stream inside and outside the gzip
     assert json.loads(gzip.decompress(GAZE["g3"]["gazedata.gz"]).splitlines()[0])["type"] == "gaze"
+
+
+@pytest.mark.parametrize("data, match", [
+    (onnx_model(meta="64 48").replace(b"64 48", b"\xe9\xe9\xe9\xe9\xe9"), r"w\.onnx: the model's metadata is not UTF-8"),
+    (onnx_model(meta="99999 48"), r"w\.onnx: input_size_wh metadata 99999x48; expected 32x32 to 4096x4096"),
+], ids=["not-utf8", "huge"])
+def test_an_onnx_model_with_damaged_metadata_is_one_weights_error(tmp_path, data, match):
+    (tmp_path / "w.onnx").write_bytes(data)
+    with pytest.raises(WeightsError, match=match):
+        TinyDepth(TinyDepthConfig(weights=str(tmp_path / "w.onnx"), threads=1))
