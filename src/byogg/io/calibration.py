@@ -9,6 +9,7 @@ from pathlib import Path
 
 from byogg.errors import CalibrationError
 from byogg.geometry.camera import Intrinsics, parse_intrinsics_text
+from byogg.io.atomic import write_text_atomic
 
 __all__ = ["read_intrinsics", "write_intrinsics"]
 
@@ -45,4 +46,4 @@ def read_intrinsics(path: str | Path, size_wh: tuple[int, int] | None = None) ->
 def write_intrinsics(path: str | Path, intrinsics: Intrinsics) -> None:
     """Write ``fx fy cx cy`` and ``width height``."""
     k = intrinsics
-    Path(path).write_text(f"{k.fx:.6f} {k.fy:.6f} {k.cx:.6f} {k.cy:.6f}\n{k.width_px} {k.height_px}\n")
+    write_text_atomic(path, f"{k.fx:.6f} {k.fy:.6f} {k.cx:.6f} {k.cy:.6f}\n{k.width_px} {k.height_px}\n")

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from byogg.errors import InputError, SequenceError
 from byogg.geometry.camera import Intrinsics
+from byogg.io.atomic import write_text_atomic
 from byogg.io.calibration import read_intrinsics, write_intrinsics
 from byogg.io.images import IMAGE_SUFFIXES, image_size, read_depth_png, read_rgb, write_depth_png, write_rgb
 from byogg.io.trajectory import read_tum, write_tum
@@ -105,7 +106,7 @@ def _emg_row(line: str) -> list[float] | None:
 def write_emg_csv(path: str | Path, emg: NDArray[np.float64]) -> None:
     emg = np.asarray(emg, dtype=np.float64).reshape(-1, 3)
     text = "t_s,open,close\n" + "".join(f"{t:.6f},{o:.6f},{c:.6f}\n" for t, o, c in emg)
-    Path(path).write_text(text)
+    write_text_atomic(path, text)
 
 
 @dataclass

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from byogg.errors import InputError
 from byogg.geometry.se3 import make_T, matrix_from_quat_xyzw, quat_xyzw_from_matrix
+from byogg.io.atomic import write_text_atomic
 
 __all__ = ["read_tum", "write_tum", "format_tum"]
 
@@ -28,7 +29,7 @@ def format_tum(timestamps_s: Sequence[float], T_world_cams: Sequence[NDArray[np.
 
 
 def write_tum(path: str | Path, timestamps_s: Sequence[float], T_world_cams: Sequence[NDArray[np.float64]]) -> None:
-    Path(path).write_text(format_tum(timestamps_s, T_world_cams))
+    write_text_atomic(path, format_tum(timestamps_s, T_world_cams))
 
 
 def read_tum(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 from byogg.errors import ConfigError
 from byogg.geometry.camera import Intrinsics
 from byogg.geometry.se3 import make_T, so3_exp
+from byogg.io.atomic import write_text_atomic
 from byogg.io.calibration import write_intrinsics
 from byogg.io.images import write_depth_png, write_rgb
 from byogg.parallel import ExecutorConfig, Unit, run_units
@@ -369,7 +370,7 @@ def generate_depth_dataset(
         "depth": "uint16 PNG, z-depth in millimetres, 0 = no value",
         "config": describe(cfg),
     }
-    (out / "meta.json").write_text(json.dumps(meta, indent=1))
+    write_text_atomic(out / "meta.json", json.dumps(meta, indent=1))  # a killed run leaves the old one or none
     tmp = out / ".tmp"
     if tmp.is_dir() and not any(tmp.iterdir()):
         tmp.rmdir()
