@@ -5,7 +5,10 @@ anything but time: a keyframe's new corners and their anchoring (the tracks it t
 next frame, which asks for a keyframe again), a map keyframe (the viewpoint stays new), a relocalisation
 attempt during a loss (the next lost frame tries again). Each such step starts only when the time left before
 the deadline covers its recent cost (an exponential average of its last runs, wall time); otherwise it is
-deferred and counted. Without a deadline every step runs, and the odometer does exactly what it does
+deferred and counted. A step waits at most :data:`MAX_WAIT_FRAMES` frames in a row, and an urgent one (a
+keyframe when the tracks are about to run out) never waits: a budget spreads the upkeep over frames, it does
+not drop it (on a machine too slow for the budget, deferring every keyframe and every relocalisation would
+lose the track for good). Without a deadline every step runs, and the odometer does exactly what it does
 without a budget.
 """
 
@@ -16,10 +19,13 @@ from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["StepBudget", "DEFERRABLE"]
+__all__ = ["StepBudget", "DEFERRABLE", "MAX_WAIT_FRAMES"]
 
 #: the steps that may wait for a later frame
 DEFERRABLE = ("keyframe", "map_keyframe", "relocalise")
+
+#: most frames in a row a step waits before it runs whatever the time left
+MAX_WAIT_FRAMES = 2
 
 _ALPHA = 0.3  # weight of the newest run in a step's cost estimate
 
@@ -38,6 +44,7 @@ class StepBudget:
         self.deferred: list[str] = []
         self.counts: Counter[str] = Counter()
         self._cost_s: dict[str, float] = {}
+        self._waiting: Counter[str] = Counter()  # frames in a row each step has waited
 
     def reset(self) -> None:
         """Forget the counts and the costs (a new approach)."""
@@ -45,18 +52,25 @@ class StepBudget:
         self.deferred = []
         self.counts = Counter()
         self._cost_s = {}
+        self._waiting = Counter()
 
     def begin(self, deadline_s: float | None) -> None:
         """A new frame with this deadline (None: no budget)."""
         self.deadline_s = deadline_s
         self.deferred = []
 
-    def allows(self, step: str) -> bool:
-        """Whether ``step`` fits before the deadline (recorded as deferred when not)."""
-        if self.deadline_s is None:
+    def allows(self, step: str, urgent: bool = False) -> bool:
+        """Whether ``step`` runs now: no deadline, it fits before the deadline, it is ``urgent``, or it has
+        waited :data:`MAX_WAIT_FRAMES` frames in a row (recorded as deferred when it does not run)."""
+        if (
+            self.deadline_s is None
+            or urgent
+            or self._waiting[step] >= MAX_WAIT_FRAMES
+            or self.deadline_s - time.perf_counter() >= self._cost_s.get(step, 0.0)
+        ):
+            self._waiting[step] = 0
             return True
-        if self.deadline_s - time.perf_counter() >= self._cost_s.get(step, 0.0):
-            return True
+        self._waiting[step] += 1
         self.deferred.append(step)
         self.counts[step] += 1
         return False

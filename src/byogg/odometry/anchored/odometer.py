@@ -488,7 +488,7 @@ class AnchoredOdometry:
                 self._map.add(frame.index, gray, self._pts_prev, self._X_world, self._ids, tr.T)
         n_added = 0
         if needs_keyframe(n_now, self._n_after_keyframe, cfg, self._frame_index - self._keyframe_index):
-            if self._budget.allows("keyframe"):
+            if self._budget.allows("keyframe", urgent=n_now < 2 * cfg.min_inliers):
                 with self._budget.timed("keyframe"):
                     n_added = self._keyframe(gray, self._depth_cur)
         self.last_stats = AnchoredStats(
