@@ -76,13 +76,48 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _split_top(inner: str) -> list[str]:
+    """``"tuple[str,float],..."`` -> ``["tuple[str,float]", "..."]`` (commas outside brackets)."""
+    parts, depth, cur = [], 0, ""
+    for ch in inner:
+        depth += (ch == "[") - (ch == "]")
+        if ch == "," and depth == 0:
+            parts.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    return [*parts, cur]
+
+
+def _fits(value: Any, ann: str) -> bool | None:
+    """Whether a TOML value fits a plain annotation (``float``, ``int``, ``str``, ``bool``, ``tuple[...]`` of
+    them, nested); None where the annotation is of another form (a union, a class): the config decides."""
+    plain = {"float": _is_number, "int": lambda v: isinstance(v, int) and not isinstance(v, bool),
+             "str": lambda v: isinstance(v, str), "bool": lambda v: isinstance(v, bool)}
+    if ann in plain:
+        return bool(plain[ann](value))
+    if not (ann.startswith("tuple[") and ann.endswith("]")):
+        return None
+    items = _split_top(ann[6:-1])
+    if not isinstance(value, (list, tuple)):
+        return False
+    if len(items) == 2 and items[1] == "...":
+        checks = [_fits(v, items[0]) for v in value]
+    elif len(value) != len(items):
+        return False
+    else:
+        checks = [_fits(v, a) for v, a in zip(value, items, strict=True)]
+    return False if False in checks else (None if None in checks else True)
+
+
 def check_value_kind(where: str, value: Any, default: Any, annotation: Any = None) -> None:
     """Raise one :class:`ConfigError` line unless a TOML ``value`` is of the kind of its config field.
 
     The field's ``annotation`` decides when it is plainly ``bool``, ``int``, ``float`` or ``str``;
     otherwise (none given) the ``default``'s type does: a bool takes a bool, an int an integer, a float a
-    number, a string a string. A tuple default takes an array (of numbers, or strings, when the annotation
-    is ``tuple[float, ...]``, ``tuple[int, ...]`` or ``tuple[str, ...]``), a nested config a table; a ``None`` default, or one of another kind, takes any
+    number, a string a string. A tuple default takes an array, of the annotation's form when that is made of
+    plain types (``tuple[float, float]``: two numbers; ``tuple[tuple[str, float], ...]``: pairs), a nested
+    config a table; a ``None`` default, or one of another kind, takes any
     value (its config checks it). Configs check ranges; this check keeps a string or an array from
     reaching a comparison or a numpy call inside a config as a TypeError.
 
@@ -112,10 +147,8 @@ def check_value_kind(where: str, value: Any, default: Any, annotation: Any = Non
         if not isinstance(value, (list, tuple)):
             bad("an array")
         ann = str(annotation or "").replace(" ", "")
-        if ann.startswith(("tuple[float", "tuple[int")) and not all(_is_number(v) for v in value):
-            bad("an array of numbers")
-        if ann.startswith("tuple[str") and not all(isinstance(v, str) for v in value):
-            bad("an array of strings")
+        if _fits(value, ann) is False:
+            bad(f"an array of the form {ann}")
     elif kind is None and dataclasses.is_dataclass(default) and not isinstance(default, type):
         if not isinstance(value, Mapping):
             bad("a table")

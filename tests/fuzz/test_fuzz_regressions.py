@@ -133,3 +133,10 @@ def test_an_onnx_model_with_damaged_metadata_is_one_weights_error(tmp_path, data
     (tmp_path / "w.onnx").write_bytes(data)
     with pytest.raises(WeightsError, match=match):
         TinyDepth(TinyDepthConfig(weights=str(tmp_path / "w.onnx"), threads=1))
+
+
+def test_a_study_config_array_of_the_wrong_form_is_one_config_error_naming_the_field(tmp_path):
+    (tmp_path / "s.toml").write_text('[trial.hand]\nfinger_knots = [""]\n')  # pairs (command, angle) expected
+    with pytest.raises(ConfigError, match=r"s\.toml: trial\.hand\.finger_knots: expected an array of the form "
+                                          r"tuple\[tuple\[float,float\],\.\.\.\]"):
+        load_study_config(tmp_path / "s.toml")

@@ -33,16 +33,35 @@ pytestmark = pytest.mark.slow
 
 
 def _env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]),
+    """The subprocess' environment: this checkout's ``src`` (``BYOGG_SRC``: another tree, for mutation checks)."""
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([os.environ.get("BYOGG_SRC", str(ROOT / "src")), os.environ.get("PYTHONPATH", "")]),
             "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "MPLBACKEND": "Agg"}
 
 
-def byogg(*argv: str, kill_after_s: float | None = None) -> tuple[int, float]:
-    """Run ``byogg argv`` in a subprocess; SIGKILL it after ``kill_after_s``. Returns (exit code, seconds)."""
+def _snapshot(folder: Path) -> set:
+    """Names and modification times in ``folder`` and its parent (what changes when a writer starts)."""
+    out = set()
+    for d in (folder.parent, folder):
+        if d.is_dir():
+            for e in os.scandir(d):
+                try:
+                    out.add((e.path, e.stat(follow_symlinks=False).st_mtime_ns))
+                except FileNotFoundError:
+                    pass
+    return out
+
+
+def byogg(*argv: str, kill_after_s: float | None = None, kill_when_written: Path | None = None) -> tuple[int, float]:
+    """Run ``byogg argv`` in a subprocess; SIGKILL it after ``kill_after_s``, counted from the moment it starts
+    writing into (or beside) the folder ``kill_when_written`` when that is given. Returns (exit code, seconds)."""
     t0 = time.monotonic()
+    before = _snapshot(kill_when_written) if kill_when_written is not None else None
     p = subprocess.Popen([sys.executable, "-m", "byogg.cli.main", *argv], env=_env(), cwd=ROOT,
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     try:
+        if before is not None:
+            while p.poll() is None and _snapshot(kill_when_written) == before:
+                time.sleep(0.002)
         if kill_after_s is None:
             _, err = p.communicate(timeout=300)
             assert p.returncode == 0, err.decode()[-2000:]
@@ -107,8 +126,11 @@ def test_byogg_run_killed_at_random_leaves_the_old_or_the_new_output_and_a_rerun
     reference = _without_timings(out)
     (out / "old-run.txt").write_text("the previous complete run\n")
     states = []
-    for t in moments(total, 3):
+    for t in moments(total, 2):  # anywhere in the run
         byogg(*args, kill_after_s=t)
+        states.append(_run_state(out))
+    for t in RNG.uniform(0.0, 0.3, 3):  # while it writes OUT
+        byogg(*args, kill_after_s=float(t), kill_when_written=out)
         states.append(_run_state(out))
     byogg(*args)  # the rerun: completes, and clears what the killed runs left
     assert _run_state(out) == "new" and _without_timings(out) == reference
@@ -131,8 +153,10 @@ def test_byogg_sim_trials_killed_at_random_keeps_whole_parts_and_resumes_to_the_
     _, total = byogg(*args, str(tmp_path / "ref"))
     reference = _trials_rows(tmp_path / "ref" / "trials.csv")
     out = tmp_path / "out"
-    for t in moments(total, 2):
-        byogg(*args, str(out), kill_after_s=t)
+    kills = [(t, None) for t in moments(total, 1)] + [(float(RNG.uniform(0.0, 0.2)), out / "parts")]
+    for t, watch in kills:  # anywhere in the study, then as it writes a part
+        (out / "parts").mkdir(parents=True, exist_ok=True)
+        byogg(*args, str(out), kill_after_s=t, kill_when_written=watch)
         for part in (out / "parts").glob("trial_*.json") if (out / "parts").is_dir() else []:
             json.loads(part.read_text())  # every part whole
         if (out / "trials.csv").exists():
@@ -195,8 +219,10 @@ def test_byogg_train_killed_at_random_keeps_loadable_checkpoints_and_resumes_to_
     _, total = byogg(*args, str(tmp_path / "ref"))
     ref = _checkpoint(tmp_path / "ref" / "last.pt")
     out = tmp_path / "out"
-    for t in moments(total, 2):
-        byogg(*args, str(out), kill_after_s=t)
+    kills = [(t, None) for t in moments(total, 1)] + [(float(RNG.uniform(0.0, 1.0)), out)]
+    for t, watch in kills:  # anywhere in the run, then soon after it starts writing RUN
+        out.mkdir(exist_ok=True)
+        byogg(*args, str(out), kill_after_s=t, kill_when_written=watch)
         for name in ("last.pt", "best.pt"):
             if (out / name).exists():
                 assert "model" in _checkpoint(out / name)  # loads whole
@@ -227,8 +253,9 @@ def test_byogg_analyze_pupil_killed_at_random_leaves_the_old_or_the_new_folder(t
     _, total = byogg(*args)
     reference = (out / "pupil_trials.csv").read_text()
     (out / "pupil_report.json").write_text(json.dumps({"marker": "old"}))  # the old state, told apart
-    for t in moments(total, 2):
-        byogg(*args, kill_after_s=t)
+    kills = [(t, None) for t in moments(total, 1)] + [(float(t), out) for t in RNG.uniform(0.0, 0.3, 2)]
+    for t, watch in kills:  # anywhere in the run, then while it writes OUT
+        byogg(*args, kill_after_s=t, kill_when_written=watch)
         names = sorted(p.name for p in out.iterdir())
         report = json.loads((out / "pupil_report.json").read_text())
         assert "pupil_trials.csv" in names and "pupil_summary.csv" in names
