@@ -10,7 +10,10 @@ other work's load while the CPU time stays near what a quiet machine of the same
 Inputs: approach sequences rendered by the analytic RGB-D renderer (byogg.sim.analytic), seeded; or, with
 ``--sequences-dir DIR``, the sequence folders under DIR (e.g. MuJoCo approaches from ``byogg synth sequences``),
 trigger at frame 0, sensor depth.
-Run: ``python benchmarks/bench_pipeline.py [--sequences 5] [--sequences-dir DIR]``.
+With ``--frame-budget-ms MS`` the pipeline runs with that per-frame budget (``PipelineConfig.frame_budget_ms``:
+the odometry defers its upkeep past it, :meth:`byogg.odometry.AnchoredOdometry.update_by`); the result records
+the budget and the frames over it.
+Run: ``python benchmarks/bench_pipeline.py [--sequences 5] [--sequences-dir DIR] [--frame-budget-ms 10]``.
 """
 
 from __future__ import annotations
@@ -73,6 +76,8 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--sequences-dir", type=Path, default=None,
                     help="sequence folders to run instead of the analytic scenes (frame 0 is the trigger)")
+    ap.add_argument("--frame-budget-ms", type=float, default=0.0,
+                    help="the pipeline's per-frame budget (0: none, the default configuration)")
     args = ap.parse_args()
     loop_s: list[float] = []
     loop_cpu_s: list[float] = []
@@ -80,10 +85,13 @@ def main() -> None:
     grasp_s: list[float] = []
     trig_cpu_s: list[float] = []
     n_grasps: list[int] = []
+    over_budget = 0
     sequences = (analytic_sequences(args.sequences, args.frames) if args.sequences_dir is None
                  else folder_sequences(args.sequences_dir, args.sequences, args.frames))
     for seed, frames in enumerate(sequences):
-        pipe = Pipeline.from_config(PipelineConfig(seed=seed))
+        # the budget only when asked: compare.py runs this script against revisions without it
+        budget = {"frame_budget_ms": args.frame_budget_ms} if args.frame_budget_ms > 0 else {}
+        pipe = Pipeline.from_config(PipelineConfig(seed=seed, **budget))
         # Warm-up on the first sequence's reference frame, then time.
         if seed == 0:
             for _ in range(2):
@@ -96,7 +104,8 @@ def main() -> None:
         n_grasps.append(len(ref.grasps))
         for f in frames[1:]:
             t0, c0 = time.perf_counter(), time.process_time()
-            pipe.track(f)
+            step = pipe.track(f)
+            over_budget += int(bool(args.frame_budget_ms > 0 and step.over_budget))
             loop_s.append(time.perf_counter() - t0)
             loop_cpu_s.append(time.process_time() - c0)
     trig = np.asarray(cloud_s) + np.asarray(grasp_s)
@@ -110,6 +119,8 @@ def main() -> None:
         "trigger_to_grasps": stats_ms(trig),
         "trigger_to_grasps_cpu": stats_ms(trig_cpu_s),
         "grasps_per_scene_median": float(np.median(n_grasps)),
+        "frame_budget_ms": args.frame_budget_ms,
+        "frames_over_budget": over_budget,
         "targets": {"approach_loop_median_ms": 5.0, "approach_loop_p95_ms": 15.0, "trigger_to_grasps_ms": 150.0},
     }
     path = write_result("bench_pipeline" if args.sequences_dir is None else "bench_pipeline_sequences", data)
