@@ -39,13 +39,16 @@ def _env() -> dict[str, str]:
 
 
 def _snapshot(folder: Path) -> set:
-    """Names and modification times in ``folder`` and its parent (what changes when a writer starts)."""
+    """Names and modification times of what is in ``folder``, of ``folder`` and of its temporary siblings
+    (``.NAME.*``): what changes when a writer starts writing it (``folder`` may be a file)."""
     out = set()
-    for d in (folder.parent, folder):
+    for d, mine in ((folder.parent, lambda n: n == folder.name or n.startswith(f".{folder.name}.")),
+                    (folder, lambda n: True)):
         if d.is_dir():
             for e in os.scandir(d):
                 try:
-                    out.add((e.path, e.stat(follow_symlinks=False).st_mtime_ns))
+                    if mine(e.name):
+                        out.add((e.path, e.stat(follow_symlinks=False).st_mtime_ns))
                 except FileNotFoundError:
                     pass
     return out
@@ -219,8 +222,8 @@ def test_byogg_train_killed_at_random_keeps_loadable_checkpoints_and_resumes_to_
     _, total = byogg(*args, str(tmp_path / "ref"))
     ref = _checkpoint(tmp_path / "ref" / "last.pt")
     out = tmp_path / "out"
-    kills = [(t, None) for t in moments(total, 1)] + [(float(RNG.uniform(0.0, 1.0)), out)]
-    for t, watch in kills:  # anywhere in the run, then soon after it starts writing RUN
+    kills = [(t, None) for t in moments(total, 1)] + [(float(RNG.uniform(0.0, 0.3)), out / "last.pt")]
+    for t, watch in kills:  # anywhere in the run, then as it writes a checkpoint
         out.mkdir(exist_ok=True)
         byogg(*args, str(out), kill_after_s=t, kill_when_written=watch)
         for name in ("last.pt", "best.pt"):
