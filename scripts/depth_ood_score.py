@@ -3,8 +3,9 @@
 For every image of each folder (depth-dataset or sequence layout; ground truth not needed) the script
 computes two out-of-distribution scores of the ``tiny`` component (its weights, its input size):
 
-* ``flip``: the disagreement of the network with itself, the median over the pixels of
-  ``|log d(image) - log mirror(d(mirrored image))|`` (the two halves of ``flip_average``'s batch). On its own
+* ``flip``: the disagreement of the network with itself, the median over the pixels (every other one each
+  way) of ``|log d(image) - log mirror(d(mirrored image))|`` (the two halves of ``flip_average``'s batch;
+  :attr:`byogg.depth.tiny.TinyDepth.last_flip_disagreement`, what the component's caution tests). On its own
   renders the network is near mirror-symmetric; on an image it does not understand the two guesses part.
 * ``spread``: the spread of the prediction, the interquartile range of ``log d`` over the pixels (a frame
   of one plain surface far away, or a room, gives a spread unlike a tabletop's).
@@ -25,23 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
-from byogg.depth.tiny import TinyDepth, TinyDepthConfig, network_input, resize_rgb
+from byogg.depth.tiny import TinyDepth, TinyDepthConfig
 from byogg.io.sequence import open_depth_dataset, open_sequence
 
 
 def scores(est: TinyDepth, image_rgb_u8: np.ndarray, K) -> dict[str, float]:
-    """The two scores of one image (module docstring)."""
-    size = est.input_size_wh
-    x, k = network_input(resize_rgb(image_rgb_u8, size), K.scaled(*size))
-    x = np.concatenate([x, x[..., ::-1]])
-    k = np.concatenate([k, k])
-    k[1, 2] = (size[0] - 1) - k[1, 2]
-    (y,) = est.session.run(None, {"image": np.ascontiguousarray(x), "intrinsics": k})
-    a = np.log(np.maximum(y[0, 0], 1e-3))
-    b = np.log(np.maximum(y[1, 0, :, ::-1], 1e-3))
-    m = 0.5 * (a + b)
-    q75, q25 = np.percentile(m, [75, 25])
-    return {"flip": float(np.median(np.abs(a - b))), "spread": float(q75 - q25)}
+    """The two scores of one image (module docstring); ``flip`` is the component's own."""
+    d = est.predict_array(image_rgb_u8, K)
+    q75, q25 = np.percentile(np.log(np.maximum(d, 1e-3)), [75, 25])
+    return {"flip": float(est.last_flip_disagreement), "spread": float(q75 - q25)}
 
 
 def folder_scores(est: TinyDepth, folder: Path, limit: int) -> list[dict[str, float]]:
@@ -62,7 +55,7 @@ def main() -> None:
     ap.add_argument("--quantile", type=float, default=0.95)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
-    est = TinyDepth(TinyDepthConfig(weights=args.weights))
+    est = TinyDepth(TinyDepthConfig(weights=args.weights, caution_flip_disagreement=1e9))  # scores, no warning
     per = {str(f): folder_scores(est, f, args.limit) for f in args.folders}
     ref = per[str(args.folders[0])]
     thr = {s: float(np.quantile([r[s] for r in ref], args.quantile)) for s in ("flip", "spread")}

@@ -17,7 +17,7 @@ def _frame(seed=0, index=0):
 
 
 def test_flip_disagreement_is_the_median_log_ratio_of_the_two_passes():
-    est = TinyDepth(TinyDepthConfig(caution_flip_disagreement=0.0))
+    est = TinyDepth(TinyDepthConfig(caution_flip_disagreement=5.0))
     f = _frame()
     est.predict(f)
     size = est.input_size_wh
@@ -27,7 +27,7 @@ def test_flip_disagreement_is_the_median_log_ratio_of_the_two_passes():
     km[0, 2] = (size[0] - 1) - km[0, 2]
     (a,) = est.session.run(None, {"image": x, "intrinsics": k})
     (b,) = est.session.run(None, {"image": xm, "intrinsics": km})
-    want = np.median(np.abs(np.log(a[0, 0] / b[0, 0, :, ::-1])))
+    want = np.median(np.abs(np.log(a[0, 0] / b[0, 0, :, ::-1]))[::2, ::2])
     assert want > 0
     np.testing.assert_allclose(est.last_flip_disagreement, want, rtol=1e-3)
 
@@ -39,6 +39,7 @@ def test_warns_once_above_the_threshold_and_never_when_off(caplog):
         on.predict(_frame(1, 8))
         off = TinyDepth(TinyDepthConfig(caution_flip_disagreement=0.0))
         off.predict(_frame(0, 9))
+        assert off.last_flip_disagreement is None
         high = TinyDepth(TinyDepthConfig(caution_flip_disagreement=50.0))
         high.predict(_frame(0, 10))
     lines = [r.getMessage() for r in caplog.records if r.name == "byogg.depth.tiny"]

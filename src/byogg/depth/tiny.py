@@ -19,7 +19,7 @@ image's edges instead of ramping over the upsampling's pixels. Pixels outside
 ``[min_depth_m, max_depth_m]`` are invalid (0 in ``depth_m``).
 
 Out-of-distribution caution: with ``flip_average`` the network sees the frame and its mirror; the median over
-the pixels of ``|log d - log mirror(d_mirrored)|`` (:attr:`TinyDepth.last_flip_disagreement`) is small on frames
+the pixels (every other one in each direction) of ``|log d - log mirror(d_mirrored)|`` (:attr:`TinyDepth.last_flip_disagreement`) is small on frames
 like its training renders and large on frames it does not understand. Above ``caution_flip_disagreement``
 the component logs a one-line warning (once per instance). How well it separates the network's own renders
 from real frames is measured in docs/depth.md.
@@ -240,7 +240,9 @@ class TinyDepth:
         if self.cfg.flip_average:
             a, b = y[0, 0], y[1, 0, :, ::-1]
             d = 0.5 * (a + b)
-            self.last_flip_disagreement = float(np.median(np.abs(np.log(np.maximum(a, 1e-3) / np.maximum(b, 1e-3)))))
+            if self.cfg.caution_flip_disagreement > 0:  # on every other pixel each way: 0.1-0.2 ms
+                r = np.maximum(a[::2, ::2], 1e-3) / np.maximum(b[::2, ::2], 1e-3)
+                self.last_flip_disagreement = float(np.median(np.abs(np.log(r))))
         else:
             d = y.reshape(size[1], size[0])
         if (w, h) != size:
@@ -253,12 +255,13 @@ class TinyDepth:
         """Metric depth of ``frame`` (its size and intrinsics), invalid outside the configured band."""
         d = self.predict_array(frame.image_rgb_u8, frame.intrinsics)
         thr = self.cfg.caution_flip_disagreement
-        if thr > 0 and self.cfg.flip_average and not self._cautioned and self.last_flip_disagreement > thr:
+        score = self.last_flip_disagreement
+        if thr > 0 and self.cfg.flip_average and not self._cautioned and score is not None and score > thr:
             self._cautioned = True
             log.warning(
                 "depth.tiny: frame %d looks unlike the synthetic training images (flip disagreement %.2f > %.2f): "
                 "its metric depth is likely wrong; on real images use a depth camera (--depth sensor)",
-                frame.index, self.last_flip_disagreement, thr,
+                frame.index, score, thr,
             )
         return DepthMap.from_raw(d, frame.intrinsics, min_m=self.cfg.min_depth_m, max_m=self.cfg.max_depth_m)
 
