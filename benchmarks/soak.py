@@ -25,6 +25,7 @@ Usage::
 
     python benchmarks/soak.py                      # 30 min live + 1000 trials (each part alone: --only)
     python benchmarks/soak.py --short              # ~30 s: 12 s live, 5 trials (the CI's test)
+    python benchmarks/soak.py --render RESULT.json ...   # the results as markdown tables (docs/results/soak.md)
 """
 
 from __future__ import annotations
@@ -249,7 +250,48 @@ def run_trials(n: int, workers: int, sample_s: float, warmup_frac: float) -> dic
             "ok": bool(code == 0 and n_rows == subjects * 5 * per_object and all(_held(g) for g in procs.values()))}
 
 
+def render(parts: list[dict[str, Any]]) -> str:
+    """Markdown tables of soak results (``--render``): the live session's and the trials' figures."""
+    out = []
+    for res in parts:
+        load = f"load average {res['load_before'][0]:.1f} before, {res['load_after'][0]:.1f} after"
+        if "live" in res:
+            lv, m = res["live"], res["live"]["memory"]
+            fp, cc = lv["frame_processing_ms"], lv["capture_to_command_ms"]
+            out += [f"**Live session** ({lv['seconds'] / 60:.0f} min, {lv['attempts']} attempts, "
+                    f"{lv['frames']['processed']} frames processed of {lv['frames']['received']}; {load}; "
+                    f"commit {res.get('commit', '?')}):", "",
+                    "| resident memory (MB): start, after warm-up, end, most | growth after warm-up | fds: "
+                    "after warm-up, end, most | threads: after warm-up, end, most |", "|---|---|---|---|",
+                    f"| {m['rss_start_mb']:.0f}, {m['rss_after_warmup_mb']:.0f}, {m['rss_end_mb']:.0f}, "
+                    f"{m['rss_max_mb']:.0f} | {m['rss_growth_pct']:+.1f} % | {m['fds_after_warmup']}, {m['fds_end']}, "
+                    f"{m['fds_max']} | {m['threads_after_warmup']}, {m['threads_end']}, {m['threads_max']} |", "",
+                    "| latency (ms) | first tenth p50 / p99 | last tenth p50 / p99 |", "|---|---|---|"]
+            for name, t in (("frame received to processed", fp), ("capture to command", cc)):
+                if "first_50" in t:
+                    out.append(f"| {name} (n = {t['n']}) | {t['first_50']:.1f} / {t['first_99']:.1f} | "
+                               f"{t['last_50']:.1f} / {t['last_99']:.1f} |")
+            out += ["", f"Limits held: {lv['ok']}.", ""]
+        if "trials" in res:
+            tr = res["trials"]
+            out += [f"**Simulated trials** ({tr['trials_done']} of {tr['trials']}: {tr['subjects']} subjects x 5 "
+                    f"objects x {tr['trials_per_object']}, {tr['workers']} workers, {tr['wall_s'] / 60:.0f} min, "
+                    f"{tr['s_per_trial']:.2f} s per trial; {load}; commit {res.get('commit', '?')}):", "",
+                    "| process | samples | resident memory (MB): after warm-up, end, most | growth after warm-up "
+                    "| fds: after warm-up, end | threads: after warm-up, end |", "|---|---|---|---|---|---|"]
+            for name, g in tr["processes"].items():
+                out.append(f"| {'main' if name == 'main' else 'worker ' + name} | {g['samples']} | "
+                           f"{g['rss_after_warmup_mb']:.0f}, {g['rss_end_mb']:.0f}, {g['rss_max_mb']:.0f} | "
+                           f"{g['rss_growth_pct']:+.1f} % | {g['fds_after_warmup']}, {g['fds_end']} | "
+                           f"{g['threads_after_warmup']}, {g['threads_end']} |")
+            out += ["", f"Limits held: {tr['ok']}.", ""]
+    return "\n".join(out)
+
+
 def main() -> None:
+    if len(sys.argv) >= 3 and sys.argv[1] == "--render":
+        print(render([json.loads(Path(p).read_text()) for p in sys.argv[2:]]))
+        return
     if len(sys.argv) == 4 and sys.argv[1] == "--child-live":
         _child_live(float(sys.argv[2]), sys.argv[3])
         return

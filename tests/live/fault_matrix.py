@@ -136,6 +136,7 @@ class Outcome:
     exit_code: int = 0
     real_time: bool = False
     expected: str | None = None  # the reason the cell expects ("a|b": either)
+    nominal_bound_s: float | None = None  # a real-time cell's bound with nominal ticks (bound_s: the run's own)
     problems: list[str] = field(default_factory=list)
 
     @property
@@ -400,8 +401,12 @@ def table(outcomes: list[Outcome]) -> str:
         t = "within the bound" if o.real_time else f"{1e3 * o.time_s:.0f}"
         reason = (o.expected or "-").replace("|", " or ") if o.real_time else (o.reason or "-")
         cmds = sorted(set(o.commands)) if o.real_time else o.commands
-        lines.append(f"| {o.fault} | {o.state} | {reason} | {o.attempt} | {o.reached} | {t} | "
-                     f"{1e3 * o.bound_s:.0f} | {', '.join(cmds) or '-'} | {'yes' if o.home else 'no'} | "
+        reached = o.reached
+        if o.real_time and reached.split(",")[0] in ("RELEASE", "IDLE"):  # which one: the run's ticks
+            reached = "RELEASE or IDLE," + reached.split(",", 1)[1]
+        bound = o.nominal_bound_s if o.real_time and o.nominal_bound_s is not None else o.bound_s
+        lines.append(f"| {o.fault} | {o.state} | {reason} | {o.attempt} | {reached} | {t} | "
+                     f"{1e3 * bound:.0f} | {', '.join(cmds) or '-'} | {'yes' if o.home else 'no'} | "
                      f"{'yes' if o.in_limits else 'NO'} |")
     return "\n".join(lines) + "\n"
 

@@ -77,7 +77,7 @@ def page(outcomes: list[fm.Outcome], load: str) -> str:
     """The whole results page: what was run, the checked table, the real-time cells' measured times."""
     rt = [o for o in outcomes if o.real_time]
     measured = "\n".join(f"| {o.fault} | {o.state} | {o.reason or '-'} | {1e3 * o.time_s:.0f} | "
-                         f"{1e3 * o.bound_s:.0f} |" for o in rt)
+                         f"{1e3 * o.nominal_bound_s:.0f} | {1e3 * o.bound_s:.0f} |" for o in rt)
     return f"""# The live loop's fault matrix
 
 Every fault of issue 24's list injected in every controller state it can occur in, on the real
@@ -110,21 +110,24 @@ fault-free run's own time and must send the same commands as it.
 
 The link cells (perception node death, link loss) run in real time through the `remote` depth and grasps
 against a perception node on loopback zenoh (tcp/127.0.0.1, scouting off) with the control node's link
-watchdog (`byogg.nodes.control.LinkWatchdog`, heartbeat timeout 0.25 s) in the loop: death closes the
+watchdog (`byogg.nodes.control.LinkWatchdog`, heartbeat timeout 0.5 s: the control node's default 0.25 s is
+measured in `tests/nodes/test_link_loss.py`; a loaded machine must not trip it here) in the loop: death closes the
 node's session (its liveliness token goes with its connection), link loss cuts a relay between the two
 (the connection stays open and silent). During the reference the request's own wait and the watchdog race
 (either reason); in GRASPING and RELEASE nothing uses perception and the attempt finishes as planned;
-in IDLE the next attempt (its trigger 0.3 s after the fault) ends at once. Their times vary from run to
-run and are listed below the table, not in it.
+in IDLE the next attempt (its trigger 0.3 s after the fault) ends at once. Their bound is the heartbeat
+timeout (0.5 s) after the last heartbeat, or the token's withdrawal, then the loop's next check (once a
+tick): 600 ms with nominal ticks (at most 0.1 s); on a machine that starves the loop its ticks are longer,
+and the check holds each run to its own ticks (by the end of the tick after the one running at the loss). Their times vary from run to run and are
+listed below the table, not in it.
 
-What the matrix found, fixed with it: a hand driver that never returned hung the loop (no safe state, ever:
-driver calls now run on the guard's thread, bounded by `hand_timeout_s`, and the session's hand close and
-first home are bounded too); frames of another size than the camera's went into the pipeline (they are now
-left out and counted, `frames_wrong_size`, and frames that keep coming so are a camera stall); one EMG
-sample stamped in the future made every later sample look out of order, so the session went deaf without
-a safe state (such samples, and negative envelopes, are now dropped and counted, `emg_samples_rejected`);
-a perception node or link lost after the grasps came let the approach go on (the control node's link
-watchdog now ends it, `perception_lost`).
+Behaviours particular cells hold the loop to: a hand driver that never returns does not hang the loop
+(driver calls run on the guard's thread, bounded by `hand_timeout_s`; the session's first home and its close
+are bounded too); frames of another size than the camera's are left out and counted (`frames_wrong_size`),
+and frames that keep coming so are a camera stall; an EMG sample stamped in the future, or with a negative
+envelope, is dropped and counted (`emg_samples_rejected`), so that it cannot make every later sample look
+out of order; a perception node or a link lost after the grasps came ends the approach (`perception_lost`,
+the control node's link watchdog).
 
 {BEGIN}
 {fm.table(outcomes).strip()}
@@ -132,8 +135,8 @@ watchdog now ends it, `perception_lost`).
 
 The real-time cells' measured times (the run that wrote this page; {load}):
 
-| fault | state | safe state | fault to safe (ms) | bound (ms) |
-|---|---|---|---|---|
+| fault | state | safe state | fault to safe (ms) | bound, nominal ticks (ms) | bound, this run's ticks (ms) |
+|---|---|---|---|---|---|
 {measured}
 """
 

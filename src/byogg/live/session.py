@@ -12,7 +12,7 @@
 4. :meth:`byogg.live.loop.LiveLoop.run` until the session ends;
 5. teardown, whatever happened: the hand driver closes (it sends the hand home first), the EMG source and the
    camera close, then the observers (the recorder writes ``session.json`` last). Each step's failure is
-   logged and the others still run. The hand's first home and its close are bounded by ``hand_timeout_s``
+   logged and the others still run. The hand's first home (its start-up: 30 s) and its close (5 s) are bounded
    (a driver that hangs there is a failure, logged, and the session still ends).
 """
 
@@ -45,6 +45,9 @@ from byogg.pipeline import Pipeline
 __all__ = ["ObservedComponent", "SessionOutcome", "SessionParts", "build_session", "run_session"]
 
 logger = logging.getLogger(__name__)
+
+_HAND_START_S = 30.0  # the hand's first home, its start-up, may take this long
+_HAND_CLOSE_S = 5.0  # its close (home first) this long
 
 
 @runtime_checkable
@@ -219,12 +222,16 @@ def run_session(
             p.emg.open(clock)
             teardown.insert(0, ("closing the EMG source", p.emg.close, True))
             p.hand.connect()
-            hand_calls = DriverCalls(cfg.live.hand_timeout_s, name="byogg-hand-session")
-            teardown.insert(0, ("closing the hand (home first)", lambda: _close_hand(p.hand, hand_calls), True))
+            # the first home is the device's start-up (a simulated rig builds its world then): a start-up's bound
+            first = DriverCalls(max(_HAND_START_S, cfg.live.hand_timeout_s), name="byogg-hand-start")
             try:
-                hand_calls.call("go_home", p.hand.go_home)
+                first.call("go_home", p.hand.go_home)
             except TimeoutError as exc:
                 raise DeviceNotConnectedError(f"hand {cfg.live.hand.name}: {exc}") from exc
+            finally:
+                first.close()
+            hand_calls = DriverCalls(max(_HAND_CLOSE_S, cfg.live.hand_timeout_s), name="byogg-hand-close")
+            teardown.insert(0, ("closing the hand (home first)", lambda: _close_hand(p.hand, hand_calls), True))
             for comp in (p.camera, p.emg, p.hand):  # components that follow the session (one observer at most)
                 obs = comp.observer if isinstance(comp, ObservedComponent) else None
                 if obs is not None and all(o is not obs for o in (*p.critical, *p.observers)):
