@@ -51,7 +51,7 @@ def valid_files(rng: np.random.Generator) -> dict[str, bytes]:
     files["intrinsics.txt"] = f"12.5 12.5 {W / 2} {H / 2}\n{W} {H}\n".encode()
     files["poses.txt"] = "".join(f"{i / 30:.6f} {0.01 * i} 0 0 0 0 0 1\n" for i in range(N)).encode()
     files["emg.csv"] = ("t_s,open,close\n" + "".join(f"{i * 0.01:.3f},0.1,0.2\n" for i in range(20))).encode()
-    files["meta.json"] = json.dumps({"fps": 30, "timestamps": [i / 30 for i in range(N)]}).encode()
+    files["meta.json"] = json.dumps({"fps": 30, "n_frames": N, "timestamps": [i / 30 for i in range(N)]}).encode()
     return files
 
 
@@ -118,9 +118,12 @@ def damaged_folder(draw) -> tuple[dict[str, bytes | None], str]:
             files[name] = None
     elif name == "meta.json":
         meta = json.loads(data)
-        how = draw(st.sampled_from(["fps", "timestamps", "stamp", "type", "deep", "utf8"]))
+        how = draw(st.sampled_from(["fps", "timestamps", "stamp", "type", "deep", "utf8", "n_frames"]))
         if how == "fps":
             meta["fps"] = draw(weird_number())
+        elif how == "n_frames":  # a recording's checkpoint: fewer frames indexed than there are
+            meta["n_frames"] = k = draw(st.integers(0, N))
+            meta["timestamps"] = meta["timestamps"][:k] if draw(st.booleans()) else draw(st.lists(weird_number()))
         elif how == "timestamps":
             meta["timestamps"] = draw(st.one_of(weird_number(), st.lists(weird_number(), max_size=5)))
         elif how == "stamp":

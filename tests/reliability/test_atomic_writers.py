@@ -84,14 +84,17 @@ def test_a_torn_last_emg_line_is_left_out_and_a_whole_one_is_kept(tmp_path):
         read_emg_csv(p)
 
 
-def test_frames_written_after_a_recordings_last_checkpoint_are_left_out(tmp_path):
+def test_frames_written_after_a_recordings_last_checkpoint_are_kept_at_the_nominal_rate(tmp_path):
     (tmp_path / "rgb").mkdir()
     for i in range(5):
         cv2.imwrite(str(tmp_path / "rgb" / f"{i:06d}.png"), np.zeros((12, 16, 3), np.uint8))
     (tmp_path / "intrinsics.txt").write_text("12 12 8 6\n16 12\n")
     (tmp_path / "meta.json").write_text(json.dumps({"fps": 30, "n_frames": 3, "timestamps": [0.0, 0.03, 0.07]}))
     seq = open_sequence(tmp_path)
-    assert len(seq) == 3 and seq.timestamp_s(2) == 0.07
+    assert len(seq) == 5 and seq.meta["frames_without_times"] == 2
+    np.testing.assert_allclose([seq.timestamp_s(i) for i in range(5)], [0.0, 0.03, 0.07, 0.07 + 1 / 30, 0.07 + 2 / 30])
+    (tmp_path / "meta.json").write_text(json.dumps({"fps": 10, "n_frames": 0, "timestamps": []}))  # none yet
+    np.testing.assert_allclose([open_sequence(tmp_path).timestamp_s(i) for i in range(5)], [0.0, 0.1, 0.2, 0.3, 0.4])
     (tmp_path / "meta.json").write_text(json.dumps({"fps": 30, "timestamps": [0.0, 0.03, 0.07]}))
     with pytest.raises(InputError, match="one time per frame"):  # not a checkpoint: still the contract's error
         open_sequence(tmp_path)

@@ -23,7 +23,8 @@ import pytest
 from byogg.cogload.synthetic import SyntheticGazeConfig, make_synthetic_study
 from byogg.geometry.camera import Intrinsics
 from byogg.io.calibration import write_intrinsics
-from byogg.io.images import write_depth_png, write_rgb
+from byogg.io.images import read_rgb, write_depth_png, write_rgb
+from byogg.io.sequence import open_sequence, read_emg_csv, write_emg_csv
 from byogg.io.tobii import write_synthetic_study
 from byogg.io.trajectory import read_tum
 
@@ -86,15 +87,17 @@ def moments(total_s: float, n: int) -> list[float]:
     return sorted(RNG.uniform(0.25 * total_s, 0.98 * total_s, n))
 
 
-def _sequence(root: Path) -> Path:
-    """A three-frame sequence folder with depth (16 x 12 px)."""
+def _sequence(root: Path, n: int = 3, size: tuple[int, int] = (16, 12)) -> Path:
+    """A sequence folder of ``n`` random frames with depth (``size`` = width, height px)."""
     rng = np.random.default_rng(0)
+    w, h = size
     (root / "rgb").mkdir(parents=True)
     (root / "depth").mkdir()
-    for i in range(3):
-        write_rgb(root / "rgb" / f"{i:06d}.png", rng.integers(0, 256, (12, 16, 3), dtype=np.uint8))
-        write_depth_png(root / "depth" / f"{i:06d}.png", rng.uniform(0.3, 3.0, (12, 16)))
-    write_intrinsics(root / "intrinsics.txt", Intrinsics(fx=12.5, fy=12.5, cx=8, cy=6, width_px=16, height_px=12))
+    for i in range(n):
+        write_rgb(root / "rgb" / f"{i:06d}.png", rng.integers(0, 256, (h, w, 3), dtype=np.uint8))
+        write_depth_png(root / "depth" / f"{i:06d}.png", rng.uniform(0.3, 3.0, (h, w)))
+    write_intrinsics(root / "intrinsics.txt",
+                     Intrinsics(fx=0.8 * w, fy=0.8 * w, cx=w / 2, cy=h / 2, width_px=w, height_px=h))
     return root
 
 
@@ -265,3 +268,31 @@ def test_byogg_analyze_pupil_killed_at_random_leaves_the_old_or_the_new_folder(t
         assert report.get("marker") == "old" or report["files"]["trials"] == str(out / "pupil_trials.csv")
     byogg(*args)
     assert (out / "pupil_trials.csv").read_text() == reference and _hidden(out) == []
+
+
+# --------------------------------------------------------------------------------------------------
+# byogg live --record: frames and side files atomic, emg.csv and log.jsonl appended, meta.json checkpointed
+
+
+def test_byogg_live_record_killed_at_random_leaves_a_recording_the_sequence_reader_opens(tmp_path):
+    seq = _sequence(tmp_path / "seq", n=90, size=(64, 48))
+    t = np.arange(0.0, 3.0, 0.01)
+    write_emg_csv(seq / "emg.csv", np.stack([t, np.full_like(t, 0.2), np.full_like(t, 0.2)], 1))
+    rec = tmp_path / "rec"
+    args = ("live", "--camera", "folder", "--emg", "csv", "--set", f"live.camera.params.path={seq}",
+            "--set", f"live.emg.params.path={seq / 'emg.csv'}", "--no-status", "--record", str(rec))
+    opened = []
+    for i, delay in enumerate(RNG.uniform(0.2, 2.0, 3)):  # from the moment the recording starts
+        if rec.exists():
+            rec.rename(tmp_path / f"rec{i}")
+        byogg(*args, kill_after_s=float(delay), kill_when_written=rec)
+        frames = sorted((rec / "rgb").glob("*.png")) if (rec / "rgb").is_dir() else []
+        for f in frames:
+            read_rgb(f)  # every frame file whole
+        if (rec / "emg.csv").exists():
+            read_emg_csv(rec / "emg.csv")  # a torn last line is left out, the rest reads
+        if frames and (rec / "intrinsics.txt").exists():
+            s = open_sequence(rec)
+            assert 0 < len(s) <= len(frames) and s.frame(len(s) - 1).image_rgb_u8.shape == (48, 64, 3)
+            opened.append(len(s))
+    assert opened, "no kill left a recording with frames"

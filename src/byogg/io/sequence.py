@@ -235,18 +235,19 @@ def _meta_timestamps(meta: dict[str, Any], n_frames: int, where: Path) -> NDArra
     return arr
 
 
-def _indexed_frames(
-    meta: dict[str, Any], rgb: list[Path], depth: list[Path] | None, where: Path
-) -> tuple[list[Path], list[Path] | None]:
-    """The frames meta.json indexes: all of them, or, for a recording whose writer stopped between two
-    meta.json checkpoints (``n_frames`` equal to the number of ``timestamps``, fewer than the frame files),
-    the first ``n_frames`` (the later ones have no capture time; they are left out and logged)."""
+def _checkpointed_meta(meta: dict[str, Any], n_files: int, fps: float, where: Path) -> dict[str, Any]:
+    """meta.json of a recording whose writer stopped between two checkpoints (``n_frames`` equal to the number
+    of ``timestamps``, fewer than the frame files): the later frames are kept, at the nominal rate after the
+    last recorded time (``frames_without_times`` counts them; logged). Any other meta.json as it is."""
     n, ts = meta.get("n_frames"), meta.get("timestamps")
-    if isinstance(n, int) and not isinstance(n, bool) and isinstance(ts, list) and 0 < n == len(ts) < len(rgb):
-        log.warning("%s: indexes %d of the %d frames (the recording stopped after its last checkpoint); "
-                    "the %d later frames are left out", where, n, len(rgb), len(rgb) - n)
-        return rgb[:n], None if depth is None else depth[:n]
-    return rgb, depth
+    ok = isinstance(n, int) and not isinstance(n, bool) and isinstance(ts, list) and n == len(ts) < n_files
+    if not ok or not all(isinstance(t, (int, float)) and not isinstance(t, bool) and abs(t) <= 1e12 for t in ts):
+        return meta  # _meta_timestamps names what is wrong
+    last = float(ts[-1]) if ts else -1.0 / fps
+    extra = [last + (k + 1) / fps for k in range(n_files - n)]
+    log.warning("%s: indexes %d of the %d frames (the recording stopped after its last checkpoint); the %d later "
+                "frames are kept at the nominal %g fps after the last recorded time", where, n, n_files, len(extra), fps)
+    return {**meta, "timestamps": [*ts, *extra], "n_frames": n_files, "frames_without_times": len(extra)}
 
 
 def _read_meta(path: Path) -> dict[str, Any]:
@@ -388,7 +389,7 @@ def open_sequence(
     rgb, depth_paths, K = _read_frame_files(rgb_dir, kpath, ddir if ddir.is_dir() else None)
     meta = _read_meta(path / "meta.json")
     fps_val = float(fps) if fps is not None else _meta_fps(meta, path / "meta.json")
-    rgb, depth_paths = _indexed_frames(meta, rgb, depth_paths, path / "meta.json")
+    meta = _checkpointed_meta(meta, len(rgb), fps_val, path / "meta.json")
     poses = None
     if (path / "poses.txt").is_file():
         try:
