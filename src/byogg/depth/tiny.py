@@ -65,7 +65,7 @@ ONNX_INPUTS = {"image": 4, "intrinsics": 2}
 ONNX_OUTPUT = ("depth", 4)
 F32 = NDArray[np.float32]
 #: The default caution threshold of :class:`TinyDepthConfig`: the 0.95 quantile of the shipped weights' flip
-#: disagreement on their own-world validation frames (0.131; scripts/depth_ood_score.py, docs/depth.md).
+#: disagreement on their own-world validation frames (0.130; scripts/depth_ood_score.py, docs/depth.md).
 #: Other weights need their own (``caution_flip_disagreement``).
 CAUTION_FLIP_DISAGREEMENT = 0.13
 
