@@ -5,9 +5,11 @@ A seeded analytic approach (``byogg.sim.analytic``, 640x480, the Hannes-like 600
 buffer 120). Random weights unless ``--weights`` (the arithmetic per edge does not depend on them;
 the number of edges does a little, through the keyframe removal, so it is reported); the motion
 probe is off with random weights (they propose tiny flows, and every frame would be refused).
-Reports the median and IQR of the ``update`` wall time after DPVO's initialisation (one network
-update plus two Gauss-Newton steps and the keyframe test), the initialising frame, the encoders
-alone, the edges per update, the process CPU time, and the load before and after (``os.getloadavg``).
+Reports the median and IQR of the ``update`` wall time and process CPU time (all threads) after
+DPVO's initialisation (one network update plus two Gauss-Newton steps and the keyframe test), the
+initialising frame, the encoders alone, the edges per update, the whole run's process CPU time,
+and the load before and after (``os.getloadavg``). On a shared machine the wall time grows with the
+others' load and the CPU time much less: read both.
 Run: ``python benchmarks/bench_dpvo.py [--threads 2] [--frames 28] [--device cpu|cuda] [--weights F]``.
 """
 
@@ -75,18 +77,19 @@ def main() -> None:
                 enc.append(time.perf_counter() - t0)
     cpu0 = time.process_time()
     odo.start(seq[0], depth0)
-    steady, init, edges, tracked = [], None, [], 0
+    steady, steady_cpu, init, edges, tracked = [], [], None, [], 0
     for f in seq[1:]:
         _sync(dev)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = odo.update(f)
         _sync(dev)
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
         tracked += int(r.tracking_ok)
         if odo.stats.initialized and init is None:
             init = dt
         elif odo.stats.initialized:
             steady.append(dt)
+            steady_cpu.append(dc)
             edges.append(odo.stats.edges)
     cpu = time.process_time() - cpu0
     load1 = os.getloadavg()
@@ -94,12 +97,13 @@ def main() -> None:
     res = {"device": str(dev), "gpu": torch.cuda.get_device_name(0) if dev.type == "cuda" else None,
            "threads": args.threads, "size_wh": [640, 480], "patches_per_frame": cfg.patches_per_frame,
            "weights": "file" if args.weights else "random", "frames": args.frames,
-           "update_after_init": st, "fps_after_init": 1e3 / st["median_ms"], "init_frame_ms": 1e3 * (init or float("nan")),
+           "update_after_init": st, "update_after_init_cpu": stats_ms(steady_cpu), "fps_after_init": 1e3 / st["median_ms"], "init_frame_ms": 1e3 * (init or float("nan")),
            "encoders": stats_ms(enc), "edges_median": float(np.median(edges)), "frames_tracked": tracked,
            "process_cpu_s": cpu, "loadavg_before": load0, "loadavg_after": load1, "torch": torch.__version__}
     path = write_result(args.name or f"dpvo_{dev.type}", res)
     print(f"{dev} {args.threads} threads 640x480: update after init median {st['median_ms']:.0f} ms "
-          f"(IQR {st['iqr_ms']:.0f}, n={st['n']}) = {res['fps_after_init']:.2f} fps; init frame {res['init_frame_ms']:.0f} ms; "
+          f"(IQR {st['iqr_ms']:.0f}, n={st['n']}; process CPU {res['update_after_init_cpu']['median_ms']:.0f} ms) "
+          f"= {res['fps_after_init']:.2f} fps; init frame {res['init_frame_ms']:.0f} ms; "
           f"encoders {res['encoders']['median_ms']:.0f} ms; edges {res['edges_median']:.0f}; load {load0[0]:.1f} -> {load1[0]:.1f}")
     print(f"wrote {path}")
 

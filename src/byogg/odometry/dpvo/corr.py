@@ -77,7 +77,8 @@ def correlation(gmap: torch.Tensor, fmaps: torch.Tensor, coords: torch.Tensor, k
 
     Args:
         gmap: (K, C, P, P) patch features.
-        fmaps: (F, C, H, W) target feature maps (one level).
+        fmaps: (F, C, H, W) target feature maps (one level); a view of channels-last (F, H, W, C) storage
+            avoids a copy of all of them per call.
         coords: (E, 2, P, P) reprojected patch pixels ``(x, y)`` in that level's pixels.
         kk: (E,) patch of each edge (row of ``gmap``); jj: (E,) target map (row of ``fmaps``).
         radius: window radius R (window 2R+1).

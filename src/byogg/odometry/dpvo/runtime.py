@@ -74,8 +74,9 @@ class DPVOTracker:
         self.intrinsics = torch.zeros(N, 4, device=d, dtype=f32)
         self.imap_ = torch.zeros(MEMORY, M, DIM, device=d, dtype=f32)
         self.gmap_ = torch.zeros(MEMORY, M, 128, P, P, device=d, dtype=f32)
-        self.fmap1_ = torch.zeros(MEMORY, 128, self.h, self.w, device=d, dtype=f32)
-        self.fmap2_ = torch.zeros(MEMORY, 128, self.h // 4, self.w // 4, device=d, dtype=f32)
+        # (MEMORY, 128, h, w) views of channels-last storage: the correlation reads feature rows without a copy
+        self.fmap1_ = torch.zeros(MEMORY, self.h, self.w, 128, device=d, dtype=f32).permute(0, 3, 1, 2)
+        self.fmap2_ = torch.zeros(MEMORY, self.h // 4, self.w // 4, 128, device=d, dtype=f32).permute(0, 3, 1, 2)
         self.delta: dict[int, tuple[int, torch.Tensor]] = {}
         e = torch.zeros(0, dtype=torch.long, device=d)
         self.ii, self.jj, self.kk = e, e.clone(), e.clone()
