@@ -87,9 +87,16 @@ def _dense_step(poses, patches, target, weight, ii, jj, kk, t0, lmbda=1e-4):
     return torch.stack(new_M), patches[:, 2, 1, 1] + step[n_pose:], H
 
 
-def test_one_step_equals_the_dense_gauss_newton_step():
-    poses, patches, target, weight, ii, jj, kk = _problem(noise_px=0.5)
-    want_M, want_d, _ = _dense_step(poses, patches, target, weight, ii, jj, kk, t0=1)
+@pytest.fixture(scope="module")
+def dense():
+    """The noisy problem and its dense step, computed once (autograd through every edge takes seconds)."""
+    problem = _problem(noise_px=0.5)
+    return problem, _dense_step(*problem, t0=1)
+
+
+def test_one_step_equals_the_dense_gauss_newton_step(dense):
+    (poses, patches, target, weight, ii, jj, kk), (want_M, want_d, _) = dense
+    poses, patches = poses.clone(), patches.clone()
     ok = bundle_adjust(poses, patches, INTR, target, weight, ii, jj, kk, 1, N, iterations=1)
     assert ok
     torch.testing.assert_close(lie.se3_matrix(poses), want_M, atol=1e-9, rtol=0)
@@ -97,9 +104,8 @@ def test_one_step_equals_the_dense_gauss_newton_step():
     assert (patches[:, 2] == patches[:, 2, 1:2, 1:2]).all()  # the whole 3x3 patch takes the new depth
 
 
-def test_normal_equations_are_the_dense_hessian_blocks():
-    poses, patches, target, weight, ii, jj, kk = _problem(noise_px=0.5)
-    _, _, H = _dense_step(poses, patches, target, weight, ii, jj, kk, t0=1)
+def test_normal_equations_are_the_dense_hessian_blocks(dense):
+    (poses, patches, target, weight, ii, jj, kk), (_, _, H) = dense
     B, E, C, _, _, _ = normal_equations(poses, patches, INTR, target, weight, ii, jj, kk, 1, N)
     n = B.shape[0]
     torch.testing.assert_close(B, H[:n, :n], atol=1e-8, rtol=1e-8)
