@@ -139,6 +139,7 @@ def growth(series: list[tuple[float, dict[str, Any]]], warmup_s: float) -> dict[
         "fds_after_warmup": first[0]["fds"], "fds_end": last[-1]["fds"], "fds_max": max(s["fds"] for _, s in series),
         "threads_after_warmup": first[0]["threads"], "threads_end": last[-1]["threads"],
         "threads_max": max(s["threads"] for _, s in series),
+        "rss_series_mb": [[round(t, 1), round(s["rss"] / 2**20, 1)] for t, s in series[:: max(1, len(series) // 120)]],
     }
 
 

@@ -152,7 +152,9 @@ class SimObserver:
         self._lock = threading.Lock()
         self.attached = False
         self.components: dict[str, str] = {}
-        self._refs: deque[tuple[float, Reference]] = deque(maxlen=64)
+        # the newest reference only: :meth:`reference_since` returns the newest one at or after a time, and
+        # references come in time order (each holds its frame, depth map and cloud: 64 of them were ~50 MB)
+        self._refs: deque[tuple[float, Reference]] = deque(maxlen=1)
         self._cands: deque[tuple[float, int]] = deque(maxlen=maxlen)
         self._states: deque[tuple[float, ControllerState]] = deque(maxlen=maxlen)
 
