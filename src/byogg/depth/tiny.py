@@ -259,7 +259,7 @@ class TinyDepth:
         if thr > 0 and self.cfg.flip_average and not self._cautioned and score is not None and score > thr:
             self._cautioned = True
             log.warning(
-                "depth.tiny: frame %d looks unlike the synthetic training images (flip disagreement %.2f > %.2f): "
+                "frame %d looks unlike the synthetic training images (flip disagreement %.2f > %.2f): "
                 "its metric depth is likely wrong; on real images use a depth camera (--depth sensor)",
                 frame.index, score, thr,
             )
