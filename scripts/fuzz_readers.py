@@ -9,8 +9,8 @@ least drawn reaches the count). Every case is checked by ``tests/fuzz/fuzz_harne
 returns (its skips counted) or raises a project error in one line naming the file; anything else (a
 traceback), a case past its time bound (a hang) or, for the command line, an output folder or a
 temporary sibling left by a failed run (a partial output) fails the file's run, which is reported with
-hypothesis' shrunk case. The ``byogg run`` cases are whole runs (about 0.6 s each) and have their own
-count, ``--cli-cases``.
+hypothesis' shrunk case. The command-line cases (``byogg run``, ``byogg analyze pupil``) are whole runs
+(about 0.1 to 1 s each) and have their own count, ``--cli-cases``.
 
 Prints one line per reader (cases, outcomes, time) and the totals; ``--json`` writes them.
 """
@@ -36,7 +36,7 @@ FILES = {  # test file -> the readers it fuzzes (the names fuzz_harness tallies)
     "tests/fuzz/test_fuzz_weights.py": ["weights_onnx", "weights_safetensors", "weights_torch"],
     "tests/fuzz/test_fuzz_gaze.py": ["gaze_g3", "gaze_tsv", "gaze_csv"],
     "tests/fuzz/test_fuzz_tables.py": ["trials_csv", "trial_table", "trial_logger_csv"],
-    "tests/fuzz/test_fuzz_cli.py": ["cli_run"],
+    "tests/fuzz/test_fuzz_cli.py": ["cli_run", "cli_analyze_pupil"],
     "tests/net/test_fuzz.py": ["messages"],
 }
 
@@ -51,7 +51,9 @@ def _run(path: str, n: int, report: Path) -> tuple[int, str, float]:
         env["BYOGG_FUZZ_EXAMPLES"] = str(n * 15)
     t0 = time.monotonic()
     p = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
-    return p.returncode, p.stdout + p.stderr, time.monotonic() - t0
+    noise = ("W:onnxruntime", "EP Error", "Falling back to", "*****", "libpng ", "[ WARN:", "[ERROR:")
+    text = "\n".join(ln for ln in (p.stdout + p.stderr).splitlines() if not any(n in ln for n in noise))
+    return p.returncode, text, time.monotonic() - t0
 
 
 def _tally(report: Path) -> dict[str, collections.Counter]:
@@ -81,7 +83,7 @@ def _messages_cases(text: str) -> int:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=10_000, help="cases per reader")
-    ap.add_argument("--cli-cases", type=int, default=500, help="cases of byogg run (whole runs)")
+    ap.add_argument("--cli-cases", type=int, default=500, help="cases of each command (whole runs)")
     ap.add_argument("--only", default="", help="comma-separated readers (default: all)")
     ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args()
@@ -91,7 +93,7 @@ def main() -> int:
     for path, readers in FILES.items():
         if only and not only & set(readers):
             continue
-        want = args.cli_cases if readers == ["cli_run"] else args.cases
+        want = args.cli_cases if readers[0].startswith("cli_") else args.cases
         report = Path(tempfile.mkstemp(prefix="byogg-fuzz-", suffix=".jsonl")[1])
         done: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
         seconds, runs = 0.0, 0
@@ -111,10 +113,10 @@ def main() -> int:
                 done["messages"]["ok"] += _messages_cases(text)
             if rc != 0:
                 kind = _failure_kind(text)
-                failures.append({"file": path, "kind": kind, "output": text[-4000:]})
+                failures.append({"file": path, "kind": kind, "output": text[-12000:]})
                 for r in readers:
                     done[r][kind + "s"] += 1
-                print(text[-4000:], file=sys.stderr)
+                print(text[-12000:], file=sys.stderr)
                 break
             if runs > 20:
                 break
