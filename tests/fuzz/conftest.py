@@ -8,9 +8,11 @@ these profiles changes no other test of the suite.
 
 from __future__ import annotations
 
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, Phase, settings
 
-_COMMON = dict(deadline=None, database=None, derandomize=False, print_blob=True,
+# no "explain" phase: it replays a failing case under sys.settrace, many times slower, past the time bound
+_PHASES = (Phase.explicit, Phase.reuse, Phase.generate, Phase.target, Phase.shrink)
+_COMMON = dict(deadline=None, database=None, derandomize=False, print_blob=True, phases=_PHASES,
                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                       HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much])
 settings.register_profile("fuzz-ci", max_examples=300, **_COMMON)

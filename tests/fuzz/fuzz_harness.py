@@ -69,15 +69,16 @@ def time_bound(seconds: float = CASE_TIMEOUT_S):
 
 
 def check_reader(reader: str, call: Callable[[], Any], *, names: Iterable[str | Path] = (),
-                 errors: tuple[type[BaseException], ...] = (ByoggError,)) -> tuple[str, Any]:
+                 errors: tuple[type[BaseException], ...] = (ByoggError,),
+                 timeout_s: float = CASE_TIMEOUT_S) -> tuple[str, Any]:
     """Run one case of ``reader``: ``call()`` must return or raise one of ``errors`` with a one-line message
-    that names one of ``names`` (the file, or its folder). Returns ``("ok", value)`` or ``("error", exc)``;
-    the outcome is tallied for the measurement."""
+    that names one of ``names`` (the file, or its folder), within ``timeout_s``. Returns ``("ok", value)`` or
+    ``("error", exc)``; the outcome is tallied for the measurement."""
     if not _rss0:
         _rss0.append(_maxrss_mb())
     t0 = time.perf_counter()
     try:
-        with time_bound():
+        with time_bound(timeout_s):
             value = call()
     except errors as exc:
         msg = str(exc)

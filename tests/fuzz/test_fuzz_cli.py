@@ -25,6 +25,7 @@ from byogg.cogload.synthetic import SyntheticGazeConfig, make_synthetic_study
 from byogg.io.tobii import write_synthetic_study
 
 CLI = settings(FUZZ, max_examples=max(10, FUZZ.max_examples // 15))  # each case is a whole run (~0.6 s)
+RUN_TIMEOUT_S = 120.0  # a whole run, figures drawn, on a loaded machine; the readers' cases have 10 s
 
 
 def _byogg(argv: list[str]) -> tuple[int, str]:
@@ -50,7 +51,7 @@ def test_byogg_run_on_damaged_input_exits_2_in_one_line_and_writes_nothing(tmp_p
         (work / "config.toml").write_bytes(data)
         argv += ["--config", str(work / "config.toml")]
         named = work / "config.toml"
-    outcome, (rc, err) = check_reader("cli_run", lambda: _byogg(argv), names=[])
+    outcome, (rc, err) = check_reader("cli_run", lambda: _byogg(argv), names=[], timeout_s=RUN_TIMEOUT_S)
     assert "Traceback" not in err
     count("cli_run", f"exit_{rc}")
     left = sorted(p.name for p in work.iterdir() if p.name.startswith(".out"))
@@ -95,7 +96,7 @@ def test_byogg_analyze_pupil_on_damaged_input_exits_2_in_one_line_and_writes_not
         (work / "study" / rel).write_bytes(data)
     out = work / "out"
     argv = ["analyze", "pupil", "--trials", str(work / "study" / "trials.csv"), "--out", str(out), "--no-plot"]
-    outcome, (rc, err) = check_reader("cli_analyze_pupil", lambda: _byogg(argv), names=[])
+    outcome, (rc, err) = check_reader("cli_analyze_pupil", lambda: _byogg(argv), names=[], timeout_s=RUN_TIMEOUT_S)
     assert "Traceback" not in err
     count("cli_analyze_pupil", f"exit_{rc}")
     assert not [p.name for p in work.iterdir() if p.name.startswith(".out")], "temporary output left behind"
