@@ -47,7 +47,7 @@ def _read(path: str | Path) -> dict[str, torch.Tensor]:
     p = Path(path)
     if not str(path) or not p.is_file():
         raise WeightsError(
-            f"dpvo weights file not found: {str(path) or '(none given: set odometry.dpvo.weights)'}; "
+            f"dpvo weights file not found: {str(path) or '(none given: set the weights param, e.g. --set pipeline.odometry.params.weights=PATH)'}; "
             f"expected {DPVO_LAYOUT}; official weights: {DPVO_WEIGHTS_SOURCE}"
         )
     try:
