@@ -28,6 +28,10 @@ class AnchoredConfig:
         feature_block_px: corner detector block size, pixels (in the detection image).
         feature_min_eig: corners must have a minimum-eigenvalue response above this (OpenCV's
             ``cornerMinEigenVal`` units); it only rejects flat image regions.
+        feature_noise_factor: corners must have a response above this times the median response of their
+            grid cell (the noise floor of a plain surface under sensor noise; 0 = no test, the default: 3
+            tracks more frames with camera effects and costs half the CPU, but loses accuracy on plain
+            noise-free scenes; docs/results/odometry.md).
         min_isotropy: corners must have a ratio of the smaller to the larger eigenvalue of the
             gradient structure tensor over the KLT window of at least this (0 = no test): points on
             straight edges, whose KLT tracks slide along the edge, are not used.
@@ -125,6 +129,7 @@ class AnchoredConfig:
     feature_quality: float = 0.001
     feature_block_px: int = 7
     feature_min_eig: float = 1e-6
+    feature_noise_factor: float = 0.0
     min_isotropy: float = 0.05
     grid_cells: tuple[int, int] = (4, 3)
     detect_downsample: int = 1
@@ -239,7 +244,7 @@ class AnchoredConfig:
             "icp_max_dist_m",
         ):
             check_positive(_P + name, getattr(self, name))
-        for name in ("feature_min_eig", "point_sigma_m", "map_min_rotation_deg", "depth_sigma_per_m2"):
+        for name in ("feature_min_eig", "feature_noise_factor", "point_sigma_m", "map_min_rotation_deg", "depth_sigma_per_m2"):
             check_positive(_P + name, getattr(self, name), allow_zero=True)
         check_range(_P + "min_isotropy", self.min_isotropy, 0.0, 1.0, hi_open=True)
         check_range(_P + "feature_quality", self.feature_quality, 0.0, 1.0, lo_open=True, hi_open=True)

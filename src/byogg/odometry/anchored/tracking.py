@@ -11,6 +11,11 @@ tremor) decides the choices, each measured on rendered MuJoCo approaches
 * ``klt_min_eig`` well below OpenCV's default (1e-4): at 2-4 cm most windows on a soft texture
   have a small gradient and were dropped by KLT's own eigenvalue test although they track well;
   the forward-backward check and RANSAC reject the ones that do not;
+* corners must stand above the noise of their cell (``feature_noise_factor`` times the cell's median
+  response): on a plain surface a camera's sensor noise gives isotropic corner responses everywhere,
+  which KLT follows now and then by chance; they dilute the consensus of the real tracks and make
+  most frames keyframes. Per cell, as the quality threshold, so that a soft texture keeps its corners
+  (off by default);
 * corners must be two-dimensional over the KLT window (``min_isotropy``): on a straight edge (a
   box's crease, a silhouette against a plain table, a stripe) KLT cannot see motion along the
   edge and slides along it, which pulls the pose as much as a true corner holds it. On plain
@@ -77,7 +82,8 @@ def detect_corners(
     """Up to ``n`` corners (M, 2) where ``mask`` is set, spread over a grid of cells.
 
     Corners are local maxima of the minimum-eigenvalue (Shi-Tomasi) response, at least
-    ``min_feature_distance_px`` apart, whose structure tensor over the KLT window is at least
+    ``min_feature_distance_px`` apart, above ``feature_noise_factor`` times the median response of their
+    grid cell where ``mask`` is set (the noise floor of a plain surface), whose structure tensor over the KLT window is at least
     ``min_isotropy`` isotropic (:func:`isotropy`; no straight edges). Each cell gets the corners it lacks (its share of
     ``max_features`` minus the ``existing`` tracks (K, 2) in it), the strongest first, keeping those
     above ``feature_quality`` times the strongest response *of the cell*: a soft, low-contrast
@@ -106,6 +112,11 @@ def detect_corners(
     peak = cv2.dilate(eig, np.ones((2 * half + 1, 2 * half + 1), np.uint8))
     cand = (eig >= peak) & (small_mask > 0) & (eig > cfg.feature_min_eig)
     v, u = np.nonzero(cand)
+    if u.size and cfg.feature_noise_factor > 0:
+        keep = eig[v, u] > cfg.feature_noise_factor * _cell_medians(eig, small_mask, cfg.grid_cells)[
+            (v * cfg.grid_cells[1] // eig.shape[0]) * cfg.grid_cells[0] + (u * cfg.grid_cells[0] // eig.shape[1])
+        ]
+        v, u = v[keep], u[keep]
     if u.size and cfg.min_isotropy > 0:
         # At half the detection resolution (a quarter of the cost): a window of half the side.
         half_img = cv2.pyrDown(small)
@@ -148,6 +159,20 @@ def detect_corners(
         rest = rest[np.argsort(-score[rest], kind="stable")[: n - pick.size]]
         pick = np.concatenate([pick, rest])
     return np.stack([u[pick], v[pick]], axis=1).astype(np.float32)
+
+
+def _cell_medians(eig: NDArray[np.float32], mask: NDArray[np.uint8], cells: tuple[int, int]) -> F64:
+    """(cols * rows,) median of ``eig`` (H, W) where ``mask`` is set in each grid cell (every 2nd pixel; 0
+    where a cell has none), cells in row-major order as :func:`detect_corners` numbers them."""
+    cols, rows = cells
+    h, w = eig.shape
+    out = np.zeros(cols * rows)
+    for r in range(rows):
+        for c in range(cols):
+            sl = (slice(r * h // rows, (r + 1) * h // rows, 2), slice(c * w // cols, (c + 1) * w // cols, 2))
+            vals = eig[sl][mask[sl] > 0]
+            out[r * cols + c] = float(np.median(vals)) if vals.size else 0.0
+    return out
 
 
 def track_klt(
