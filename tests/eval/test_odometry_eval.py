@@ -6,6 +6,7 @@ import pytest
 from byogg.depth.sensor import SensorDepth
 from byogg.errors import InputError
 from byogg.eval.odometry import (
+    OdometryTrack,
     check_ground_truth,
     evaluate_track,
     summarise_odometry,
@@ -123,3 +124,16 @@ def test_ground_truth_is_required_and_one_per_frame(tmp_path):
     (tmp_path / "nogt" / "poses.txt").write_text("\n".join(lines) + "\n")
     with pytest.raises(InputError, match="2 poses for 3 frames"):
         check_ground_truth(open_sequence(tmp_path / "nogt"))
+
+
+def test_a_sequence_tracked_on_frame_0_only_has_figures_not_an_error():
+    n = 6
+    T = np.tile(np.eye(4), (n, 1, 1))
+    ok = np.zeros(n, dtype=bool)
+    ok[0] = True  # every update lost
+    track = OdometryTrack(name="seq", timestamps_s=np.arange(n) / 30.0, T_est=T, tracking_ok=ok, T_gt=T,
+                          update_ms=np.ones(n - 1), start_ms=1.0)
+    rep = evaluate_track(track)
+    assert rep.n_tracked == 1 and rep.tracked_fraction == pytest.approx(1 / n)
+    assert rep.first_lost_frame == 1
+    assert rep.rpe_trans_m.n == 0

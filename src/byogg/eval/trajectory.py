@@ -213,6 +213,8 @@ def _pairs_by_path(p: NDArray[np.float64], delta: float, tol: float, all_pairs: 
 
 def _pairs_by_time(t: NDArray[np.float64], delta: float, tol: float) -> list[tuple[int, int]]:
     t = np.asarray(t, dtype=np.float64)
+    if len(t) < 2:  # one pose (a sequence tracked on F0 only) has no pair
+        return []
     target = t + delta
     j = np.clip(np.searchsorted(t, target), 1, max(len(t) - 1, 1))
     j = np.where(np.abs(t[j - 1] - target) <= np.abs(t[j] - target), j - 1, j)  # nearest in time
