@@ -77,7 +77,7 @@ def _failure_kind(text: str) -> str:
 
 def _messages_cases(text: str) -> int:
     """Passing examples of the message fuzz tests (from hypothesis' statistics)."""
-    return sum(int(m) for m in re.findall(r"(\d+) passing examples?", text))
+    return sum(int(m) for m in re.findall(r"(\d+) passing, \d+ failing", text))
 
 
 def main() -> int:
@@ -102,6 +102,8 @@ def main() -> int:
             if least >= want:
                 break
             n = int((want - least) * len(readers) * 1.15) + 10
+            if readers == ["messages"]:  # four tests, each a different side of the link: their cases add up
+                n = n // 4 + 10
             report.write_text("")
             rc, text, dt = _run(path, n, report)
             seconds += dt
