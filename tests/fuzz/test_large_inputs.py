@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import resource
+import shutil
 import struct
 
 import cv2
@@ -53,6 +54,7 @@ def test_a_folder_of_100000_frames_opens_reading_headers_only_and_decodes_only_t
     assert [f.index for f in frames] == [99_998, 99_999]
     assert len(decoded) == 2 and decoded[-1].endswith("099999.png")
     assert _maxrss_mb() - before < 150  # the frame list and a few frames, not 100 000 images (115 MB of pixels)
+    shutil.rmtree(rgb)  # 100 000 directory entries need not outlive the test (pytest keeps its last tmp folders)
 
 
 @pytest.mark.parametrize("reader", [read_rgb, read_depth_png])
