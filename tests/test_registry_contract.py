@@ -60,7 +60,7 @@ PROTOCOLS = {
 }
 # The components there are, per registry: a new one must be added here (and so gets checked).
 EXPECTED = {
-    "depth": ["depth_anything_v2", "dinov2_dpt", "remote", "sensor", "tiny"],
+    "depth": ["constant", "depth_anything_v2", "dinov2_dpt", "remote", "sensor", "tiny"],
     "grasps": ["antipodal", "contact_graspnet", "file", "remote"],
     "odometry": ["anchored", "dpvo"],
     "hand": ["hannes"],
@@ -443,6 +443,7 @@ RUN = {
     ("emg", "serial"): _run_serial_emg,
     ("depth", "sensor"): _run_depth,
     ("depth", "tiny"): _run_depth,
+    ("depth", "constant"): _run_depth,
     ("grasps", "antipodal"): _run_grasps,
     ("odometry", "anchored"): _run_odometry,
     ("hand", "hannes"): _run_hand,

@@ -26,8 +26,8 @@ def test_recipe_configs_load_and_chain():
         "configs/history/tiny_depth_stage11.toml",
         "configs/tiny_depth_stage12.toml",
     ]
-    # configs/ holds the shipped (last) stage only, configs/history/ every stage before it
-    assert [p.relative_to(ROOT).as_posix() for p in (ROOT / "configs").glob("*.toml")] == [stages[-1][0]]
+    # configs/ holds the shipped (last) training stage only (next to run configs), configs/history/ every stage before it
+    assert [p.relative_to(ROOT).as_posix() for p in (ROOT / "configs").glob("tiny_depth*.toml")] == [stages[-1][0]]
     assert sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "configs" / "history").glob("*.toml")) == sorted(
         c for c, _ in stages[:-1]
     )
