@@ -86,7 +86,7 @@ def _ids(cases):
 
 def test_every_registry_and_component_is_covered():
     assert {s: REGISTRIES[s].names() for s in REGISTRIES} == EXPECTED
-    assert len(CASES) == 31
+    assert len(CASES) == 33
     assert set(PROTOCOLS) == set(REGISTRIES)
     assert all(reg.stage == s for s, reg in REGISTRIES.items())
     # every Registry(...) made in src/byogg is one of all_registries()

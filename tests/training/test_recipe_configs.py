@@ -50,7 +50,8 @@ def test_recipe_configs_load_and_chain():
 
 def test_experiment_configs_load():
     """configs/experiments/: stages trained and measured but not shipped (docs/results/depth.md). Each names its command in
-    its header, and starts from a run of the shipped recipe or of another experiment."""
+    its header, and starts from a run of the shipped recipe, of another experiment, or from the shipped ONNX weights
+    imported back by an ``import-onnx`` command in an experiment's header."""
     script = (ROOT / "scripts" / "tiny_depth_recipe.sh").read_text()
     runs = {
         f"{out}/best.pt" for _, out in re.findall(r"--config (configs/\S+\.toml) --out (runs/\S+)", script)
@@ -63,8 +64,12 @@ def test_experiment_configs_load():
         m = re.search(rf"--config {re.escape(rel)} --out (runs/\S+)", p.read_text())
         assert m, f"{rel}: no command with --config {rel} --out RUN in its header"
         own_run[p] = f"{m.group(1)}/best.pt"
+    imported = {  # the shipped ONNX weights imported back, by a command in an experiment's header
+        out for q in paths
+        for out in re.findall(r"import-onnx src/byogg/depth/weights/tiny_depth\.onnx .*?--out (runs/\S+)", q.read_text())
+    }
     for p in paths:
         cfg = load_train_config(p)
         init = cfg.model.encoder_checkpoint
         assert cfg.model.name == "tiny" and cfg.model.decoder_checkpoint == init
-        assert init in runs | set(own_run.values()) and init != own_run[p], (p.name, init)
+        assert init in runs | set(own_run.values()) | imported and init != own_run[p], (p.name, init)
