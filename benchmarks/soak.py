@@ -1,5 +1,5 @@
 """Soak: a long ``byogg live --camera sim`` session and 1000 simulated trials, with memory, file descriptors and
-threads sampled, and the live loop's latency drift (issue 24, item 3).
+threads sampled, and the live loop's latency drift.
 
 Two parts, each in processes of its own, sampled every ``--sample-s`` seconds from outside (resident memory from
 psutil when it is installed, else ``/proc/PID/status`` VmRSS; open file descriptors from ``/proc/PID/fd``;

@@ -1,4 +1,4 @@
-"""The live loop's fault matrix: every fault of issue 24 injected in every controller state it can occur in,
+"""The live loop's fault matrix: every fault of the list injected in every controller state it can occur in,
 and the outcome of each cell: the safe state's reason, the state reached, the time from the fault to the safe
 state, the commands sent after the fault, and whether any command at the driver left the hand's limits.
 
