@@ -105,6 +105,7 @@ class PeerWatch:
         self.last: Heartbeat | None = None  # the newest heartbeat
         self.last_rx_s: float | None = None  # when it came (this side's clock)
         self.gone_s: float | None = None  # when the sender of the newest heartbeat withdrew its token
+        self._withdrawn: set[str] = set()  # instances whose token went (their late heartbeats are dropped)
         self.received = 0
         self._sub = session.declare_subscriber(key(hand, HEARTBEAT, node), callback(self._on_heartbeat))
         self._live = session.liveliness().declare_subscriber(key(hand, ALIVE, node, "*"), callback(self._on_token))
@@ -122,16 +123,26 @@ class PeerWatch:
             self.drops.count("invalid")
             return
         with self._lock:
-            self.last, self.last_rx_s = hb, float(self.clock())
-            self.received += 1
+            if hb.name in self._withdrawn:  # sent before its token went, delivered after: not a sign of life
+                withdrawn = True
+            else:
+                withdrawn = False
+                self.last, self.last_rx_s = hb, float(self.clock())
+                self.received += 1
+        if withdrawn:
+            self.drops.count("withdrawn")
 
     def _on_token(self, sample: Any) -> None:
         name = str(sample.key_expr).rsplit("/", 1)[-1]
         if str(sample.kind).upper().endswith("DELETE"):
             with self._lock:
+                self._withdrawn.add(name)
                 if self.last is not None and self.last.name == name:
                     self.gone_s = float(self.clock())
             logger.info("%s node %s: gone", self.node, name)
+        else:  # the instance (re)declared its token: a reconnected node is alive again
+            with self._lock:
+                self._withdrawn.discard(name)
 
     def age_s(self, now_s: float | None = None) -> float:
         """Seconds since the newest heartbeat (inf: none yet)."""
