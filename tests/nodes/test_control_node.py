@@ -22,6 +22,7 @@ from byogg.live.events import AttemptEnded, SafeState  # noqa: E402
 from byogg.live.session import run_session  # noqa: E402
 from byogg.net.link import close_shared_links, shared_link  # noqa: E402
 from byogg.net.session import NetConfig  # noqa: E402
+from byogg.nodes.control import remote_overrides  # noqa: E402
 
 HEARTBEAT_TIMEOUT_S = 0.25
 
@@ -69,8 +70,8 @@ class Events:
 def test_kill_9_of_the_perception_node_during_a_request_is_the_safe_state_and_a_restart_serves_again():
     ep = _endpoint()
     node = start_perception_node(ep)
-    remote = [f'pipeline.{s}.params.connect=["{ep}"]' for s in ("depth", "grasps")]
-    remote += [f"pipeline.{s}.params.heartbeat_timeout_s={HEARTBEAT_TIMEOUT_S}" for s in ("depth", "grasps")]
+    remote = remote_overrides({"depth": "remote", "grasps": "remote"},
+                              {"connect": (ep,), "heartbeat_timeout_s": HEARTBEAT_TIMEOUT_S})
     # two trials: the user's further attempts at the first may come before the node is back (each one then ends
     # in the same safe state at once); the second trial starts after it
     cfg = build_live_config(camera="sim", emg="sim", hand="sim", depth="remote", grasps="remote", trials=2,

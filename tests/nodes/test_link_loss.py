@@ -23,7 +23,7 @@ from byogg.live.events import CommandSent, ReferenceReady, SafeState, Transition
 from byogg.live.session import run_session  # noqa: E402
 from byogg.net.link import close_shared_links, shared_link  # noqa: E402
 from byogg.net.session import NetConfig  # noqa: E402
-from byogg.nodes.control import link_watchdog  # noqa: E402
+from byogg.nodes.control import link_watchdog, remote_overrides  # noqa: E402
 from byogg.types import ControllerState  # noqa: E402
 
 HEARTBEAT_TIMEOUT_S = 0.25
@@ -51,8 +51,8 @@ class FaultAtReference(Events):
 def test_a_silent_or_dead_perception_node_mid_approach_ends_it_safe_within_the_heartbeat_timeout():
     ep = _endpoint()
     node = start_perception_node(ep)
-    remote = [f'pipeline.{s}.params.connect=["{ep}"]' for s in ("depth", "grasps")]
-    remote += [f"pipeline.{s}.params.heartbeat_timeout_s={HEARTBEAT_TIMEOUT_S}" for s in ("depth", "grasps")]
+    remote = remote_overrides({"depth": "remote", "grasps": "remote"},
+                              {"connect": (ep,), "heartbeat_timeout_s": HEARTBEAT_TIMEOUT_S})
     cfg = build_live_config(camera="sim", emg="sim", hand="sim", depth="remote", grasps="remote", trials=3,
                             status=False, overrides=remote)
     link = shared_link(NetConfig(connect=(ep,)))  # the components' link (the same config: the same object)
