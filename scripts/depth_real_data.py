@@ -9,9 +9,8 @@ Two steps, each resumable (existing files are kept):
    and material randomisation of :mod:`byogg.sim.scene_randomise` on every view (the generator's own).
    With ``--surfaces mixed`` (or ``plain``, ``glossy``, ``repetitive``) the table and the objects are also
    restyled by :class:`byogg.sim.surfaces.Surfacer` (plain one-colour, glossy and repetitive surfaces beside
-   the procedural textures: real tables are often plain, which the textured renders never are); the scene is
-   then built and rendered here, by the generator's public functions (the generator has no surfaces option),
-   with the same folder layout, seeds per scene and resume.
+   the procedural textures: real tables are often plain, which the textured renders never are), through the
+   generator's ``surfaces`` option (:class:`byogg.sim.depth_dataset.DepthDatasetConfig`).
 2. ``OUT/fx``: the same images through a real camera (:class:`byogg.sim.camera_effects.CameraSimulator`, one
    camera drawn per image from the ``--effects`` preset): vignetting, shot and read noise, auto-exposure
    (the frame-0 gain error), grey-world white balance (its frame-0 error), the camera's gamma and JPEG.
@@ -30,29 +29,21 @@ depend on the order or the number of workers.
 from __future__ import annotations
 
 import argparse
-import json
-import math
-import multiprocessing as mp
 import os
 import shutil
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from byogg.io.calibration import write_intrinsics
-from byogg.io.images import read_rgb, write_depth_png, write_rgb
+from byogg.io.images import read_rgb, write_rgb
 from byogg.io.sequence import open_depth_dataset
 from byogg.sim.camera_effects import CameraSimulator, camera_effects_preset
-from byogg.sim.depth_dataset import DepthDatasetConfig, describe, generate_depth_dataset, sample_view
-from byogg.sim.render import SceneRenderer
-from byogg.sim.scene import SceneConfig, build_scene
-from byogg.sim.scene_randomise import randomise_lights, randomise_materials
-from byogg.sim.surfaces import Surfacer, surface_preset
+from byogg.sim.depth_dataset import DepthDatasetConfig, generate_depth_dataset
+from byogg.sim.scene import SceneConfig
+from byogg.sim.surfaces import surface_preset
 
 FX_SEED_KEY = 1000003
-SURFACE_SEED_KEY = 1000033
 
 
 def real_scale_config(camera: str, distance_m: tuple[float, float], elevation_deg: tuple[float, float]
@@ -63,51 +54,6 @@ def real_scale_config(camera: str, distance_m: tuple[float, float], elevation_de
     return DepthDatasetConfig(camera=camera, split="known+procedural", scene=scene, distance_m=distance_m,
                               elevation_deg=elevation_deg, axis_jitter_deg=15.0, roll_deg=45.0,
                               p_look_at_object=0.8, min_valid_fraction=0.5)
-
-
-def _surfaced_scene_task(args: tuple) -> int:
-    """Scene ``s`` of a surfaced data set: its views' rgb/ and depth/ files, then scenes/<s>.json."""
-    cfg, surfaces, seed, s, first, count, out = args
-    out = Path(out)
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(s)]))
-    surfacer = Surfacer(surface_preset(surfaces), np.random.default_rng(np.random.SeedSequence([int(seed), SURFACE_SEED_KEY, int(s)])))
-    K = cfg.intrinsics()
-    scene = build_scene(cfg.scene_config(), rng, intrinsics=K, size_wh=K.size_wh, surfaces=surfacer)
-    with SceneRenderer(scene, K, max_depth_m=cfg.max_depth_m) as r:
-        for v in range(count):
-            randomise_lights(scene, rng)
-            randomise_materials(scene, rng)
-            for _ in range(cfg.max_view_tries):
-                o = r.render(sample_view(scene, cfg, rng), labels=False)
-                valid = o.depth_m > 0
-                if valid.mean() >= cfg.min_valid_fraction and float(o.depth_m[valid].min()) > 0.05:
-                    break
-            for sub, writer, arr in (("rgb", write_rgb, o.rgb), ("depth", write_depth_png, o.depth_m)):
-                tmp = out / sub / f".{first + v:06d}.tmp.png"
-                writer(tmp, arr)
-                os.replace(tmp, out / sub / f"{first + v:06d}.png")
-    info = {"scene": s, "images": list(range(first, first + count)), "surfaces": scene.info.get("surfaces")}
-    (out / "scenes" / f"{s:06d}.json").write_text(json.dumps(info, default=str))
-    return count
-
-
-def generate_surfaced(n: int, seed: int, out: Path, cfg: DepthDatasetConfig, surfaces: str, workers: int) -> None:
-    """:func:`byogg.sim.depth_dataset.generate_depth_dataset` with restyled surfaces (module docstring)."""
-    for sub in ("rgb", "depth", "scenes"):
-        (out / sub).mkdir(parents=True, exist_ok=True)
-    V = cfg.views_per_scene
-    tasks = [(cfg, surfaces, seed, s, s * V, min(V, n - s * V), str(out)) for s in range(math.ceil(n / V))
-             if not (out / "scenes" / f"{s:06d}.json").is_file()]
-    write_intrinsics(out / "intrinsics.txt", cfg.intrinsics())
-    if workers <= 1:
-        for t in tasks:
-            _surfaced_scene_task(t)
-    else:  # spawned processes: each makes its own EGL context
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
-            list(ex.map(_surfaced_scene_task, tasks))
-    meta = {"generator": "scripts/depth_real_data.py", "seed": seed, "n_images": n, "surfaces": surfaces,
-            "depth": "uint16 PNG, z-depth in millimetres, 0 = no value", "config": describe(cfg)}
-    (out / "meta.json").write_text(json.dumps(meta, indent=1))
 
 
 def apply_camera_effects(src: Path, dst: Path, preset: str, seed: int) -> int:
@@ -158,10 +104,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     cfg = real_scale_config(args.camera, tuple(args.distance), tuple(args.elevation))
-    if args.surfaces == "textured":
-        generate_depth_dataset(args.n, args.seed, args.out / "clean", cfg, workers=args.workers, progress=False)
-    else:
-        generate_surfaced(args.n, args.seed, args.out / "clean", cfg, args.surfaces, args.workers)
+    if args.surfaces != "textured":
+        cfg = replace(cfg, surfaces=surface_preset(args.surfaces))
+    generate_depth_dataset(args.n, args.seed, args.out / "clean", cfg, workers=args.workers, progress=False)
     made = apply_camera_effects(args.out / "clean", args.out / "fx", args.effects, args.seed)
     print(f"{args.out}: {args.n} images; camera effects applied to {made} new")
 

@@ -23,6 +23,7 @@ from byogg.sim.scene import (
     SceneConfig,
     build_scene,
 )
+from byogg.sim.surfaces import surface_preset
 
 pytest.importorskip("mujoco")
 
@@ -144,3 +145,14 @@ def test_known_and_procedural_split(tmp_path, cfg):
     placed = [o for f in sorted((out / "scenes").glob("*.json")) for o in json.loads(f.read_text())["objects"]]
     assert placed and {o["split"] for o in placed} <= {"known", "procedural"}
     assert len(list((out / "rgb").glob("*.png"))) == 4
+
+
+def test_surfaces_restyle_the_scene_and_are_recorded(tmp_path, cfg):
+    plain = generate_depth_dataset(2, seed=5, out=tmp_path / "plain", cfg=replace(cfg, surfaces=surface_preset("plain")),
+                                   workers=1, progress=False)
+    textured = generate_depth_dataset(2, seed=5, out=tmp_path / "tex", cfg=cfg, workers=1, progress=False)
+    a = cv2.imread(str(plain / "rgb" / "000000.png"))
+    b = cv2.imread(str(textured / "rgb" / "000000.png"))
+    assert a.shape == b.shape and np.abs(a.astype(int) - b).mean() > 1.0  # the same scene, other surfaces
+    assert "surfaces" in json.loads((plain / "meta.json").read_text())["config"]
+    assert "surfaces" not in json.loads((textured / "meta.json").read_text())["config"]

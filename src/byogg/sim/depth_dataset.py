@@ -49,6 +49,7 @@ from byogg.sim.render import SceneRenderer
 from byogg.sim.scene import SceneConfig, build_scene
 from byogg.sim.scene_randomise import randomise_lights, randomise_materials
 from byogg.sim.sequences import resolve_intrinsics
+from byogg.sim.surfaces import SurfaceConfig, Surfacer
 from byogg.validate import (
     check_int,
     check_one_of,
@@ -77,6 +78,10 @@ F64 = NDArray[np.float64]
 DATASET_SPLITS = ("known", "unknown", "all", "known+procedural")
 
 
+#: The stream of a scene's surface draws: ``SeedSequence([seed, SURFACE_SEED_KEY, scene])``.
+SURFACE_SEED_KEY = 1000033
+
+
 @dataclass(frozen=True)
 class DepthDatasetConfig:
     """What the SynV2-style depth dataset looks like.
@@ -98,6 +103,8 @@ class DepthDatasetConfig:
         min_valid_fraction: least fraction of pixels with a valid depth for a view to be kept.
         max_view_tries: camera draws per view before giving up on the scene.
         image_format: ``"png"`` or ``"jpg"``.
+        surfaces: surface kinds of the table and objects (:mod:`byogg.sim.surfaces`; None: the scene's
+            textures), drawn per scene from ``(seed, SURFACE_SEED_KEY, scene)``.
     """
 
     camera: str = "hannes"
@@ -115,6 +122,7 @@ class DepthDatasetConfig:
     min_valid_fraction: float = 0.5
     max_view_tries: int = 40
     image_format: str = "png"
+    surfaces: SurfaceConfig | None = None
 
     def __post_init__(self) -> None:
         check_one_of("split", self.split, DATASET_SPLITS)
@@ -221,7 +229,9 @@ def render_scene_views(cfg: DepthDatasetConfig, seed: int, scene_index: int, n_v
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(scene_index)]))
     K = cfg.intrinsics()
-    scene = build_scene(cfg.scene_config(), rng, intrinsics=K, size_wh=K.size_wh)
+    surf = None if cfg.surfaces is None else Surfacer(
+        cfg.surfaces, np.random.default_rng(np.random.SeedSequence([int(seed), SURFACE_SEED_KEY, int(scene_index)])))
+    scene = build_scene(cfg.scene_config(), rng, intrinsics=K, size_wh=K.size_wh, surfaces=surf)
     yield -1, scene, None, None
     with SceneRenderer(scene, K, max_depth_m=cfg.max_depth_m) as r:
         for v in range(n_views):
@@ -389,5 +399,8 @@ def view_preset_name(cfg: DepthDatasetConfig) -> str:
 
 
 def describe(cfg: DepthDatasetConfig) -> dict[str, Any]:
-    """The config as plain data (for meta files and logs)."""
-    return json.loads(json.dumps(asdict(cfg), default=str))
+    """The config as plain data (for meta files and logs; ``surfaces`` only when set)."""
+    out = json.loads(json.dumps(asdict(cfg), default=str))
+    if cfg.surfaces is None:
+        out.pop("surfaces")
+    return out
